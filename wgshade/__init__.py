@@ -1,0 +1,10 @@
+"""wgshade: headless WGSL shading on lavapipe, proved against a float64 NumPy reference."""
+
+from .errors import DeviceError, SceneError, ShaderError, WgshadeError
+from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
+from .validate import load_scene, scene_from_dict, validate_scene
+
+__all__ = [
+    "Camera", "DeviceError", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
+    "SceneError", "ShaderError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
+]

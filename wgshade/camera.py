@@ -1,0 +1,50 @@
+"""View and projection matrices (float64; WebGPU clip space, z in [0, 1])."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .scene import Camera
+
+
+def view_matrix(camera: Camera) -> np.ndarray:
+    """World -> view: camera at the origin looking down −z, +y up. (4, 4)."""
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (camera.eye, camera.target, camera.up))
+    f = target - eye
+    f /= np.linalg.norm(f)
+    s = np.cross(f, up)
+    s /= np.linalg.norm(s)
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def projection_matrix(camera: Camera, aspect: float) -> np.ndarray:
+    """View -> clip for ``aspect = width / height``. (4, 4)."""
+    n, f = camera.near, camera.far
+    p = np.zeros((4, 4))
+    if camera.projection == "perspective":
+        t = 1.0 / np.tan(np.radians(camera.fov_y) / 2.0)
+        p[0, 0], p[1, 1] = t / aspect, t
+        p[2, 2], p[2, 3] = f / (n - f), n * f / (n - f)
+        p[3, 2] = -1.0
+    else:
+        half_h = camera.height / 2.0
+        p[0, 0], p[1, 1] = 1.0 / (half_h * aspect), 1.0 / half_h
+        p[2, 2], p[2, 3] = 1.0 / (n - f), n / (n - f)
+        p[3, 3] = 1.0
+    return p
+
+
+def view_projection(camera: Camera, width: int, height: int) -> np.ndarray:
+    """World -> clip, (4, 4) float64."""
+    return projection_matrix(camera, width / height) @ view_matrix(camera)
+
+
+def pixel_centres_ndc(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """NDC of pixel centres: x = (2j + 1)/W − 1, y = 1 − (2i + 1)/H; each (H, W)."""
+    x = (2.0 * np.arange(width) + 1.0) / width - 1.0
+    y = 1.0 - (2.0 * np.arange(height) + 1.0) / height
+    return np.broadcast_to(x, (height, width)), np.broadcast_to(y[:, None], (height, width))

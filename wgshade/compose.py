@@ -1,0 +1,114 @@
+"""WGSL composition: preprocess the shader files for a pipeline key and join them.
+
+The composed module keeps a line map, so a compiler error at line N can be
+reported at the file and line the user edits.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from .errors import ShaderError
+from .specialize import PipelineKey, light_term_args, prologue
+
+SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
+_DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
+_PLACEHOLDER = re.compile(r"\{\{(\w+)\}\}")
+
+
+def builtin_shader_dir() -> Path:
+    """The folder holding the shipped WGSL: ``wgshade/wgsl`` in a wheel, ``wgsl/`` in a checkout."""
+    beside = Path(__file__).resolve().parent.parent / "wgsl"
+    if (beside / SHADER_FILES[0]).is_file():
+        return beside
+    return Path(str(resources.files("wgshade.wgsl")))
+
+
+def read_sources(shader_dir: str | Path | None = None) -> dict[str, str]:
+    """File name -> WGSL text, from ``shader_dir`` or the built-in folder."""
+    folder = Path(shader_dir) if shader_dir is not None else builtin_shader_dir()
+    return {name: (folder / name).read_text(encoding="utf-8") for name in SHADER_FILES}
+
+
+def _condition(expr: str, names: set[str], where: str) -> bool:
+    """``a``, ``!a``, ``a && !b``, ``a || b && c`` (&& binds tighter)."""
+    expr = expr.strip()
+    if not expr:
+        raise ShaderError(f"{where}: error: #if needs a condition")
+    result = False
+    for alternative in expr.split("||"):
+        ok = True
+        for term in alternative.split("&&"):
+            term = term.strip()
+            negate = term.startswith("!")
+            name = term[1:].strip() if negate else term
+            if not re.fullmatch(r"\w+", name):
+                raise ShaderError(f"{where}: error: bad #if term {term!r}")
+            ok = ok and ((name in names) != negate)
+        result = result or ok
+    return result
+
+
+def preprocess(text: str, names: set[str], values: dict[str, str], path: str) -> list[tuple[str, int]]:
+    """Keep the lines whose ``// #if`` conditions hold; substitute ``{{name}}``.
+
+    Returns ``(line, source_line_number)`` pairs (1-based numbers).
+    """
+    out: list[tuple[str, int]] = []
+    stack: list[tuple[bool, bool]] = []  # (this branch active, parent active)
+    active = True
+    for number, line in enumerate(text.splitlines(), start=1):
+        where = f"{path}:{number}:1"
+        m = _DIRECTIVE.match(line)
+        if m:
+            word, rest = m.groups()
+            if word == "if":
+                stack.append((active, active))
+                active = active and _condition(rest, names, where)
+                stack[-1] = (active, stack[-1][1])
+            elif not stack:
+                raise ShaderError(f"{where}: error: #{word} without #if", path=path, line=number, col=1)
+            elif word == "else":
+                taken, parent = stack[-1]
+                active = parent and not taken
+                stack[-1] = (True, parent)
+            else:
+                active = stack.pop()[1]
+            continue
+        if active:
+            line = _PLACEHOLDER.sub(lambda mm: values.get(mm.group(1), mm.group(0)), line)
+            out.append((line, number))
+    if stack:
+        raise ShaderError(f"{path}: error: #if without #endif", path=path)
+    return out
+
+
+@dataclass(frozen=True)
+class Composed:
+    code: str
+    line_map: tuple[tuple[str, int], ...]  # per output line: (file, line) it came from
+
+    def locate(self, line: int) -> tuple[str, int]:
+        """Source file and line of composed line ``line`` (1-based)."""
+        if 1 <= line <= len(self.line_map):
+            return self.line_map[line - 1]
+        return ("<composed>", line)
+
+
+def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed:
+    """The WGSL module of one pipeline key."""
+    sources = sources if sources is not None else read_sources()
+    names = key.names()
+    args = light_term_args(key.features)
+    values = {"interpolation": key.wgsl_interpolation, "point_terms": args,
+              "directional_terms": args, "spot_terms": args}
+    lines: list[tuple[str, tuple[str, int]]] = []
+    for i, line in enumerate(prologue(key.features).splitlines(), start=1):
+        lines.append((line, ("<generated prologue>", i)))
+    for name in ("lighting.wgsl", "lights.wgsl", key.stage_file):
+        lines.append(("", ("<generated>", 0)))
+        lines.extend((text, (name, n)) for text, n in preprocess(sources[name], names, values, name))
+    return Composed("\n".join(t for t, _ in lines) + "\n", tuple(loc for _, loc in lines))

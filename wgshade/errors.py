@@ -1,0 +1,51 @@
+"""The typed error hierarchy: every fault a user can cause is a WgshadeError."""
+
+from __future__ import annotations
+
+
+class WgshadeError(Exception):
+    """Base class of every error wgshade raises on purpose."""
+
+
+class SceneError(WgshadeError, ValueError):
+    """A scene (file or Python object) is invalid.
+
+    Parameters
+    ----------
+    file : str
+        The scene file, or ``"<scene>"`` for a scene built in Python.
+    key : str
+        Dotted path of the offending key, e.g. ``"light[2].position"``.
+    fault : str
+        What is wrong with it.
+    """
+
+    def __init__(self, fault: str, *, key: str = "", file: str = "<scene>"):
+        self.file = file
+        self.key = key
+        self.fault = fault
+        super().__init__(self.line())
+
+    def line(self) -> str:
+        where = f"{self.file}: {self.key}" if self.key else self.file
+        return f"{where}: {self.fault}"
+
+    def __str__(self) -> str:
+        return self.line()
+
+    def within(self, prefix: str = "", file: str | None = None) -> "SceneError":
+        """The same fault with the key nested under ``prefix`` and/or a file name."""
+        key = ".".join(p for p in (prefix, self.key) if p).replace(".[", "[")
+        return SceneError(self.fault, key=key, file=file if file is not None else self.file)
+
+
+class DeviceError(WgshadeError):
+    """No usable adapter or device (e.g. lavapipe is not installed)."""
+
+
+class ShaderError(WgshadeError):
+    """WGSL failed to compile; ``path``, ``line`` and ``col`` locate it where known."""
+
+    def __init__(self, message: str, *, path: str = "", line: int = 0, col: int = 0, raw: str = ""):
+        self.path, self.line, self.col, self.raw = path, line, col, raw
+        super().__init__(message)

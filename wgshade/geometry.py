@@ -1,0 +1,194 @@
+"""Geometry: built-in shapes and trimesh meshes, transformed to world space.
+
+Everything here is float64 on the host; :func:`object_mesh` rounds the result
+to float32 once, and both the GPU and the raster reference consume exactly
+those float32 triangles.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from .errors import SceneError
+from .scene import Object
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """Triangles ready to draw.
+
+    Attributes
+    ----------
+    positions : (N, 3) float32
+        World-space vertex positions.
+    normals : (N, 3) float32
+        Unit world-space vertex normals.
+    faces : (F, 3) uint32
+        Counter-clockwise (front) vertex indices.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+
+    @property
+    def triangles(self) -> int:
+        return len(self.faces)
+
+
+@dataclass(frozen=True)
+class LoadedMesh:
+    vertices: np.ndarray  # (N, 3) float64
+    faces: np.ndarray  # (F, 3) int64
+    file_normals: np.ndarray | None  # (N, 3) float64 or None
+    smooth_normals: np.ndarray  # (N, 3) float64, trimesh's angle-weighted vertex normals
+
+    @property
+    def has_file_normals(self) -> bool:
+        return self.file_normals is not None
+
+
+def model_matrix(translate, rotate, scale) -> np.ndarray:
+    """M = T · Rz · Ry · Rx · S as a (4, 4) float64 matrix (angles in degrees)."""
+    ax, ay, az = np.radians(rotate)
+    cx, sx, cy, sy, cz, sz = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay), np.cos(az), np.sin(az)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    m = np.eye(4)
+    m[:3, :3] = rz @ ry @ rx @ np.diag(scale)
+    m[:3, 3] = translate
+    return m
+
+
+def plane(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The square [−1, 1]² at z = 0, normal +z, as segments² quads of two triangles."""
+    t = np.linspace(-1.0, 1.0, segments + 1)
+    x, y = np.meshgrid(t, t)  # row = y index
+    vertices = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    normals = np.tile([0.0, 0.0, 1.0], (len(vertices), 1))
+    i, j = np.meshgrid(np.arange(segments), np.arange(segments), indexing="ij")
+    a = (i * (segments + 1) + j).ravel()  # lower-left corner of each quad
+    b, c, d = a + 1, a + segments + 2, a + segments + 1
+    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return vertices, normals, faces
+
+
+def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """trimesh's UV sphere, ``segments`` around and ``segments // 2`` from pole to pole."""
+    m = trimesh.creation.uv_sphere(radius=1.0, count=[max(segments // 2, 2), segments])
+    vertices = np.asarray(m.vertices, dtype=np.float64)
+    normals = vertices / np.linalg.norm(vertices, axis=1, keepdims=True)  # exact sphere normals
+    return vertices, normals, np.asarray(m.faces, dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=32)
+def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
+    # The scene's own geometry keeps the file's vertex normals; trimesh.load(force="mesh")
+    # and Scene.dump() drop them, so the graph's transforms are applied here.
+    scene = trimesh.load_scene(path, process=False)
+    vertices, faces, file_normals, smooth, offset = [], [], [], [], 0
+    for node in scene.graph.nodes_geometry:
+        transform, name = scene.graph[node]
+        g = scene.geometry[name]
+        if not isinstance(g, trimesh.Trimesh) or not len(g.faces):
+            continue
+        has_normals = "vertex_normals" in g._cache
+        normals = np.asarray(g.vertex_normals, dtype=np.float64) if has_normals else None
+        m3 = np.asarray(transform, dtype=np.float64)[:3, :3]
+        v = np.asarray(g.vertices, dtype=np.float64) @ m3.T + np.asarray(transform)[:3, 3]
+        f = np.asarray(g.faces, dtype=np.int64)
+        if np.linalg.det(m3) < 0:
+            f = f[:, ::-1]
+        if normals is not None:
+            normals = normals @ np.linalg.inv(m3)
+            normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+        vertices.append(v)
+        faces.append(f + offset)
+        file_normals.append(normals)
+        smooth.append(np.asarray(trimesh.Trimesh(v, f, process=False).vertex_normals))
+        offset += len(v)
+    if not faces:
+        raise ValueError("the file holds no triangles")
+    has_file = all(n is not None for n in file_normals)
+    return LoadedMesh(
+        vertices=np.concatenate(vertices), faces=np.concatenate(faces),
+        file_normals=np.concatenate(file_normals) if has_file else None,
+        smooth_normals=np.concatenate(smooth),
+    )
+
+
+def load_mesh(path: str, *, key: str = "path") -> LoadedMesh:
+    """Load a mesh file trimesh can read (cached by path, size and modification time)."""
+    try:
+        st = os.stat(path)
+        with open(path, "rb"):
+            pass
+    except OSError as e:
+        raise SceneError(f"cannot read mesh {path}: {e.strerror or e}", key=key) from None
+    try:
+        mesh = _load_mesh_cached(os.path.abspath(path), st.st_mtime_ns, st.st_size)
+    except SceneError:
+        raise
+    except Exception as e:  # trimesh raises many types for unreadable files
+        raise SceneError(f"cannot load mesh {path}: {type(e).__name__}: {e}".split("\n")[0], key=key) from None
+    if not np.isfinite(mesh.vertices).all():
+        raise SceneError(f"mesh {path} has non-finite vertex coordinates", key=key)
+    return mesh
+
+
+def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if obj.shape == "plane":
+        return plane(obj.segments)
+    if obj.shape == "sphere":
+        return sphere(obj.segments)
+    mesh = load_mesh(obj.path)
+    if obj.normals == "face":
+        tri = mesh.vertices[mesh.faces]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        faces = np.arange(3 * len(mesh.faces)).reshape(-1, 3)
+        return tri.reshape(-1, 3), np.repeat(n, 3, axis=0), faces
+    normals = mesh.file_normals if obj.normals == "file" else mesh.smooth_normals
+    return mesh.vertices, normals, mesh.faces
+
+
+def object_mesh(obj: Object) -> Mesh:
+    """World-space float32 triangles of a validated object.
+
+    Normals go through the inverse transpose of M's upper 3×3 and are
+    renormalized; a mirroring transform (det M < 0) reverses the winding so
+    that front faces stay counter-clockwise.
+    """
+    vertices, normals, faces = _object_space(obj)
+    m = model_matrix(obj.translate, obj.rotate, obj.scale)
+    world = vertices @ m[:3, :3].T + m[:3, 3]
+    normal_matrix = np.linalg.inv(m[:3, :3]).T
+    n = normals @ normal_matrix.T
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    if np.linalg.det(m[:3, :3]) < 0:
+        faces = faces[:, ::-1]
+    return Mesh(
+        positions=np.ascontiguousarray(world, dtype=np.float32),
+        normals=np.ascontiguousarray(n, dtype=np.float32),
+        faces=np.ascontiguousarray(faces, dtype=np.uint32),
+    )
+
+
+def flat_attributes(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Per-triangle centroid and geometric unit normal, float32 (F, 3) each.
+
+    Computed in float64 from the float32 positions, then rounded once: the GPU
+    lights these values and the reference lights the same ones.
+    """
+    tri = mesh.positions.astype(np.float64)[mesh.faces]
+    centroid = tri.mean(axis=1)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+    return centroid.astype(np.float32), n.astype(np.float32)

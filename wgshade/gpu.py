@@ -1,0 +1,343 @@
+"""The GPU side: one wgpu device, pipelines cached by specialization, float32 readback."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import wgpu
+
+from .camera import view_projection
+from .compose import Composed, compose, read_sources
+from .errors import DeviceError, SceneError, ShaderError
+from .geometry import Mesh, flat_attributes, object_mesh
+from .scene import Object, Scene
+from .specialize import (LIGHT_BINDINGS, Features, PipelineKey, frame_struct, material_struct,
+                         pipeline_keys, scene_features)
+from .validate import validate_scene
+
+COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
+DEPTH_FORMAT = wgpu.TextureFormat.depth32float
+
+
+def request_adapter() -> wgpu.GPUAdapter:
+    """The adapter wgpu picks (``WGPUPY_WGPU_ADAPTER_NAME=llvmpipe`` pins lavapipe).
+
+    Raises
+    ------
+    DeviceError
+        When there is none, with the fix (install the Vulkan loader and lavapipe).
+    """
+    try:
+        adapter = wgpu.gpu.request_adapter_sync(power_preference="high-performance")
+    except Exception as e:  # wgpu raises RuntimeError/ValueError here
+        raise DeviceError(
+            f"no WebGPU adapter ({e}); install the Vulkan loader and Mesa's lavapipe: "
+            "apt-get install libvulkan1 mesa-vulkan-drivers") from None
+    if adapter is None:
+        raise DeviceError("no WebGPU adapter; apt-get install libvulkan1 mesa-vulkan-drivers")
+    return adapter
+
+
+def describe_adapter(adapter: wgpu.GPUAdapter) -> str:
+    info = adapter.info
+    return f"{info.get('device', '?')} [{info.get('adapter_type', '?')}, {info.get('backend_type', '?')}] " \
+           f"{info.get('description', '')}".strip()
+
+
+_WGSL_LOCATION = re.compile(r"wgsl:(\d+):(\d+)")
+
+
+def shader_error(composed: Composed, label: str, exc: Exception) -> ShaderError:
+    """Turn a wgpu validation error into ``FILE:LINE:COL: error: MESSAGE``."""
+    raw = str(getattr(exc, "message", None) or exc)
+    first = next((l.strip() for l in raw.splitlines() if l.strip()), raw.strip())
+    first = re.sub(r"^Shader '[^']*' parsing error:\s*", "", first)
+    m = _WGSL_LOCATION.search(raw)
+    if not m:
+        return ShaderError(f"{label}: error: {first}", path=label, raw=raw)
+    line, col = int(m.group(1)), int(m.group(2))
+    path, src_line = composed.locate(line)
+    code_line = composed.code.splitlines()[line - 1] if line <= len(composed.code.splitlines()) else ""
+    message = f"{path}:{src_line}:{col}: error: {first}\n    {code_line.strip()}"
+    return ShaderError(message, path=path, line=src_line, col=col, raw=raw)
+
+
+@dataclass
+class _Target:
+    width: int
+    height: int
+    colour: wgpu.GPUTexture
+    colour_view: wgpu.GPUTextureView
+    depth_view: wgpu.GPUTextureView
+    readback: wgpu.GPUBuffer
+    row_bytes: int
+
+
+@dataclass
+class _GeometryBuffers:
+    vertices: wgpu.GPUBuffer
+    indices: wgpu.GPUBuffer | None
+    count: int  # indices (indexed) or vertices (flat) to draw
+
+
+class Renderer:
+    """Renders scenes on one long-lived wgpu device.
+
+    Pipelines are cached by their specialization (:class:`PipelineKey`);
+    rendering a scene again with other light or material values, camera or
+    transforms only rewrites buffers.
+
+    Parameters
+    ----------
+    shader_dir : str, optional
+        Folder with replacement WGSL files (default: the built-in ones).
+    """
+
+    def __init__(self, *, shader_dir: str | os.PathLike | None = None):
+        self.adapter = request_adapter()
+        self.device = self.adapter.request_device_sync(required_limits={})
+        self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
+        self.sources = read_sources(shader_dir)
+        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0}
+        self._pipelines: dict[PipelineKey, wgpu.GPURenderPipeline] = {}
+        self._layouts: dict[Features, tuple] = {}
+        self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()
+        self._storage: dict[str, wgpu.GPUBuffer] = {}
+        self._frame_buffers: dict[Features, wgpu.GPUBuffer] = {}
+        self._frame_groups: dict[tuple, wgpu.GPUBindGroup] = {}
+        self._materials: list[tuple[wgpu.GPUBuffer, dict]] = []
+        self._target: _Target | None = None
+
+    @property
+    def adapter_description(self) -> str:
+        return describe_adapter(self.adapter)
+
+    # --- shaders and pipelines ------------------------------------------------------
+
+    def wgsl(self, scene: Scene) -> dict[PipelineKey, str]:
+        """The composed WGSL of each pipeline the scene needs (validated first)."""
+        s = validate_scene(scene)
+        return {k: compose(k, self.sources).code for k in dict.fromkeys(pipeline_keys(s))}
+
+    def _bind_layouts(self, f: Features):
+        if f not in self._layouts:
+            vis = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
+            entries = [{"binding": 0, "visibility": vis, "buffer": {"type": wgpu.BufferBindingType.uniform}}]
+            for kind, binding, _, _ in LIGHT_BINDINGS:
+                if getattr(f, kind):
+                    entries.append({"binding": binding, "visibility": vis,
+                                    "buffer": {"type": wgpu.BufferBindingType.read_only_storage}})
+            frame = self.device.create_bind_group_layout(entries=entries)
+            material = self.device.create_bind_group_layout(entries=[
+                {"binding": 0, "visibility": vis, "buffer": {"type": wgpu.BufferBindingType.uniform}}])
+            layout = self.device.create_pipeline_layout(bind_group_layouts=[frame, material])
+            self._layouts[f] = (frame, material, layout)
+        return self._layouts[f]
+
+    def _pipeline(self, key: PipelineKey) -> wgpu.GPURenderPipeline:
+        if key in self._pipelines:
+            return self._pipelines[key]
+        composed = compose(key, self.sources)
+        label = key.stage_file
+        try:
+            module = self.device.create_shader_module(label=label, code=composed.code)
+        except wgpu.GPUError as e:
+            raise shader_error(composed, label, e) from None
+        self.stats["shader_modules"] += 1
+        attrs = [{"format": wgpu.VertexFormat.float32x3, "offset": 12 * i, "shader_location": i}
+                 for i in range(3 if key.shading == "flat" else 2)]
+        pipeline = self.device.create_render_pipeline(
+            layout=self._bind_layouts(key.features)[2],
+            vertex={"module": module, "entry_point": "vs_main",
+                    "buffers": [{"array_stride": 12 * len(attrs), "attributes": attrs}]},
+            primitive={"topology": wgpu.PrimitiveTopology.triangle_list,
+                       "front_face": wgpu.FrontFace.ccw, "cull_mode": wgpu.CullMode.none},
+            depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True,
+                           "depth_compare": wgpu.CompareFunction.less},
+            multisample={"count": 1},
+            fragment={"module": module, "entry_point": "fs_main", "targets": [{"format": COLOUR_FORMAT}]},
+        )
+        self.stats["pipelines"] += 1
+        self._pipelines[key] = pipeline
+        return pipeline
+
+    # --- data ---------------------------------------------------------------------------
+
+    def _buffer(self, name: str, data: np.ndarray, usage) -> wgpu.GPUBuffer:
+        """A reusable buffer slot, grown (to a power of two) only when ``data`` does not fit."""
+        nbytes = max(data.nbytes, 16)
+        buf = self._storage.get(name)
+        if buf is None or buf.size < nbytes:
+            buf = self.device.create_buffer(size=1 << (nbytes - 1).bit_length(), usage=usage | wgpu.BufferUsage.COPY_DST)
+            self._storage[name] = buf
+        self.device.queue.write_buffer(buf, 0, data)
+        return buf
+
+    def _geometry_buffers(self, obj: Object) -> _GeometryBuffers:
+        mtime = os.stat(obj.path).st_mtime_ns if obj.path else 0
+        key = (obj.shape, obj.segments, tuple(obj.translate), tuple(obj.rotate), tuple(obj.scale),
+               obj.path, mtime, obj.normals, obj.shading == "flat")
+        if key in self._geometry:
+            self._geometry.move_to_end(key)
+            return self._geometry[key]
+        mesh = object_mesh(obj)
+        usage = wgpu.BufferUsage.VERTEX
+        if obj.shading == "flat":
+            centroid, normal = flat_attributes(mesh)
+            per_vertex = np.concatenate(
+                [mesh.positions[mesh.faces], np.repeat(normal[:, None], 3, 1), np.repeat(centroid[:, None], 3, 1)],
+                axis=2).reshape(-1, 9)
+            gb = _GeometryBuffers(self.device.create_buffer_with_data(data=per_vertex.astype(np.float32), usage=usage),
+                                  None, len(per_vertex))
+        else:
+            interleaved = np.concatenate([mesh.positions, mesh.normals], axis=1).astype(np.float32)
+            gb = _GeometryBuffers(
+                self.device.create_buffer_with_data(data=interleaved, usage=usage),
+                self.device.create_buffer_with_data(data=mesh.faces.ravel(), usage=wgpu.BufferUsage.INDEX),
+                mesh.faces.size)
+        self._geometry[key] = gb
+        while len(self._geometry) > 64:
+            self._geometry.popitem(last=False)
+        return gb
+
+    def _frame_bind_group(self, s: Scene, f: Features) -> wgpu.GPUBindGroup:
+        lights = {kind: [l for l in s.lights if l.type == kind] for kind in ("point", "directional", "spot")}
+        st = frame_struct(f)
+        vp = view_projection(s.camera, s.render.width, s.render.height)
+        row = {"view_proj": vp.T, "global_ambient": s.lighting.global_ambient,
+               "counts": (len(lights["point"]), len(lights["directional"]), len(lights["spot"]), 0)}
+        if f.specular:
+            eye, target = np.array(s.camera.eye), np.array(s.camera.target)
+            if f.viewer == "local":
+                row["eye"] = eye
+            else:
+                row["view_dir"] = (eye - target) / np.linalg.norm(eye - target)
+        frame = self._buffer(("frame", f), st.pack([row]), wgpu.BufferUsage.UNIFORM)
+        entries = [{"binding": 0, "resource": {"buffer": frame}}]
+        for kind, binding, _, struct in LIGHT_BINDINGS:
+            if getattr(f, kind):
+                rows = [light_row(l, f) for l in lights[kind]]
+                buf = self._buffer(("lights", kind, f), struct(f).pack(rows), wgpu.BufferUsage.STORAGE)
+                entries.append({"binding": binding, "resource": {"buffer": buf}})
+        gkey = (f, *(id(e["resource"]["buffer"]) for e in entries))
+        if gkey not in self._frame_groups:
+            self._frame_groups[gkey] = self.device.create_bind_group(layout=self._bind_layouts(f)[0], entries=entries)
+        return self._frame_groups[gkey]
+
+    def _material_group(self, index: int, obj: Object, f: Features) -> wgpu.GPUBindGroup:
+        m = obj.material
+        row = {"emission": m.emission, "ambient": m.ambient, "diffuse": m.diffuse}
+        if f.specular:
+            row |= {"specular": m.specular, "shininess": m.shininess}
+        buf = self._buffer(("material", index, f), material_struct(f).pack([row]), wgpu.BufferUsage.UNIFORM)
+        gkey = ("material", index, f, id(buf))
+        if gkey not in self._frame_groups:
+            self._frame_groups[gkey] = self.device.create_bind_group(
+                layout=self._bind_layouts(f)[1], entries=[{"binding": 0, "resource": {"buffer": buf}}])
+        return self._frame_groups[gkey]
+
+    def _target_for(self, width: int, height: int) -> _Target:
+        t = self._target
+        if t is not None and (t.width, t.height) == (width, height):
+            return t
+        colour = self.device.create_texture(size=(width, height, 1), format=COLOUR_FORMAT,
+                                            usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+        depth = self.device.create_texture(size=(width, height, 1), format=DEPTH_FORMAT,
+                                           usage=wgpu.TextureUsage.RENDER_ATTACHMENT)
+        row_bytes = -(-16 * width // 256) * 256
+        readback = self.device.create_buffer(size=row_bytes * height,
+                                             usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+        self._target = _Target(width, height, colour, colour.create_view(), depth.create_view(), readback, row_bytes)
+        return self._target
+
+    # --- rendering -------------------------------------------------------------------------
+
+    def render(self, scene: Scene) -> np.ndarray:
+        """Render ``scene``.
+
+        Returns
+        -------
+        image : (H, W, 4) float32
+            Linear RGBA, unclamped; row 0 is the top row; alpha is 1 where a
+            surface covers the pixel centre and 0 elsewhere.
+
+        Raises
+        ------
+        SceneError
+            Invalid scene, or an image larger than the device allows.
+        ShaderError
+            The WGSL failed to compile.
+        """
+        s = validate_scene(scene)
+        w, h = s.render.width, s.render.height
+        for key, value in (("width", w), ("height", h)):
+            if value > self.max_texture:
+                raise SceneError(f"{value} exceeds this device's largest texture, {self.max_texture}",
+                                 key=f"render.{key}", file=s.source)
+        f = scene_features(s)
+        keys = pipeline_keys(s)
+        pipelines = [self._pipeline(k) for k in keys]
+        frame_group = self._frame_bind_group(s, f)
+        target = self._target_for(w, h)
+        encoder = self.device.create_command_encoder()
+        bg = s.render.background
+        rp = encoder.begin_render_pass(
+            color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear,
+                                "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],
+            depth_stencil_attachment={"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
+                                      "depth_store_op": wgpu.StoreOp.store, "depth_clear_value": 1.0},
+        )
+        rp.set_bind_group(0, frame_group)
+        for i, (obj, pipeline) in enumerate(zip(s.objects, pipelines)):
+            gb = self._geometry_buffers(obj)
+            if gb.count == 0:
+                continue
+            rp.set_pipeline(pipeline)
+            rp.set_bind_group(1, self._material_group(i, obj, f))
+            rp.set_vertex_buffer(0, gb.vertices)
+            if gb.indices is not None:
+                rp.set_index_buffer(gb.indices, wgpu.IndexFormat.uint32)
+                rp.draw_indexed(gb.count)
+            else:
+                rp.draw(gb.count)
+        rp.end()
+        encoder.copy_texture_to_buffer(
+            {"texture": target.colour},
+            {"buffer": target.readback, "offset": 0, "bytes_per_row": target.row_bytes, "rows_per_image": h},
+            (w, h, 1))
+        self.device.queue.submit([encoder.finish()])
+        target.readback.map_sync(wgpu.MapMode.READ)
+        try:
+            mapped = np.frombuffer(target.readback.read_mapped(copy=False), dtype=np.float32)
+            image = mapped.reshape(h, target.row_bytes // 4)[:, : 4 * w].reshape(h, w, 4).copy()
+        finally:
+            target.readback.unmap()
+        self.stats["frames"] += 1
+        return image
+
+
+def light_row(light, f: Features) -> dict:
+    """The uniform fields of one validated light (directions normalized in float64)."""
+    row = {"diffuse": light.diffuse}
+    if f.ambient:
+        row["ambient"] = light.ambient
+    if f.specular:
+        row["specular"] = light.specular
+    if light.type == "directional":
+        d = np.asarray(light.direction, dtype=np.float64)
+        row["to_light"] = -d / np.linalg.norm(d)
+        return row
+    row["position"] = light.position
+    if f.attenuation:
+        row["attenuation"] = light.attenuation
+    if light.type == "spot":
+        d = np.asarray(light.direction, dtype=np.float64)
+        row["axis"] = d / np.linalg.norm(d)
+        row["cos_cutoff"] = -2.0 if light.cutoff == 180.0 else math.cos(math.radians(light.cutoff))
+        row["exponent"] = 0.0 if light.cutoff == 180.0 else light.exponent
+    return row

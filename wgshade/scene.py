@@ -1,0 +1,102 @@
+"""The scene model: plain dataclasses mirroring the TOML tables of SCENE-FORMAT.md.
+
+Build scenes here in Python or load them with :func:`wgshade.load_scene`. Values
+are checked (and converted to canonical tuples of floats) by
+:func:`wgshade.validate.validate_scene`, which every renderer and the reference
+call, so a scene built in code is held to the same rules as a scene file.
+Defaults are the contract's, and otherwise OpenGL 1.x's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Sequence, Union
+
+Vec3 = Sequence[float]
+
+
+@dataclass
+class RenderSettings:
+    width: int = 256
+    height: int = 256
+    background: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class Camera:
+    eye: Vec3 = (0.0, 0.0, 5.0)
+    target: Vec3 = (0.0, 0.0, 0.0)
+    up: Vec3 = (0.0, 1.0, 0.0)
+    projection: str = "perspective"  # or "orthographic"
+    fov_y: float = 45.0  # degrees, perspective
+    height: float = 2.0  # world units, orthographic
+    near: float = 0.1
+    far: float = 100.0
+
+
+@dataclass
+class Lighting:
+    model: str = "phong"  # or "blinn"
+    viewer: str = "local"  # or "infinite"
+    global_ambient: Vec3 = (0.2, 0.2, 0.2)
+    two_sided: bool = False
+
+
+@dataclass
+class Light:
+    """A point, directional ("sun", w = 0) or spot light with its own RGB terms.
+
+    ``direction`` is the way the light travels (directional) or the cone's
+    axis (spot). ``cutoff`` is ψ0 in degrees, in (0, 90] or exactly 180.
+    """
+
+    type: str = "point"
+    position: Optional[Vec3] = None
+    direction: Optional[Vec3] = None
+    ambient: Vec3 = (0.0, 0.0, 0.0)
+    diffuse: Vec3 = (1.0, 1.0, 1.0)
+    specular: Vec3 = (1.0, 1.0, 1.0)
+    attenuation: Vec3 = (1.0, 0.0, 0.0)
+    cutoff: float = 180.0
+    exponent: float = 0.0
+
+
+@dataclass
+class Material:
+    ambient: Vec3 = (0.2, 0.2, 0.2)
+    diffuse: Vec3 = (0.8, 0.8, 0.8)
+    specular: Vec3 = (0.0, 0.0, 0.0)
+    shininess: float = 0.0
+    emission: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class Object:
+    """One shape with its transform M = T·Rz·Ry·Rx·S and its material.
+
+    ``segments`` defaults per shape (plane 1, sphere 32). ``path`` and
+    ``normals`` apply to ``shape = "mesh"``; a relative ``path`` is resolved
+    against the scene file's folder.
+    """
+
+    shape: str = "sphere"
+    shading: str = "phong"  # "flat" | "gouraud" | "phong"
+    interpolation: str = "perspective"  # or "screen"
+    segments: Optional[int] = None
+    translate: Vec3 = (0.0, 0.0, 0.0)
+    rotate: Vec3 = (0.0, 0.0, 0.0)
+    scale: Union[float, Vec3] = (1.0, 1.0, 1.0)
+    material: Material = field(default_factory=Material)
+    path: Optional[str] = None
+    normals: Optional[str] = None  # mesh: "file" | "smooth" | "face"
+
+
+@dataclass
+class Scene:
+    render: RenderSettings = field(default_factory=RenderSettings)
+    camera: Camera = field(default_factory=Camera)
+    lighting: Lighting = field(default_factory=Lighting)
+    lights: list[Light] = field(default_factory=list)
+    objects: list[Object] = field(default_factory=list)
+    source: str = "<scene>"  # the file it came from, for error messages
+    base_dir: Optional[str] = None  # folder that relative mesh paths start from

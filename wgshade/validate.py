@@ -1,0 +1,303 @@
+"""Validation: scene files and Python-built scenes are held to one set of rules.
+
+Every fault becomes a :class:`SceneError` naming the file, the dotted key and
+what is wrong, so the command line can print it as one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from typing import Any
+
+from .errors import SceneError
+from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
+
+SHAPES = ("plane", "sphere", "mesh")
+LATER_SHAPES = ("torus", "parametric", "implicit")
+SHADINGS = ("flat", "gouraud", "phong")
+INTERPOLATIONS = ("perspective", "screen")
+LIGHT_TYPES = ("point", "directional", "spot")
+MESH_NORMALS = ("file", "smooth", "face")
+MAX_SEGMENTS = 4096
+# Colours and intensities are bounded so that the largest product the lighting
+# equation forms (material · light / ATT_MIN, see wgsl/lighting.wgsl) stays
+# far below float32's 3.4e38.
+MAX_COLOUR = 1e8
+
+
+# --- field checks: each returns the canonical value or raises SceneError(key=...)
+
+def _number(value: Any, key: str, *, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False, hi_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(f"expected a number, got {type(value).__name__} {value!r}", key=key)
+    x = float(value)
+    if not math.isfinite(x):
+        raise SceneError(f"must be finite, got {value!r}", key=key)
+    if lo is not None and (x < lo or (lo_open and x == lo)):
+        raise SceneError(f"must be {'>' if lo_open else '≥'} {lo:g}, got {value!r}", key=key)
+    if hi is not None and (x > hi or (hi_open and x == hi)):
+        raise SceneError(f"must be {'<' if hi_open else '≤'} {hi:g}, got {value!r}", key=key)
+    return x
+
+
+def _integer(value: Any, key: str, *, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SceneError(f"expected an integer, got {type(value).__name__} {value!r}", key=key)
+    if not lo <= value <= hi:
+        raise SceneError(f"must be in [{lo}, {hi}], got {value}", key=key)
+    return int(value)
+
+
+def _vec3(value: Any, key: str, *, nonzero: bool = False, lo: float | None = None,
+          bound: float | None = None) -> tuple[float, float, float]:
+    try:
+        items = list(value)
+    except TypeError:
+        raise SceneError(f"expected a list of 3 numbers, got {type(value).__name__} {value!r}", key=key) from None
+    if isinstance(value, (str, bytes)) or len(items) != 3:
+        raise SceneError(f"expected a list of 3 numbers, got {value!r}", key=key)
+    out = tuple(_number(v, f"{key}[{i}]", lo=lo) for i, v in enumerate(items))
+    if bound is not None and max(abs(v) for v in out) > bound:
+        raise SceneError(f"components must be within ±{bound:g}, got {list(out)}", key=key)
+    if nonzero and not any(out):
+        raise SceneError("must not be the zero vector", key=key)
+    return out  # type: ignore[return-value]
+
+
+def _colour(value: Any, key: str) -> tuple[float, float, float]:
+    return _vec3(value, key, bound=MAX_COLOUR)
+
+
+def _choice(value: Any, key: str, choices: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in choices:
+        raise SceneError(f"must be one of {', '.join(map(repr, choices))}, got {value!r}", key=key)
+    return value
+
+
+def _boolean(value: Any, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise SceneError(f"expected true or false, got {value!r}", key=key)
+    return value
+
+
+# --- sections
+
+def _render(r: RenderSettings) -> RenderSettings:
+    return RenderSettings(
+        width=_integer(r.width, "width", lo=1, hi=1 << 16),
+        height=_integer(r.height, "height", lo=1, hi=1 << 16),
+        background=_colour(r.background, "background"),
+    )
+
+
+def _camera(c: Camera) -> Camera:
+    eye, target = _vec3(c.eye, "eye"), _vec3(c.target, "target")
+    up = _vec3(c.up, "up", nonzero=True)
+    forward = [t - e for t, e in zip(target, eye)]
+    length = math.sqrt(sum(f * f for f in forward))
+    if length <= 1e-12 * max(1.0, *map(abs, eye)):
+        raise SceneError(f"eye equals target ({list(eye)}): the view direction is undefined", key="target")
+    cross = (forward[1] * up[2] - forward[2] * up[1], forward[2] * up[0] - forward[0] * up[2],
+             forward[0] * up[1] - forward[1] * up[0])
+    up_len = math.sqrt(sum(u * u for u in up))
+    if math.sqrt(sum(x * x for x in cross)) <= 1e-9 * length * up_len:
+        raise SceneError("up is parallel to the view direction", key="up")
+    projection = _choice(c.projection, "projection", ("perspective", "orthographic"))
+    fov_y = _number(c.fov_y, "fov_y", lo=0, hi=180, lo_open=True, hi_open=True)
+    height = _number(c.height, "height", lo=0, lo_open=True)
+    if projection == "perspective":
+        near = _number(c.near, "near", lo=0, lo_open=True)
+    else:
+        near = _number(c.near, "near")
+    far = _number(c.far, "far")
+    if far <= near:
+        raise SceneError(f"must be greater than near ({near:g}), got {far:g}", key="far")
+    return Camera(eye=eye, target=target, up=up, projection=projection, fov_y=fov_y,
+                  height=height, near=near, far=far)
+
+
+def _lighting(g: Lighting) -> Lighting:
+    return Lighting(
+        model=_choice(g.model, "model", ("phong", "blinn")),
+        viewer=_choice(g.viewer, "viewer", ("local", "infinite")),
+        global_ambient=_colour(g.global_ambient, "global_ambient"),
+        two_sided=_boolean(g.two_sided, "two_sided"),
+    )
+
+
+def _light(l: Light) -> Light:
+    kind = _choice(l.type, "type", LIGHT_TYPES)
+    position = direction = None
+    if kind in ("point", "spot"):
+        if l.position is None:
+            raise SceneError(f"is required for a {kind} light", key="position")
+        position = _vec3(l.position, "position")
+    elif l.position is not None:
+        _vec3(l.position, "position")
+    if kind == "directional" and l.direction is None:
+        raise SceneError("is required for a directional light", key="direction")
+    if l.direction is not None or kind == "spot":
+        direction = _vec3((0.0, 0.0, -1.0) if l.direction is None else l.direction, "direction", nonzero=True)
+    attenuation = _vec3(l.attenuation, "attenuation", lo=0.0, bound=MAX_COLOUR)
+    if not any(attenuation):
+        raise SceneError("a0, a1 and a2 are all 0: the light would be infinitely bright", key="attenuation")
+    cutoff = _number(l.cutoff, "cutoff")
+    if cutoff != 180.0 and not 0.0 < cutoff <= 90.0:
+        raise SceneError(f"must be in (0, 90] or exactly 180, got {l.cutoff!r}", key="cutoff")
+    return Light(
+        type=kind, position=position, direction=direction,
+        ambient=_colour(l.ambient, "ambient"), diffuse=_colour(l.diffuse, "diffuse"),
+        specular=_colour(l.specular, "specular"), attenuation=attenuation, cutoff=cutoff,
+        exponent=_number(l.exponent, "exponent", lo=0.0),
+    )
+
+
+def _material(m: Material) -> Material:
+    if not isinstance(m, Material):
+        raise SceneError(f"expected a Material, got {type(m).__name__}")
+    return Material(
+        ambient=_colour(m.ambient, "ambient"), diffuse=_colour(m.diffuse, "diffuse"),
+        specular=_colour(m.specular, "specular"), emission=_colour(m.emission, "emission"),
+        shininess=_number(m.shininess, "shininess", lo=0.0),
+    )
+
+
+def _object(o: Object, base_dir: str | None) -> Object:
+    if isinstance(o.shape, str) and o.shape in LATER_SHAPES:
+        raise SceneError(f"shape {o.shape!r} is not available in this version; use one of "
+                         f"{', '.join(map(repr, SHAPES))}", key="shape")
+    shape = _choice(o.shape, "shape", SHAPES)
+    segments = o.segments
+    if segments is None:
+        segments = {"plane": 1, "sphere": 32}.get(shape)
+    elif shape == "mesh":
+        raise SceneError("applies to built-in shapes, not to 'mesh'", key="segments")
+    if segments is not None:
+        segments = _integer(segments, "segments", lo=3 if shape == "sphere" else 1, hi=MAX_SEGMENTS)
+    if isinstance(o.scale, (int, float)) and not isinstance(o.scale, bool):
+        s = _number(o.scale, "scale")
+        scale = (s, s, s)
+    else:
+        scale = _vec3(o.scale, "scale")
+    if any(abs(s) < 1e-30 for s in scale):
+        raise SceneError(f"components must be non-zero (the normal matrix is singular), got {list(scale)}",
+                         key="scale")
+    path = normals = None
+    if shape == "mesh":
+        if o.path is None:
+            raise SceneError("is required for shape = 'mesh'", key="path")
+        if not isinstance(o.path, str) or not o.path:
+            raise SceneError(f"expected a file path, got {o.path!r}", key="path")
+        path = o.path if os.path.isabs(o.path) else os.path.join(base_dir or os.getcwd(), o.path)
+        from .geometry import load_mesh  # here, so that a bad file is reported at load time
+
+        mesh = load_mesh(path, key="path")
+        normals = "file" if o.normals is None and mesh.has_file_normals else (o.normals or "smooth")
+        normals = _choice(normals, "normals", MESH_NORMALS)
+        if normals == "file" and not mesh.has_file_normals:
+            raise SceneError(f"is 'file' but {o.path} has no vertex normals", key="normals")
+    else:
+        for k in ("path", "normals"):
+            if getattr(o, k) is not None:
+                raise SceneError("applies to shape = 'mesh' only", key=k)
+    try:
+        material = _material(o.material)
+    except SceneError as e:
+        raise e.within("material") from None
+    return Object(
+        shape=shape, shading=_choice(o.shading, "shading", SHADINGS),
+        interpolation=_choice(o.interpolation, "interpolation", INTERPOLATIONS),
+        segments=segments, translate=_vec3(o.translate, "translate"), rotate=_vec3(o.rotate, "rotate"),
+        scale=scale, material=material, path=path, normals=normals,
+    )
+
+
+def validate_scene(scene: Scene) -> Scene:
+    """Check every value of ``scene`` and return a canonical copy.
+
+    Raises
+    ------
+    SceneError
+        Naming ``scene.source``, the dotted key and the fault.
+    """
+    if not isinstance(scene, Scene):
+        raise SceneError(f"expected a wgshade.Scene, got {type(scene).__name__}")
+    file = scene.source
+
+    def section(prefix, fn, *args):
+        try:
+            return fn(*args)
+        except SceneError as e:
+            raise e.within(prefix, file) from None
+
+    return Scene(
+        render=section("render", _render, scene.render),
+        camera=section("camera", _camera, scene.camera),
+        lighting=section("lighting", _lighting, scene.lighting),
+        lights=[section(f"light[{i}]", _light, l) for i, l in enumerate(scene.lights)],
+        objects=[section(f"object[{i}]", _object, o, scene.base_dir) for i, o in enumerate(scene.objects)],
+        source=file, base_dir=scene.base_dir,
+    )
+
+
+# --- TOML
+
+_TABLES = {"render": RenderSettings, "camera": Camera, "lighting": Lighting}
+_ARRAYS = {"light": Light, "object": Object}
+
+
+def _build(cls, table: Any, key: str):
+    if not isinstance(table, dict):
+        raise SceneError(f"expected a table, got {type(table).__name__}", key=key)
+    names = {f.name for f in dataclasses.fields(cls)}
+    kwargs = dict(table)
+    if cls is Object:
+        material = kwargs.pop("material", {})
+        kwargs["material"] = _build(Material, material, f"{key}.material")
+    for k in kwargs:
+        if k not in names:
+            known = ", ".join(sorted(names))
+            raise SceneError(f"unknown key (known: {known})", key=f"{key}.{k}")
+    return cls(**kwargs)
+
+
+def scene_from_dict(data: dict, *, source: str = "<scene>", base_dir: str | None = None) -> Scene:
+    """Build and validate a scene from a mapping shaped like the TOML file."""
+    try:
+        for k in data:
+            if k not in _TABLES and k not in _ARRAYS:
+                raise SceneError(f"unknown table (known: {', '.join([*_TABLES, *_ARRAYS])})", key=k)
+        parts: dict[str, Any] = {k: _build(cls, data[k], k) for k, cls in _TABLES.items() if k in data}
+        for k, cls in _ARRAYS.items():
+            items = data.get(k, [])
+            if not isinstance(items, list):
+                raise SceneError(f"expected an array of tables ([[{k}]]), got {type(items).__name__}", key=k)
+            parts[k + "s"] = [_build(cls, t, f"{k}[{i}]") for i, t in enumerate(items)]
+    except SceneError as e:
+        raise e.within("", source) from None
+    return validate_scene(Scene(**parts, source=source, base_dir=base_dir))
+
+
+def load_scene(path: str | os.PathLike) -> Scene:
+    """Read and validate a TOML scene file (see SCENE-FORMAT.md).
+
+    Raises
+    ------
+    SceneError
+        For an unreadable file, a TOML syntax error or any invalid value.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as e:
+        raise SceneError(f"cannot read the scene file: {e.strerror or e}", file=path) from None
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"TOML syntax error: {e}", file=path) from None
+    except UnicodeDecodeError as e:
+        raise SceneError(f"not UTF-8 text: {e.reason}", file=path) from None
+    return scene_from_dict(data, source=path, base_dir=os.path.dirname(os.path.abspath(path)))

@@ -1,0 +1,113 @@
+// The lecture's lighting model, one function per formula.
+// Mirrored one to one, same names and order of operations, by wgshade/reference/lighting.py.
+// Lines between `// #if FEATURE` and `// #endif` are kept only for scenes that use FEATURE
+// (see wgshade/specialize.py), so a scene's shader carries only the terms it needs.
+
+// Smallest a0 + a1·d + a2·d² divides by: 2^-60. With colours bounded by 1e8 the largest
+// term stays below 1e35, inside float32.
+const ATT_MIN: f32 = 8.6736174e-19;
+// Smallest squared length normalized: shorter vectors come out (nearly) zero, never NaN.
+const LEN2_MIN: f32 = 1e-30;
+
+// normalize(x) without WGSL's undefined result at x = 0.
+fn safe_normalize(x: vec3<f32>) -> vec3<f32> {
+    return x * inverseSqrt(max(dot(x, x), LEN2_MIN));
+}
+
+// x^f with the contract's x^0 = 1 (0^0 included); 0 for x <= 0, where WGSL's pow is undefined.
+fn pow_guarded(x: f32, f: f32) -> f32 {
+    if (f == 0.0) {
+        return 1.0;
+    }
+    if (x <= 0.0) {
+        return 0.0;
+    }
+    return pow(x, f);
+}
+
+// Lambert: max(n·l, 0).
+fn lambert(n: vec3<f32>, l: vec3<f32>) -> f32 {
+    return max(dot(n, l), 0.0);
+}
+
+// ρd·Id·max(n·l, 0)
+fn diffuse_term(n: vec3<f32>, l: vec3<f32>, light_diffuse: vec3<f32>) -> vec3<f32> {
+    return material.diffuse * light_diffuse * lambert(n, l);
+}
+
+// #if ambient
+// ρa·Ia of one light.
+fn ambient_term(light_ambient: vec3<f32>) -> vec3<f32> {
+    return material.ambient * light_ambient;
+}
+// #endif
+
+// #if specular && model_phong
+// r = 2(n·l)n − l, the mirror direction of l.
+fn reflect_dir(n: vec3<f32>, l: vec3<f32>) -> vec3<f32> {
+    return 2.0 * dot(n, l) * n - l;
+}
+
+// The lecture's specular factor: max(r·v, 0)^f.
+fn specular_factor(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, f: f32) -> f32 {
+    return pow_guarded(max(dot(reflect_dir(n, l), v), 0.0), f);
+}
+// #endif
+
+// #if specular && model_blinn
+// OpenGL's specular factor: max(n·h, 0)^f, h = normalize(l + v) (h = 0 when l = −v).
+fn specular_factor(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, f: f32) -> f32 {
+    let h = safe_normalize(l + v);
+    return pow_guarded(max(dot(n, h), 0.0), f);
+}
+// #endif
+
+// #if specular
+// ρs·Is·S, with S = 0 where n·l <= 0 (the light is behind the surface).
+fn specular_term(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, light_specular: vec3<f32>) -> vec3<f32> {
+    if (dot(n, l) <= 0.0) {
+        return vec3<f32>(0.0);
+    }
+    return material.specular * light_specular * specular_factor(n, l, v, material.shininess);
+}
+// #endif
+
+// #if attenuation
+// 1 / (a0 + a1·d + a2·d²)
+fn attenuation(a: vec3<f32>, d: f32) -> f32 {
+    return 1.0 / max(a.x + a.y * d + a.z * d * d, ATT_MIN);
+}
+// #endif
+
+// #if spot
+// (cos ψ)^p inside the cone (ψ < ψ0), 0 outside; cos ψ = (−l)·ŝ.
+fn spot_factor(l: vec3<f32>, axis: vec3<f32>, cos_cutoff: f32, exponent: f32) -> f32 {
+    let cos_psi = dot(-l, axis);
+    if (cos_psi <= cos_cutoff) {
+        return 0.0;
+    }
+    return pow_guarded(cos_psi, exponent);
+}
+// #endif
+
+// The bracket of the lighting equation for one light: ρa·Ia + ρd·Id·(n·l) + ρs·Is·S.
+// #if ambient && specular
+fn light_terms(s: Surface, l: vec3<f32>, ambient: vec3<f32>, diffuse: vec3<f32>, specular: vec3<f32>) -> vec3<f32> {
+    return ambient_term(ambient) + diffuse_term(s.normal, l, diffuse) + specular_term(s.normal, l, s.to_viewer, specular);
+}
+// #endif
+// #if ambient && !specular
+fn light_terms(s: Surface, l: vec3<f32>, ambient: vec3<f32>, diffuse: vec3<f32>) -> vec3<f32> {
+    return ambient_term(ambient) + diffuse_term(s.normal, l, diffuse);
+}
+// #endif
+// #if !ambient && specular
+fn light_terms(s: Surface, l: vec3<f32>, diffuse: vec3<f32>, specular: vec3<f32>) -> vec3<f32> {
+    return diffuse_term(s.normal, l, diffuse) + specular_term(s.normal, l, s.to_viewer, specular);
+}
+// #endif
+// #if !ambient && !specular
+fn light_terms(s: Surface, l: vec3<f32>, diffuse: vec3<f32>) -> vec3<f32> {
+    return diffuse_term(s.normal, l, diffuse);
+}
+// #endif

@@ -1,0 +1,73 @@
+// One function per kind of light: where l comes from, and which factors scale the bracket.
+// Each kind's code is present only when the scene has a light of that kind.
+
+// #if point
+fn point_light(L: PointLight, s: Surface) -> vec3<f32> {
+    let to_light = L.position - s.position;
+    let l = safe_normalize(to_light);
+    let c = light_terms(s, l, {{point_terms}});
+// #if attenuation
+    return c * attenuation(L.attenuation, length(to_light));
+// #else
+    return c;
+// #endif
+}
+// #endif
+
+// #if directional
+// A light at infinity (w = 0): l is constant and there is no attenuation.
+fn directional_light(L: DirectionalLight, s: Surface) -> vec3<f32> {
+    return light_terms(s, L.to_light, {{directional_terms}});
+}
+// #endif
+
+// #if spot
+fn spot_light(L: SpotLight, s: Surface) -> vec3<f32> {
+    let to_light = L.position - s.position;
+    let l = safe_normalize(to_light);
+    let c = light_terms(s, l, {{spot_terms}});
+// #if attenuation
+    return c * (attenuation(L.attenuation, length(to_light)) * spot_factor(l, L.axis, L.cos_cutoff, L.exponent));
+// #else
+    return c * spot_factor(l, L.axis, L.cos_cutoff, L.exponent);
+// #endif
+}
+// #endif
+
+// #if specular
+// v: towards the eye (local viewer) or the fixed direction eye − target (infinite viewer).
+fn view_vector(P: vec3<f32>) -> vec3<f32> {
+// #if viewer_local
+    return safe_normalize(frame.eye - P);
+// #else
+    return frame.view_dir;
+// #endif
+}
+// #endif
+
+// I = Ie + ρa·Ia_global + Σ lights, summed point, directional, spot, each in scene order.
+fn shade(P: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    var s: Surface;
+    s.position = P;
+    s.normal = n;
+// #if specular
+    s.to_viewer = view_vector(P);
+// #endif
+    var c = material.emission + material.ambient * frame.global_ambient;
+// #if point
+    for (var i = 0u; i < frame.counts.x; i++) {
+        c += point_light(point_lights[i], s);
+    }
+// #endif
+// #if directional
+    for (var i = 0u; i < frame.counts.y; i++) {
+        c += directional_light(directional_lights[i], s);
+    }
+// #endif
+// #if spot
+    for (var i = 0u; i < frame.counts.z; i++) {
+        c += spot_light(spot_lights[i], s);
+    }
+// #endif
+    return c;
+}
