@@ -1,0 +1,96 @@
+"""GPU against reference: the figures `wgshade check` prints and the tests assert."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .reference.budget import raster_budget
+from .reference.raster import raster_reference
+from .scene import Scene
+from .validate import validate_scene
+
+GOAL = 1e-5  # the project's goal: |GPU − ref| ≤ GOAL·(1 + |ref|) on compared pixels
+
+
+@dataclass
+class Comparison:
+    """Per-pixel comparison of a GPU render with the raster reference.
+
+    Attributes
+    ----------
+    compared : int
+        Pixels compared (all but the don't-care ones near edges and depth ties).
+    coverage_mismatches : int
+        Compared pixels where the GPU's alpha differs from the reference's.
+    over_budget : int
+        Compared pixel channels whose error exceeds the derived budget.
+    max_abs, rmse : float
+        Of |GPU − ref| over the compared covered pixels' RGB.
+    max_goal_ratio : float
+        max |GPU − ref| / (GOAL · (1 + |ref|)): ≤ 1 meets the goal.
+    max_budget_ratio : float
+        max |GPU − ref| / budget: ≤ 1 is within the derived budget.
+    """
+
+    compared: int
+    coverage_mismatches: int
+    over_budget: int
+    max_abs: float
+    rmse: float
+    max_goal_ratio: float
+    max_budget_ratio: float
+    gpu_seconds: float = float("nan")
+    reference_seconds: float = float("nan")
+
+    @property
+    def ok(self) -> bool:
+        return self.coverage_mismatches == 0 and self.over_budget == 0
+
+    def summary(self) -> str:
+        return (f"compared {self.compared} px: coverage mismatches {self.coverage_mismatches}, "
+                f"over budget {self.over_budget}; max abs {self.max_abs:.3g}, rmse {self.rmse:.3g}, "
+                f"max err/budget {self.max_budget_ratio:.3g}, max err/goal {self.max_goal_ratio:.3g}; "
+                f"GPU {1e3 * self.gpu_seconds:.1f} ms, reference {1e3 * self.reference_seconds:.1f} ms")
+
+
+def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray,
+                   **times) -> Comparison:
+    """Compare float images (H, W, 4) with a budget (H, W, 3) off the ``dont_care`` (H, W) mask."""
+    care = ~dont_care
+    mismatch = int(((gpu[..., 3] != ref[..., 3]) & care).sum())
+    lit = care & (ref[..., 3] == 1.0) & (gpu[..., 3] == 1.0)
+    err = np.abs(gpu[..., :3].astype(np.float64) - ref[..., :3])[lit]
+    r = ref[..., :3][lit]
+    bnd = budget[lit]
+    bg = care & (ref[..., 3] == 0.0)
+    bg_err = np.abs(gpu[..., :3][bg].astype(np.float64) - ref[..., :3][bg])  # the clear colour, rounded once
+    over = int((err > bnd).sum() + (bg_err > 2.0 ** -24 * np.abs(ref[..., :3][bg])).sum())
+    if not np.isfinite(gpu[..., :3][care]).all():
+        over += int((~np.isfinite(gpu[..., :3][care])).sum())
+    if err.size:
+        max_abs, rmse = float(err.max()), float(np.sqrt(np.mean(err ** 2)))
+        goal = float((err / (GOAL * (1.0 + np.abs(r)))).max())
+        ratio = float((err / bnd).max())
+    else:
+        max_abs = rmse = goal = ratio = 0.0
+    return Comparison(int(care.sum()), mismatch, over, max_abs, rmse, goal, ratio, **times)
+
+
+def check(scene: Scene, renderer=None) -> Comparison:
+    """Render ``scene`` on the GPU and compare it with the raster reference."""
+    from .gpu import Renderer
+
+    s = validate_scene(scene)
+    renderer = renderer or Renderer()
+    renderer.render(s)  # warm: pipelines and buffers
+    t0 = time.perf_counter()
+    gpu = renderer.render(s)
+    t1 = time.perf_counter()
+    result = raster_reference(s)
+    budget = raster_budget(s, result.meshes, result.fragments)
+    t2 = time.perf_counter()
+    return compare_images(gpu, result.image, budget, result.fragments.dont_care,
+                          gpu_seconds=t1 - t0, reference_seconds=t2 - t1)

@@ -1,0 +1,218 @@
+"""The error budget: how far the GPU may be from the raster reference, per pixel and channel.
+
+A first-order forward error analysis of the shader under the WGSL accuracy
+rules, evaluated with the reference's own float64 intermediates. Every
+constant below is derived in docs/error-budget.md; in short, with
+EPS = 2^-23 (one ULP at 1.0):
+
+- + − × are correctly rounded: EPS/2 relative each;
+- x/y is 2.5 ULP, inverseSqrt 2 ULP, so normalize() is within NORMALIZE_ERR;
+- pow(x, y) = exp2(y·log2 x): log2 is within 2^-21 absolute on [0.5, 2]
+  (3 ULP elsewhere), exp2 within 3 + 2|y·log2 x| ULP;
+- an interpolated attribute a is within
+  INTERP_ULPS · EPS · (max|a_i| + |∂a/∂x|·x + |∂a/∂y|·y) · (w_max / w_min)
+  at pixel (x, y): lavapipe anchors its plane equations at the framebuffer
+  origin, so the value it extrapolates to the origin is what gets rounded;
+- lavapipe flushes subnormals: an absolute floor of 2^-126 per term.
+
+Where a discontinuity of the model (specular guard n·l = 0, spot cone edge)
+lies within the input error of a pixel, the whole jump is allowed there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import flat_attributes
+from ..scene import Light, Material, Scene
+from .lighting import attenuation, dot, reflect_dir, safe_normalize, shade, spot_cos_cutoff
+
+EPS = 2.0 ** -23
+ROUND = EPS / 2  # one correctly rounded operation
+NORMALIZE_ERR = 4 * EPS  # dot (1.5 EPS) → inverseSqrt (2 ULP, halved by the sqrt: 0.75 + 2) → × (0.5)
+DOT_ERR = 1.5 * EPS  # dot of unit vectors: 3 products, 2 sums
+INTERP_ULPS = 8.0  # plane-equation setup (4 roundings), evaluation (2 mul-adds), perspective divide (2.5 ULP)
+LOG2_ABS = 2.0 ** -21
+FLUSH = 2.0 ** -126
+
+
+def pow_rel_err(x: np.ndarray, f: float) -> np.ndarray:
+    """Relative error bound of WGSL pow(x, f) = exp2(f·log2 x) for 0 < x."""
+    if f == 0.0:
+        return np.zeros_like(x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lg = np.abs(np.log2(np.maximum(x, 1e-300)))
+    log_err = np.where((x >= 0.5) & (x <= 2.0), LOG2_ABS, 3 * EPS * lg)
+    arg_err = f * log_err + ROUND * f * lg
+    return np.log(2.0) * arg_err + (3.0 + 2.0 * f * lg) * EPS
+
+
+def pow_err(x: np.ndarray, f: float, dx: np.ndarray) -> np.ndarray:
+    """Absolute error bound of pow_guarded(x, f) given an input error dx (x ≥ 0)."""
+    if f == 0.0:
+        return np.zeros_like(x)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        value = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0)
+        hi = np.power(np.maximum(x + dx, 0.0), f)  # f·x^(f−1)·dx, exact for f ≤ 1 too
+    return np.maximum(hi - value, 0.0) + value * pow_rel_err(x, f)
+
+
+def light_budget(L: Light, m: Material, scene: Scene, P, n, dP, dn):
+    """Contribution and its error bound of one light at points P with normals n.
+
+    ``dP`` (N,) and ``dn`` (N,) bound the errors of the GPU's P and unit n.
+    Returns ``(|contribution| (N, 3), bound (N, 3))``.
+    """
+    f = m.shininess
+    ambient = np.asarray(m.ambient) * np.asarray(L.ambient)
+    rd_id = np.abs(np.asarray(m.diffuse) * np.asarray(L.diffuse))
+    rs_is = np.abs(np.asarray(m.specular) * np.asarray(L.specular))
+    if L.type == "directional":
+        d_ = np.asarray(L.direction, float)
+        l = np.broadcast_to(-d_ / np.linalg.norm(d_), P.shape)
+        dl = np.full(len(P), 2 * ROUND)  # the normalized direction, rounded to float32
+        dist = None
+    else:
+        to_light = np.asarray(L.position) - P
+        dist = np.sqrt(dot(to_light, to_light))
+        l = safe_normalize(to_light)
+        # position errors of P and the float32 light position, plus the subtraction
+        rel = (dP + ROUND * np.linalg.norm(L.position)) / np.maximum(dist, 1e-300)
+        dl = np.minimum(rel, 2.0) + NORMALIZE_ERR + ROUND
+    eye, target = np.asarray(scene.camera.eye), np.asarray(scene.camera.target)
+    if scene.lighting.viewer == "local":
+        to_eye = eye - P
+        v = safe_normalize(to_eye)
+        dv = np.minimum((dP + ROUND * np.linalg.norm(eye)) / np.maximum(np.linalg.norm(to_eye, axis=1), 1e-300),
+                        2.0) + NORMALIZE_ERR + ROUND
+    else:
+        v = np.broadcast_to((eye - target) / np.linalg.norm(eye - target), P.shape)
+        dv = np.full(len(P), 2 * ROUND)
+    nl = dot(n, l)
+    dnl = dn + dl + DOT_ERR
+    lam = np.maximum(nl, 0.0)
+    diffuse = rd_id * lam[:, None]
+    b_diffuse = rd_id * dnl[:, None] + diffuse * 4 * ROUND  # two products, two rounded colours
+    if scene.lighting.model == "phong":
+        x = np.maximum(dot(reflect_dir(n, l), v), 0.0)
+        dx = 2 * dnl + 2 * dn + dl + dv + 3 * DOT_ERR  # r = 2(n·l)n − l, then r·v
+    else:
+        h_raw = l + v
+        hl = np.linalg.norm(h_raw, axis=1)
+        x = np.maximum(dot(n, h_raw / np.maximum(hl, 1e-300)[:, None]), 0.0)
+        dx = dn + np.minimum((dl + dv) / np.maximum(hl, 1e-300), 2.0) + NORMALIZE_ERR + DOT_ERR
+    lit = nl > 0
+    S = np.where(lit, np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else 1.0, 0.0)
+    dS = np.where(lit, pow_err(x, f, dx), 0.0)
+    specular = rs_is * S[:, None]
+    b_specular = rs_is * dS[:, None] + specular * 4 * ROUND
+    # the guard n·l > 0 may flip within the error of n·l: allow the whole jump
+    unsure = np.abs(nl) <= dnl
+    S_near = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else np.ones_like(x)
+    b_specular = np.where(unsure[:, None], np.maximum(b_specular, rs_is * (S_near + dS)[:, None]), b_specular)
+    bracket = np.abs(ambient) + diffuse + specular
+    b_bracket = np.abs(ambient) * 3 * ROUND + b_diffuse + b_specular + bracket * 2 * ROUND
+    factor = np.ones(len(P))
+    b_factor_rel = np.zeros(len(P))
+    if dist is not None:
+        a = np.asarray(L.attenuation)
+        att = attenuation(a, dist)
+        den = a[0] + a[1] * dist + a[2] * dist * dist
+        ddist = dP + ROUND * np.linalg.norm(L.position) + 5 * EPS * dist
+        b_factor_rel += ((a[1] + 2 * a[2] * dist) * ddist + 3 * ROUND * den) / np.maximum(den, 1e-300) + 2.5 * EPS
+        factor = factor * att
+    b_abs_jump = np.zeros(len(P))
+    if L.type == "spot":
+        axis = np.asarray(L.direction, float)
+        axis = axis / np.linalg.norm(axis)
+        cos_cutoff, p = spot_cos_cutoff(L)
+        cos_psi = dot(-l, axis)
+        dcos = dl + 2 * ROUND + DOT_ERR
+        inside = cos_psi > cos_cutoff
+        sp = np.where(inside, np.power(np.maximum(cos_psi, 0.0), p) if p else 1.0, 0.0)
+        dsp = np.where(inside, pow_err(np.maximum(cos_psi, 0.0), p, dcos), 0.0)
+        b_factor_rel += np.where(sp > 0, dsp / np.maximum(sp, 1e-300), 0.0) + ROUND
+        # the cone's edge within the error of cos ψ: allow the whole jump
+        edge = np.abs(cos_psi - cos_cutoff) <= dcos + ROUND * abs(cos_cutoff)
+        near = np.power(np.maximum(cos_psi, 0.0), p) if p else np.ones_like(cos_psi)
+        b_abs_jump = np.where(edge, (near + dsp) * factor, 0.0)
+        factor = factor * sp
+    contribution = bracket * factor[:, None]
+    bound = (b_bracket * factor[:, None] + contribution * (b_factor_rel[:, None] + 2 * ROUND)
+             + bracket * b_abs_jump[:, None] + FLUSH)
+    return contribution, bound
+
+
+def shade_budget(P, n, m: Material, scene: Scene, dP, dn):
+    """(|I| summed term by term (N, 3), error bound (N, 3)) of shade(P, n)."""
+    base = np.abs(np.asarray(m.emission)) + np.abs(np.asarray(m.ambient) * np.asarray(scene.lighting.global_ambient))
+    total = np.broadcast_to(base, P.shape).copy()
+    bound = np.broadcast_to(base * 3 * ROUND + FLUSH, P.shape).copy()
+    for L in scene.lights:
+        c, b = light_budget(L, m, scene, P, n, dP, dn)
+        total += c
+        bound += b
+    # the running sum: one rounding per addition, each at most |partial sum|
+    bound += total * (len(scene.lights) + 1) * ROUND
+    return total, bound
+
+
+def interp_err(values: np.ndarray, grad: np.ndarray, xy: np.ndarray, spread: np.ndarray) -> np.ndarray:
+    """Error bound of interpolating per-vertex ``values`` (N, 3 vertices, C) on the GPU.
+
+    ``grad`` (N, 3, 2) are the screen-space weight gradients, ``xy`` (N, 2) the
+    pixel centres, ``spread`` (N,) the w ratio. Returns (N, C).
+    """
+    slope = np.einsum("nvc,nvk->nck", values, grad)  # (N, C, 2): ∂a/∂x, ∂a/∂y
+    extrapolated = np.abs(values).max(axis=1) + np.einsum("nck,nk->nc", np.abs(slope), xy)
+    return INTERP_ULPS * EPS * extrapolated * spread[:, None]
+
+
+def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
+    """(H, W, 3) error bound of the GPU against the raster reference."""
+    h, w = frags.covered.shape
+    out = np.zeros((h, w, 3))
+    two_sided = scene.lighting.two_sided
+    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes)):
+        sel = frags.obj == k
+        if not sel.any():
+            continue
+        tri, b = frags.tri[sel], frags.bary[sel]
+        rows, cols = np.nonzero(sel)
+        xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
+        grad, spread = frags.grad[sel], frags.spread[sel]
+        flip = (~frags.front[sel] if two_sided else np.zeros(len(tri), bool))[:, None]
+        m = obj.material
+        if obj.shading == "flat":
+            centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
+            nn = safe_normalize(normal)[tri]
+            nn = np.where(flip, -nn, nn)
+            zeros = np.zeros(len(tri))
+            out[sel] = shade_budget(centroid[tri], nn, m, scene, zeros, zeros + NORMALIZE_ERR)[1]
+        elif obj.shading == "gouraud":
+            P = mesh.positions.astype(np.float64)
+            n = safe_normalize(mesh.normals.astype(np.float64))
+            zeros = np.zeros(len(P))
+            mag_f, bnd_f = shade_budget(P, n, m, scene, zeros, zeros + NORMALIZE_ERR)
+            mag_b, bnd_b = shade_budget(P, -n, m, scene, zeros, zeros + NORMALIZE_ERR) if two_sided else (mag_f, bnd_f)
+            idx = mesh.faces[tri]
+            ref_f = shade(P, n, m, scene)
+            ref_b = shade(P, -n, m, scene) if two_sided else ref_f
+            bnd = np.where(flip, np.einsum("ni,nic->nc", np.abs(b), bnd_b[idx]),
+                           np.einsum("ni,nic->nc", np.abs(b), bnd_f[idx]))
+            colours = np.where(flip[..., None], ref_b[idx], ref_f[idx])
+            out[sel] = bnd + interp_err(colours, grad, xy, spread)
+        else:
+            idx = mesh.faces[tri]
+            Pv = mesh.positions.astype(np.float64)[idx]
+            nv = mesh.normals.astype(np.float64)[idx]
+            P = np.einsum("ni,nic->nc", b, Pv)
+            n_raw = np.einsum("ni,nic->nc", b, nv)
+            n_len = np.linalg.norm(n_raw, axis=1)
+            n = safe_normalize(n_raw)
+            n = np.where(flip, -n, n)
+            dP = np.linalg.norm(interp_err(Pv, grad, xy, spread), axis=1)
+            dn = np.minimum(np.linalg.norm(interp_err(nv, grad, xy, spread), axis=1)
+                            / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
+            out[sel] = shade_budget(P, n, m, scene, dP, dn)[1]
+    return out

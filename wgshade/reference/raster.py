@@ -1,0 +1,227 @@
+"""The raster reference: the GPU's own float32 triangles, rasterized in float64.
+
+Step by step, as the GPU does it: project the vertices, find the pixel centres
+each triangle covers (homogeneous barycentrics, so triangles crossing the eye
+plane are handled), keep the nearest, interpolate perspective-correct or
+screen-linear, and light per face, per vertex or per pixel as the object's
+shading says. Vectorized over (triangle, pixel) pairs: no loop per pixel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..camera import pixel_centres_ndc, view_projection
+from ..geometry import flat_attributes, object_mesh
+from ..scene import Scene
+from .lighting import safe_normalize, shade
+
+# Pixel centres closer than this to a triangle edge are don't-care (in pixels).
+# lavapipe snaps vertices to 1/256 pixel, moving an edge by at most √2/512 px; the
+# float32 vertex transform moves it by far less at the sizes allowed. See docs/error-budget.md.
+EDGE_MARGIN_PX = 1.0 / 128.0
+# Surfaces whose NDC depths differ by less than this at a pixel are don't-care (z-fighting).
+DEPTH_MARGIN = 2.0 ** -16
+
+
+@dataclass
+class Fragments:
+    """The visible fragment of every pixel.
+
+    Attributes
+    ----------
+    covered : (H, W) bool
+        A triangle covers the pixel centre.
+    dont_care : (H, W) bool
+        Within EDGE_MARGIN_PX of a visible edge or DEPTH_MARGIN of another surface.
+    obj, tri : (H, W) int
+        Object index and triangle index (within the object) of the winner, −1 if none.
+    bary : (H, W, 3) float64
+        Interpolation weights of the winner (perspective-correct or screen-linear,
+        as the object's interpolation says).
+    front : (H, W) bool
+        The winner is seen from its front (counter-clockwise on screen).
+    grad : (H, W, 3, 2) float64
+        Gradient (d/dx, d/dy per pixel) of the winner's screen-linear weights.
+    spread : (H, W) float64
+        max w / min w of the winner's vertices (1 for screen-linear).
+    The last two feed the interpolation error of docs/error-budget.md.
+    """
+
+    covered: np.ndarray
+    dont_care: np.ndarray
+    obj: np.ndarray
+    tri: np.ndarray
+    bary: np.ndarray
+    front: np.ndarray
+    grad: np.ndarray
+    spread: np.ndarray
+
+
+def _pairs(clip_tri: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(triangle, row, column) of every pixel centre in each triangle's screen bounding box."""
+    w = clip_tri[..., 3]
+    all_front = (w > 0).all(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ndc = clip_tri[..., :2] / w[..., None]
+    col = (ndc[..., 0] + 1.0) * width / 2.0  # pixel-space x, centres at j + 0.5
+    row = (1.0 - ndc[..., 1]) * height / 2.0
+    j0 = np.where(all_front, np.floor(col.min(1) - 1.0), 0).clip(0, width)
+    j1 = np.where(all_front, np.ceil(col.max(1) + 1.0), width).clip(0, width)
+    i0 = np.where(all_front, np.floor(row.min(1) - 1.0), 0).clip(0, height)
+    i1 = np.where(all_front, np.ceil(row.max(1) + 1.0), height).clip(0, height)
+    nj, ni = (j1 - j0).astype(np.int64), (i1 - i0).astype(np.int64)
+    counts = nj * ni
+    tri = np.repeat(np.arange(len(clip_tri)), counts)
+    local = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    njr = np.repeat(nj, counts)
+    rows = np.repeat(i0.astype(np.int64), counts) + local // np.maximum(njr, 1)
+    cols = np.repeat(j0.astype(np.int64), counts) + local % np.maximum(njr, 1)
+    return tri, rows, cols
+
+
+def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: list[bool],
+              width: int, height: int) -> Fragments:
+    """Coverage, depth test and interpolation weights for several objects' triangles.
+
+    Parameters
+    ----------
+    clips : list of (N_k, 4) float64
+        Clip-space vertices per object.
+    faces : list of (F_k, 3) int
+        Triangles per object.
+    screen_linear : list of bool
+        Per object: interpolate linearly in screen space instead of perspective-correct.
+    """
+    clip_tri = np.concatenate([c[f] for c, f in zip(clips, faces)]) if clips else np.zeros((0, 3, 4))
+    obj_of = np.concatenate([np.full(len(f), k) for k, f in enumerate(faces)]) if faces else np.zeros(0, int)
+    first = np.cumsum([0] + [len(f) for f in faces])
+    linear_of = np.asarray(screen_linear, dtype=bool)[obj_of] if len(obj_of) else np.zeros(0, bool)
+    # M = [X; Y; W] per triangle; lambda' = M^-1 (x, y, 1) gives homogeneous barycentrics.
+    m = clip_tri[..., [0, 1, 3]].transpose(0, 2, 1)
+    det = np.linalg.det(m) if len(m) else np.zeros(0)
+    usable = np.abs(det) > 1e-300
+    minv = np.zeros_like(m)
+    minv[usable] = np.linalg.inv(m[usable])
+    tri, rows, cols = _pairs(clip_tri, width, height)
+    keep = usable[tri]
+    tri, rows, cols = tri[keep], rows[keep], cols[keep]
+    x = (2.0 * cols + 1.0) / width - 1.0
+    y = 1.0 - (2.0 * rows + 1.0) / height
+    lam = np.einsum("pij,pj->pi", minv[tri], np.stack([x, y, np.ones_like(x)], axis=1))
+    total = lam.sum(1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bary_persp = lam / total[:, None]
+        z = (lam * clip_tri[tri][..., 2]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
+        wv = clip_tri[tri][..., 3]
+        screen = lam * wv  # screen-linear weights
+        # signed distance (pixels) from the centre to each edge, for triangles in front of the eye
+        ndc = clip_tri[..., :2] / clip_tri[..., 3:4]
+        px = np.stack([(ndc[..., 0] + 1.0) * width / 2.0, (1.0 - ndc[..., 1]) * height / 2.0], axis=-1)
+        e = np.roll(px, -1, axis=1) - np.roll(px, 1, axis=1)  # edge opposite vertex i
+        area2 = np.abs(e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0])
+        edge_len = np.linalg.norm(e, axis=2)
+        dist = screen * (area2[:, None] / np.maximum(edge_len, 1e-300))[tri]
+    all_front = (clip_tri[..., 3] > 0).all(1)[tri]
+    in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
+    inside = (lam > 0).all(1) & in_depth
+    band = np.where(all_front, (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1),
+                    inside) & in_depth
+    pix = rows * width + cols
+    n_pix = width * height
+
+    # depth test: nearest inside pair per pixel
+    best_z = np.full(n_pix, np.inf)
+    np.minimum.at(best_z, pix[inside], z[inside])
+    ins = np.flatnonzero(inside)
+    winner_pair = np.full(n_pix, -1)
+    is_best = z[ins] == best_z[pix[ins]]
+    winner_pair[pix[ins[is_best]]] = ins[is_best]
+    # z-fighting: another object's surface within DEPTH_MARGIN of the winner
+    dont_care = np.zeros(n_pix, bool)
+    wobj = np.full(n_pix, -1)
+    wobj[winner_pair >= 0] = obj_of[tri[winner_pair[winner_pair >= 0]]]
+    close = inside & (z <= best_z[pix] + DEPTH_MARGIN) & (obj_of[tri] != wobj[pix])
+    dont_care[pix[close]] = True
+    # edges that are not hidden behind the winner
+    visible_band = band & (z <= best_z[pix] + DEPTH_MARGIN)
+    dont_care[pix[visible_band]] = True
+
+    covered = winner_pair >= 0
+    wp = winner_pair[covered]
+    bary = np.zeros((n_pix, 3))
+    bary[covered] = np.where(linear_of[tri[wp]][:, None], screen[wp], bary_persp[wp])
+    obj = np.full(n_pix, -1)
+    obj[covered] = obj_of[tri[wp]]
+    tri_local = np.full(n_pix, -1)
+    tri_local[covered] = tri[wp] - first[obj_of[tri[wp]]]
+    front = np.zeros(n_pix, bool)
+    front[covered] = det[tri[wp]] > 0
+    # lavapipe evaluates plane equations anchored at the framebuffer origin (lp_setup_tri.c):
+    # the budget needs each winner's screen-space weight gradients and w spread
+    t = tri[wp]
+    a = np.concatenate([px, np.ones(px.shape[:2] + (1,))], axis=2).transpose(0, 2, 1)  # [x; y; 1]
+    ainv = np.zeros_like(a)
+    ok = np.abs(np.linalg.det(a)) > 1e-300 if len(a) else np.zeros(0, bool)
+    ainv[ok] = np.linalg.inv(a[ok])
+    grad = np.zeros((n_pix, 3, 2))
+    grad[covered] = np.nan_to_num(ainv[t][:, :, :2], nan=np.inf)
+    wabs = np.abs(clip_tri[..., 3])
+    wratio = np.where(linear_of, 1.0, wabs.max(1) / np.maximum(wabs.min(1), 1e-300))
+    spread = np.ones(n_pix)
+    spread[covered] = wratio[t]
+    shape = (height, width)
+    return Fragments(covered.reshape(shape), dont_care.reshape(shape), obj.reshape(shape),
+                     tri_local.reshape(shape), bary.reshape(shape + (3,)), front.reshape(shape),
+                     grad.reshape(shape + (3, 2)), spread.reshape(shape))
+
+
+@dataclass
+class RasterResult:
+    image: np.ndarray  # (H, W, 4) float64
+    fragments: Fragments
+    meshes: list  # the float32 geometry.Mesh of each object
+
+
+def raster_reference(scene: Scene) -> RasterResult:
+    """Float64 image (H, W, 4) of a validated scene, with its fragments and meshes."""
+    w, h = scene.render.width, scene.render.height
+    vp = view_projection(scene.camera, w, h)
+    meshes = [object_mesh(o) for o in scene.objects]
+    clips = [np.c_[m.positions.astype(np.float64), np.ones(len(m.positions))] @ vp.T for m in meshes]
+    frags = rasterize(clips, [m.faces.astype(np.int64) for m in meshes],
+                      [o.interpolation == "screen" and o.shading != "flat" for o in scene.objects], w, h)
+    image = np.zeros((h, w, 4))
+    image[..., :3] = scene.render.background
+    two_sided = scene.lighting.two_sided
+    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes)):
+        sel = frags.obj == k
+        if not sel.any():
+            continue
+        tri = frags.tri[sel]
+        b = frags.bary[sel]
+        flip = (~frags.front[sel] if two_sided else np.zeros(len(tri), bool))[:, None]
+        if obj.shading == "flat":
+            centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
+            n = safe_normalize(normal)
+            colours = np.where(flip, shade(centroid[tri], -n[tri], obj.material, scene),
+                               shade(centroid[tri], n[tri], obj.material, scene))
+        elif obj.shading == "gouraud":
+            P = mesh.positions.astype(np.float64)
+            n = safe_normalize(mesh.normals.astype(np.float64))
+            vert_front = shade(P, n, obj.material, scene)[mesh.faces[tri]]  # (N, 3 vertices, 3)
+            colours = np.einsum("ni,nic->nc", b, vert_front)
+            if two_sided and flip.any():
+                vert_back = shade(P, -n, obj.material, scene)[mesh.faces[tri]]
+                colours = np.where(flip, np.einsum("ni,nic->nc", b, vert_back), colours)
+        else:
+            idx = mesh.faces[tri]
+            P = np.einsum("ni,nic->nc", b, mesh.positions.astype(np.float64)[idx])
+            n = safe_normalize(np.einsum("ni,nic->nc", b, mesh.normals.astype(np.float64)[idx]))
+            n = np.where(flip, -n, n)
+            colours = shade(P, n, obj.material, scene)
+        image[sel, :3] = colours
+        image[sel, 3] = 1.0
+    return RasterResult(image, frags, meshes)
