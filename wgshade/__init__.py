@@ -3,8 +3,12 @@
 from .errors import DeviceError, SceneError, ShaderError, WgshadeError
 from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
 from .validate import load_scene, scene_from_dict, validate_scene
+from .gpu import Renderer
+from .reference import reference
+from .compare import Comparison, check
 
 __all__ = [
     "Camera", "DeviceError", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
     "SceneError", "ShaderError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
+    "Renderer", "reference", "Comparison", "check",
 ]

@@ -1,0 +1,111 @@
+"""The `wgshade` command line (SCENE-FORMAT.md, "Command line")."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from .errors import DeviceError, SceneError, ShaderError, WgshadeError
+
+LATER = {"watch": "the shader hot-reload tool", "shaders": "shader export",
+         "sweep": "the error-against-time sweep", "stability": "the stability catalogue"}
+
+
+def _scene(path: str | None):
+    from .demo import demo_scene
+    from .validate import load_scene
+
+    return demo_scene() if path is None else load_scene(path)
+
+
+def cmd_render(args) -> int:
+    from .gpu import Renderer
+    from .output import check_output_path, write_image
+
+    if args.output is None and not args.print_wgsl:
+        raise SceneError("render needs -o OUT (.npy or .png) or --print-wgsl", key="-o", file="wgshade render")
+    if args.output is not None:
+        check_output_path(args.output)
+    scene = _scene(args.scene)
+    renderer = Renderer()
+    if args.print_wgsl:
+        for key, code in renderer.wgsl(scene).items():
+            print(f"// ===== pipeline: shading={key.shading}, interpolation={key.interpolation}, "
+                  f"features={sorted(key.features.names())}")
+            print(code)
+    if args.output is not None:
+        image = renderer.render(scene)
+        write_image(args.output, image)
+    return 0
+
+
+def cmd_reference(args) -> int:
+    import numpy as np
+
+    from .output import check_output_path, write_image
+    from .reference import reference
+
+    check_output_path(args.output)
+    scene = _scene(args.scene)
+    image = reference(scene, mode=args.mode)
+    write_image(args.output, image, dtype=np.float64)
+    return 0
+
+
+def cmd_check(args) -> int:
+    from .compare import check
+    from .gpu import Renderer
+
+    scene = _scene(args.scene)
+    renderer = Renderer()
+    print(f"adapter: {renderer.adapter_description}")
+    result = check(scene, renderer)
+    print(result.summary())
+    print("PASS" if result.ok else "FAIL")
+    return 0 if result.ok else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="wgshade", description="Headless WGSL shading proved against a NumPy reference.")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("render", help="render a scene (or the built-in demo) to .npy or .png")
+    r.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
+    r.add_argument("-o", "--output", help="OUT.npy (float32 linear RGBA) or OUT.png (sRGB 8-bit)")
+    r.add_argument("--print-wgsl", action="store_true", help="print the WGSL each pipeline of the scene compiles")
+    r.set_defaults(fn=cmd_render)
+    f = sub.add_parser("reference", help="the float64 NumPy reference image")
+    f.add_argument("scene")
+    f.add_argument("-o", "--output", required=True, help="OUT.npy (float64 linear RGBA) or OUT.png")
+    f.add_argument("--mode", choices=("raster", "analytic"), default="raster")
+    f.set_defaults(fn=cmd_reference)
+    c = sub.add_parser("check", help="GPU against the raster reference, within the derived error budget")
+    c.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
+    c.set_defaults(fn=cmd_check)
+    for name, what in LATER.items():
+        sub.add_parser(name, help=f"{what} (not in this version)", add_help=False).set_defaults(fn=None, later=what)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if getattr(args, "fn", None) is None:
+        print(f"wgshade {args.command}: {args.later} is not available in this version", file=sys.stderr)
+        return 2
+    if extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    try:
+        return args.fn(args)
+    except ShaderError as e:
+        print(f"wgshade: {e}", file=sys.stderr)
+        return 2
+    except (SceneError, DeviceError, WgshadeError) as e:
+        print(f"wgshade: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

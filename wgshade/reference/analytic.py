@@ -1,0 +1,114 @@
+"""The analytic reference: exact surfaces by ray casting, lit per pixel with exact normals.
+
+This is the ground truth that tessellation and shading-mode errors are measured
+against: the plane is exact, and a sphere under any transform M (an ellipsoid)
+is intersected exactly in object space, its normal M^-T·p renormalized.
+Whatever an object's shading mode, it is lit per pixel here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..camera import pixel_centres_ndc, view_matrix
+from ..geometry import model_matrix
+from ..scene import Scene
+from .lighting import safe_normalize, shade
+
+
+def camera_rays(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ray origins and unit directions (H·W, 3) through the pixel centres, and the
+    view-space depth per unit of ray length (H·W,), for near/far clipping."""
+    c, w, h = scene.camera, scene.render.width, scene.render.height
+    x, y = (a.ravel() for a in pixel_centres_ndc(w, h))
+    rot = view_matrix(c)[:3, :3]  # rows: right, up, back
+    eye = np.asarray(c.eye, dtype=np.float64)
+    aspect = w / h
+    if c.projection == "perspective":
+        t = np.tan(np.radians(c.fov_y) / 2.0)
+        d_view = np.stack([x * t * aspect, y * t, -np.ones_like(x)], axis=1)
+        d_view /= np.linalg.norm(d_view, axis=1, keepdims=True)
+        origins = np.broadcast_to(eye, d_view.shape)
+    else:
+        half = c.height / 2.0
+        o_view = np.stack([x * half * aspect, y * half, np.zeros_like(x)], axis=1)
+        d_view = np.broadcast_to([0.0, 0.0, -1.0], o_view.shape)
+        origins = eye + o_view @ rot
+    return origins, d_view @ rot, -d_view[:, 2]
+
+
+def _intersect(shape: str, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Ray parameters of the hits in object space: (N,) for a plane, (2, N) for a sphere; inf = none."""
+    if shape == "plane":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            th = -o[:, 2] / d[:, 2]
+        p = o + th[:, None] * d
+        hit = np.isfinite(th) & (np.abs(p[:, 0]) <= 1.0) & (np.abs(p[:, 1]) <= 1.0)
+        return np.where(hit, th, np.inf)
+    if shape == "sphere":
+        a = np.einsum("ij,ij->i", d, d)
+        b = np.einsum("ij,ij->i", o, d)
+        c = np.einsum("ij,ij->i", o, o) - 1.0
+        disc = b * b - a * c
+        ok = disc >= 0
+        sq = np.sqrt(np.where(ok, disc, 0.0))
+        # numerically stable roots: q = −(b + sign(b)·√disc)
+        q = -(b + np.copysign(sq, b))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r1, r2 = q / a, c / q
+        return np.where(ok, np.stack([r1, r2]), np.inf)
+    raise ValueError(shape)
+
+
+def analytic_reference(scene: Scene) -> np.ndarray:
+    """Float64 image (H, W, 4) of the exact surfaces of a validated scene.
+
+    Objects without an exact form (meshes) are rejected: the raster reference
+    covers them.
+    """
+    from ..errors import SceneError
+
+    w, h = scene.render.width, scene.render.height
+    origins, dirs, depth_per_t = camera_rays(scene)
+    near, far = scene.camera.near, scene.camera.far
+    best_t = np.full(len(dirs), np.inf)
+    best_obj = np.full(len(dirs), -1)
+    best_n = np.zeros_like(dirs)
+    for k, obj in enumerate(scene.objects):
+        if obj.shape not in ("plane", "sphere"):
+            raise SceneError(f"the analytic reference has no exact form for shape {obj.shape!r}",
+                             key=f"object[{k}].shape", file=scene.source)
+        m = model_matrix(obj.translate, obj.rotate, obj.scale)
+        minv = np.linalg.inv(m)
+        o_obj = origins @ minv[:3, :3].T + minv[:3, 3]
+        d_obj = dirs @ minv[:3, :3].T
+        if obj.shape == "plane":
+            cand = _intersect("plane", o_obj, d_obj)[None]
+        else:
+            cand = _intersect("sphere", o_obj, d_obj)
+        # the nearest root inside the view volume (depth along the view axis in [near, far])
+        depth = cand * depth_per_t[None]
+        cand = np.where((depth >= near) & (depth <= far), cand, np.inf)
+        t = cand.min(axis=0)
+        closer = t < best_t
+        if not closer.any():
+            continue
+        p_obj = o_obj[closer] + t[closer, None] * d_obj[closer]
+        n_obj = np.tile([0.0, 0.0, 1.0], (closer.sum(), 1)) if obj.shape == "plane" else p_obj
+        best_n[closer] = safe_normalize(n_obj @ minv[:3, :3])  # (M^-T n) as a row vector
+        best_t[closer] = t[closer]
+        best_obj[closer] = k
+    image = np.zeros((h * w, 4))
+    image[:, :3] = scene.render.background
+    for k, obj in enumerate(scene.objects):
+        sel = best_obj == k
+        if not sel.any():
+            continue
+        P = origins[sel] + best_t[sel, None] * dirs[sel]
+        n = best_n[sel]
+        if scene.lighting.two_sided:
+            back = np.einsum("ij,ij->i", n, dirs[sel]) > 0
+            n = np.where(back[:, None], -n, n)
+        image[sel, :3] = shade(P, n, obj.material, scene)
+        image[sel, 3] = 1.0
+    return image.reshape(h, w, 4)
