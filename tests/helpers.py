@@ -1,0 +1,45 @@
+"""Scene builders and the GPU-against-reference assertion shared by the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import wgshade
+from wgshade.compare import Comparison, compare_images
+from wgshade.reference.budget import raster_budget
+from wgshade.reference.raster import raster_reference
+
+L, O, M = wgshade.Light, wgshade.Object, wgshade.Material
+
+
+def scene(objects, lights, *, size=96, **sections) -> wgshade.Scene:
+    return wgshade.Scene(render=wgshade.RenderSettings(width=size, height=size), objects=list(objects),
+                         lights=list(lights), **sections)
+
+
+def shiny(f=32.0, **kw) -> wgshade.Material:
+    return M(specular=(0.9, 0.8, 0.7), shininess=f, **kw)
+
+
+def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=False) -> Comparison:
+    """Render on the GPU, compare with the raster reference within the derived budget.
+
+    ``min_compared``: the share of covered pixels that must be compared (not
+    don't-care), so a test cannot pass by masking everything. ``goal``: also
+    require the project goal |err| ≤ 1e-5·(1 + |ref|), which lavapipe's
+    attribute interpolation does not always meet (see docs/error-budget.md).
+    """
+    v = wgshade.validate_scene(s)
+    gpu = renderer.render(v)
+    res = raster_reference(v)
+    budget = raster_budget(v, res.meshes, res.fragments)
+    c = compare_images(gpu, res.image, budget, res.fragments.dont_care)
+    covered = int(res.fragments.covered.sum())
+    compared_covered = int((res.fragments.covered & ~res.fragments.dont_care).sum())
+    assert covered > 0, "the scene covers no pixel"
+    assert compared_covered >= min_compared * covered, c.summary()
+    assert np.isfinite(gpu).all()
+    assert c.ok, c.summary()
+    if goal:
+        assert c.max_goal_ratio <= 1.0, c.summary()
+    return c

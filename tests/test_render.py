@@ -1,0 +1,232 @@
+"""GPU renders against the float64 raster reference: every term, light, mode and convention."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import wgshade
+from helpers import L, M, O, assert_matches_reference, scene, shiny
+
+POINT = L(type="point", position=(1.5, 2.0, 3.0), diffuse=(0.9, 0.8, 0.7), specular=(1.0, 1.0, 0.9))
+SUN = L(type="directional", direction=(-0.5, -0.3, -1.0), diffuse=(0.3, 0.4, 0.5), specular=(0.5, 0.5, 0.5))
+SPOT = L(type="spot", position=(0.0, 0.5, 3.0), direction=(0.0, -0.15, -1.0), cutoff=25.0, exponent=6.0,
+         diffuse=(0.2, 0.9, 0.3), specular=(0.4, 1.0, 0.4))
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+@pytest.mark.parametrize("interpolation", ["perspective", "screen"])
+def test_shading_modes_and_interpolation(renderer, shading, interpolation):
+    s = scene([O(shape="sphere", segments=12, shading=shading, interpolation=interpolation, rotate=(60, 10, 0),
+                 material=shiny(24))], [POINT, SUN, SPOT])
+    assert_matches_reference(renderer, s, goal=shading == "flat")
+
+
+@pytest.mark.parametrize("term", ["emission", "global_ambient", "light_ambient", "diffuse", "specular"])
+def test_each_term_alone(renderer, term):
+    black = (0.0, 0.0, 0.0)
+    mat = M(ambient=(0.3, 0.2, 0.1), diffuse=black, specular=black, emission=black, shininess=16)
+    light = L(type="point", position=(1, 1, 3), ambient=black, diffuse=black, specular=black)
+    g = black
+    if term == "emission":
+        mat.emission = (0.25, 0.5, 0.75)
+    elif term == "global_ambient":
+        g = (0.5, 0.4, 0.3)
+    elif term == "light_ambient":
+        light.ambient = (0.7, 0.6, 0.5)
+    elif term == "diffuse":
+        mat.diffuse, light.diffuse = (0.8, 0.6, 0.4), (1.0, 0.9, 0.8)
+    else:
+        mat.specular, light.specular = (1.0, 0.9, 0.8), (1.0, 1.0, 1.0)
+    s = scene([O(shape="sphere", segments=24, material=mat)], [light],
+              lighting=wgshade.Lighting(global_ambient=g))
+    c = assert_matches_reference(renderer, s)
+    img = renderer.render(s)
+    assert img[..., :3].max() > 0.05, f"{term} contributes nothing: the test would be vacuous"
+
+
+@pytest.mark.parametrize("kind", ["point", "directional", "spot"])
+@pytest.mark.parametrize("shading", ["gouraud", "phong"])
+def test_each_light_kind(renderer, kind, shading):
+    light = {"point": POINT, "directional": SUN, "spot": SPOT}[kind]
+    s = scene([O(shape="plane", segments=8, scale=1.4, shading=shading, material=shiny(12))], [light])
+    assert_matches_reference(renderer, s)
+
+
+def test_attenuation(renderer):
+    lights = [L(type="point", position=(0.5, 0.5, 1.0), attenuation=(0.5, 0.8, 0.3)),
+              L(type="spot", position=(-0.5, 0.0, 1.5), direction=(0.2, 0, -1), cutoff=40, exponent=2,
+                attenuation=(0.0, 0.0, 1.0))]
+    s = scene([O(shape="plane", segments=4, scale=1.5, material=shiny(8))], lights)
+    assert_matches_reference(renderer, s)
+
+
+@pytest.mark.parametrize("cutoff,exponent", [(180.0, 5.0), (90.0, 0.0), (10.0, 40.0)])
+def test_spot_cutoffs(renderer, cutoff, exponent):
+    spot = L(type="spot", position=(0.2, 0.1, 1.2), direction=(0, 0, -1), cutoff=cutoff, exponent=exponent)
+    s = scene([O(shape="plane", segments=2, scale=1.5)], [spot])
+    assert_matches_reference(renderer, s)
+
+
+@pytest.mark.parametrize("model", ["phong", "blinn"])
+@pytest.mark.parametrize("viewer", ["local", "infinite"])
+@pytest.mark.parametrize("f", [0.0, 1.0, 64.0, 128.0])
+def test_specular_models_viewers_shininess(renderer, model, viewer, f):
+    s = scene([O(shape="sphere", segments=32, material=shiny(f))], [POINT, SUN],
+              lighting=wgshade.Lighting(model=model, viewer=viewer))
+    assert_matches_reference(renderer, s)
+
+
+def test_models_differ(renderer):
+    """Guards against a test setup where phong and blinn happen to coincide."""
+    base = dict(objects=[O(shape="sphere", segments=32, material=shiny(32))], lights=[POINT])
+    a = renderer.render(scene(**base, lighting=wgshade.Lighting(model="phong")))
+    b = renderer.render(scene(**base, lighting=wgshade.Lighting(model="blinn")))
+    assert np.abs(a - b).max() > 0.05
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_two_sided(renderer, shading):
+    """A plane seen from behind: lit with −n when two_sided, as is otherwise."""
+    behind = L(type="point", position=(0.3, 0.2, -2.0))
+    obj = O(shape="plane", segments=3, rotate=(0, 180, 0), shading=shading, material=shiny(10))
+    one = scene([obj], [behind], lighting=wgshade.Lighting(two_sided=False))
+    two = scene([obj], [behind], lighting=wgshade.Lighting(two_sided=True))
+    assert_matches_reference(renderer, one)
+    assert_matches_reference(renderer, two)
+    # rotated 180° about y, the plane faces away (−z): the light behind it lights its front
+    lit_one = renderer.render(one)[48, 48, :3]
+    lit_two = renderer.render(two)[48, 48, :3]
+    assert lit_one.max() > lit_two.max() + 0.1
+
+
+def test_non_uniform_scale_renormalizes(renderer):
+    s = scene([O(shape="sphere", segments=32, scale=(1.0, 0.25, 0.6), rotate=(20, 30, 40), material=shiny(16))],
+              [POINT, SUN])
+    assert_matches_reference(renderer, s)
+
+
+def test_mirroring_scale_keeps_front_faces(renderer):
+    s = scene([O(shape="sphere", segments=16, scale=(-1.0, 1.0, 1.0), material=shiny(16))], [POINT],
+              lighting=wgshade.Lighting(two_sided=True))
+    assert_matches_reference(renderer, s)
+
+
+def test_many_lights(renderer):
+    rng = np.random.default_rng(7)
+    lights = []
+    for i in range(18):
+        kind = ("point", "directional", "spot")[i % 3]
+        colour = tuple(rng.uniform(0.02, 0.12, 3))
+        if kind == "directional":
+            lights.append(L(type=kind, direction=tuple(rng.normal(size=3) - [0, 0, 2]), diffuse=colour, specular=colour))
+        else:
+            pos = tuple(rng.uniform(-2, 2, 3) + [0, 0, 3])
+            lights.append(L(type=kind, position=pos, direction=tuple(-np.array(pos)), cutoff=30.0, exponent=2.0,
+                            diffuse=colour, specular=colour, attenuation=(1.0, 0.05, 0.01)))
+    s = scene([O(shape="sphere", segments=24, shading=sh, translate=(x, 0, 0), scale=0.7, material=shiny(20))
+               for sh, x in (("gouraud", -0.8), ("phong", 0.8))], lights)
+    c = assert_matches_reference(renderer, s)
+    assert c.compared > 0
+
+
+def test_several_objects_depth_test(renderer):
+    """A small sphere in front of a plane in front of a large sphere; the depth test decides."""
+    objs = [O(shape="sphere", segments=24, scale=1.2, translate=(0, 0, -1.5), material=shiny(8)),
+            O(shape="plane", segments=2, scale=0.9, shading="gouraud", material=M(diffuse=(0.2, 0.8, 0.2))),
+            O(shape="sphere", segments=16, scale=0.4, translate=(0.3, 0.2, 0.6), shading="flat")]
+    s = scene(objs, [POINT, SUN], size=128)
+    assert_matches_reference(renderer, s)
+    img = renderer.render(s)
+    assert (img[..., 3] == 1).sum() > 0.15 * img.shape[0] * img.shape[1]
+
+
+def test_orthographic(renderer):
+    s = scene([O(shape="sphere", segments=20, material=shiny(16))], [POINT],
+              camera=wgshade.Camera(projection="orthographic", height=3.0))
+    assert_matches_reference(renderer, s)
+
+
+def test_image_conventions(renderer):
+    """Row 0 is the top; pixel (i, j) has its centre at NDC ((2j+1)/W − 1, 1 − (2i+1)/H).
+
+    Under an orthographic camera of height 2 looking at the plane z = 0, a
+    plane of half-size 0.5 shifted to the upper left covers exactly the pixel
+    centres with x in (−1, 0) and y in (0, 1).
+    """
+    w, h = 16, 8
+    cam = wgshade.Camera(projection="orthographic", height=2.0, eye=(0, 0, 5))
+    obj = O(shape="plane", scale=(0.5 * w / h, 0.5, 1), translate=(-0.5 * w / h, 0.5, 0),
+            material=M(emission=(1, 1, 1), ambient=(0, 0, 0), diffuse=(0, 0, 0)))
+    s = wgshade.Scene(render=wgshade.RenderSettings(width=w, height=h), camera=cam, objects=[obj])
+    alpha = renderer.render(s)[..., 3]
+    expected = np.zeros((h, w))
+    expected[: h // 2, : w // 2] = 1.0
+    assert (alpha == expected).all(), alpha
+
+
+def test_background_and_alpha(renderer):
+    s = scene([O(shape="sphere", scale=0.3)], [POINT], render=None) if False else scene(
+        [O(shape="sphere", scale=0.3)], [POINT])
+    s.render.background = (0.25, 0.5, 0.75)
+    img = renderer.render(s)
+    assert (img[0, 0] == np.float32([0.25, 0.5, 0.75, 0.0])).all()
+    assert img[48, 48, 3] == 1.0
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply", "stl", "glb"])
+def test_mesh_formats(renderer, tmp_path, ext):
+    import trimesh
+
+    mesh = trimesh.creation.icosphere(subdivisions=2)
+    assert mesh.vertex_normals.shape == mesh.vertices.shape  # computed, so the exporters write them
+    path = tmp_path / f"ico.{ext}"
+    mesh.export(path, include_normals=True) if ext == "obj" else mesh.export(path)
+    for normals in ["smooth", "face"] + ([] if ext == "stl" else ["file"]):
+        s = scene([O(shape="mesh", path=str(path), normals=normals, shading="phong", material=shiny(16))], [POINT])
+        assert_matches_reference(renderer, s)
+
+
+def test_second_render_creates_no_pipeline(renderer):
+    s = scene([O(shape="sphere", segments=16, material=shiny(8)), O(shape="plane", shading="gouraud")],
+              [POINT, SPOT])
+    renderer.render(s)
+    before = dict(renderer.stats)
+    s.lights[0] = L(type="point", position=(-2, 1, 2), diffuse=(0.1, 0.9, 0.1), specular=(0.5, 0.5, 0.5))
+    s.lights[1].diffuse = (0.9, 0.1, 0.1)
+    s.objects[0].material.diffuse = (0.1, 0.1, 0.9)
+    s.camera.eye = (0.5, 0.3, 4.0)
+    renderer.render(s)
+    assert renderer.stats["shader_modules"] == before["shader_modules"]
+    assert renderer.stats["pipelines"] == before["pipelines"]
+
+
+def test_deterministic_across_thread_counts(tmp_path):
+    """LP_NUM_THREADS=0 (no rasterizer threads) and the default give bit-identical images."""
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text(
+        '[render]\nwidth = 128\nheight = 96\n[[light]]\ntype = "point"\nposition = [1, 2, 3]\n'
+        '[[object]]\nshape = "sphere"\nsegments = 24\n[object.material]\nspecular = [1, 1, 1]\nshininess = 30\n'
+        '[[object]]\nshape = "plane"\nshading = "gouraud"\nscale = 2\ntranslate = [0, 0, -1]\n')
+    outs = []
+    for threads in (None, "0"):
+        env = dict(os.environ)
+        env.pop("LP_NUM_THREADS", None)
+        if threads is not None:
+            env["LP_NUM_THREADS"] = threads
+        out = tmp_path / f"t{threads}.npy"
+        subprocess.run([sys.executable, "-m", "wgshade", "render", str(scene_file), "-o", str(out)],
+                       env=env, check=True, capture_output=True)
+        outs.append(np.load(out))
+    assert outs[0].tobytes() == outs[1].tobytes()
+
+
+def test_image_larger_than_device_allows(renderer):
+    s = scene([O()], [POINT])
+    s.render.width = renderer.max_texture + 1
+    with pytest.raises(wgshade.SceneError, match=r"render\.width.*exceeds"):
+        renderer.render(s)

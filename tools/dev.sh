@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Set up what is missing, then run wgshade or the test suite.
+#   bash tools/dev.sh render -o demo.png     # any wgshade command line
+#   bash tools/dev.sh test [pytest args]     # the whole suite
+# Installs Debian's Vulkan loader and lavapipe (libvulkan1, mesa-vulkan-drivers) and a
+# virtual environment in .venv with the package and its test dependencies; when all of
+# that is in place it installs nothing.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="$root/.venv"
+
+need_pkgs=()
+for pkg in libvulkan1 mesa-vulkan-drivers; do
+    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" || need_pkgs+=("$pkg")
+done
+if [ ${#need_pkgs[@]} -gt 0 ]; then
+    sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    echo "installing ${need_pkgs[*]} (Vulkan loader and lavapipe)" >&2
+    $sudo apt-get update -qq >&2
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${need_pkgs[@]}" >&2
+fi
+
+# the venv is (re)installed when pyproject.toml changes
+stamp="$venv/.wgshade-stamp"
+want="$(sha256sum "$root/pyproject.toml" | cut -d' ' -f1)"
+if [ ! -x "$venv/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+    echo "setting up $venv" >&2
+    python3 -m venv "$venv"
+    "$venv/bin/python" -m pip install -q --upgrade pip >&2
+    "$venv/bin/python" -m pip install -q -e "$root[test]" >&2
+    echo "$want" > "$stamp"
+fi
+
+# lavapipe is the GPU here; Mesa's WSI layer wants a runtime dir even when headless
+if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
+    export XDG_RUNTIME_DIR="/tmp/wgshade-runtime-$(id -u)"
+    mkdir -p -m 700 "$XDG_RUNTIME_DIR"
+fi
+cmd="${1:-}"
+[ $# -gt 0 ] && shift
+case "$cmd" in
+    test) cd "$root" && exec "$venv/bin/python" -m pytest "$@" ;;
+    "") echo "usage: bash tools/dev.sh test | render|reference|check ... (wgshade's commands)" >&2; exit 2 ;;
+    *) exec "$venv/bin/wgshade" "$cmd" "$@" ;;
+esac
