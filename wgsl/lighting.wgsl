@@ -14,6 +14,7 @@ fn safe_normalize(x: vec3<f32>) -> vec3<f32> {
     return x * inverseSqrt(max(dot(x, x), LEN2_MIN));
 }
 
+// #if specular || spot
 // x^f with the contract's x^0 = 1 (0^0 included); 0 for x <= 0, where WGSL's pow is undefined.
 fn pow_guarded(x: f32, f: f32) -> f32 {
     if (f == 0.0) {
@@ -24,6 +25,7 @@ fn pow_guarded(x: f32, f: f32) -> f32 {
     }
     return pow(x, f);
 }
+// #endif
 
 // Lambert: max(n·l, 0).
 fn lambert(n: vec3<f32>, l: vec3<f32>) -> f32 {

@@ -1,0 +1,170 @@
+"""The comparison can fail: deliberate shader defects exceed the derived budget; coverage
+of shared edges has no gaps and no double coverage; the analytic reference meets closed forms."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+import wgpu
+
+import wgshade
+from helpers import L, M, O, scene, shiny
+from wgshade.compare import compare_images
+from wgshade.compose import builtin_shader_dir
+from wgshade.reference.budget import pow_rel_err, raster_budget
+from wgshade.reference.raster import raster_reference
+
+# (file, exact text, replacement): each a small, plausible shader bug
+DEFECTS = [
+    ("lighting.wgsl", "return 2.0 * dot(n, l) * n - l;", "return 2.0 * dot(n, l) * n - 1.0001 * l;"),
+    ("lighting.wgsl", "return pow(x, f);", "return pow(x, f * 1.001);"),
+    ("lighting.wgsl", "return max(dot(n, l), 0.0);", "return max(dot(n, l), 0.0) * 1.0001;"),
+    ("lighting.wgsl", "return 1.0 / max(a.x + a.y * d + a.z * d * d, ATT_MIN);",
+     "return 1.0 / max(a.x + a.y * d + a.z * d * d + 1e-4, ATT_MIN);"),
+    ("fragment_lit.wgsl", "var n = safe_normalize(in.normal);", "var n = in.normal;"),
+    ("lights.wgsl", "var c = material.emission + material.ambient * frame.global_ambient;",
+     "var c = material.emission + material.ambient * frame.global_ambient * 1.0001;"),
+]
+
+
+@pytest.mark.parametrize("defect", DEFECTS, ids=lambda d: d[2][:40])
+def test_budget_catches_small_shader_defects(renderer, tmp_path, defect):
+    name, old, new = defect
+    for f in builtin_shader_dir().glob("*.wgsl"):
+        shutil.copy(f, tmp_path)
+    text = (tmp_path / name).read_text()
+    assert old in text
+    (tmp_path / name).write_text(text.replace(old, new))
+    broken = wgshade.Renderer(shader_dir=tmp_path)
+    s = wgshade.validate_scene(scene(
+        [O(shape="sphere", segments=16, scale=1.2, material=shiny(30))],
+        [L(type="point", position=(1, 2, 2), attenuation=(1, 0.1, 0.05))], size=64))
+    res = raster_reference(s)
+    budget = raster_budget(s, res.meshes, res.fragments)
+    good = compare_images(renderer.render(s), res.image, budget, res.fragments.dont_care)
+    bad = compare_images(broken.render(s), res.image, budget, res.fragments.dont_care)
+    assert good.ok, good.summary()
+    assert bad.over_budget > 0, bad.summary()
+
+
+def test_budget_is_tight_enough_to_matter(renderer):
+    """The budget is a few times the observed error, not orders of magnitude above it."""
+    s = wgshade.validate_scene(scene([O(shape="sphere", segments=24, material=shiny(16))],
+                                     [L(type="point", position=(1, 2, 3))], size=96))
+    res = raster_reference(s)
+    budget = raster_budget(s, res.meshes, res.fragments)
+    c = compare_images(renderer.render(s), res.image, budget, res.fragments.dont_care)
+    assert c.ok and c.max_budget_ratio > 0.02, c.summary()
+    care = ~res.fragments.dont_care & res.fragments.covered
+    assert np.median(budget[care]) < 1e-4
+
+
+def test_pow_error_bound_grows_with_shininess():
+    x = np.array([0.99])
+    assert pow_rel_err(x, 0.0)[0] == 0
+    assert pow_rel_err(x, 1000.0)[0] > 10 * pow_rel_err(x, 10.0)[0]
+
+
+def _count_fragments(renderer, positions, faces, size):
+    """Fragments per pixel of a triangle soup, counted with a storage-buffer atomic."""
+    device = renderer.device
+    code = f"""
+@group(0) @binding(0) var<storage, read_write> counts: array<atomic<u32>>;
+@vertex fn vs(@location(0) p: vec3<f32>) -> @builtin(position) vec4<f32> {{ return vec4<f32>(p.xy, 0.5, 1.0); }}
+@fragment fn fs(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {{
+    atomicAdd(&counts[u32(pos.y) * {size}u + u32(pos.x)], 1u);
+    return vec4<f32>(1.0);
+}}"""
+    module = device.create_shader_module(code=code)
+    pipe = device.create_render_pipeline(
+        layout="auto",
+        vertex={"module": module, "entry_point": "vs",
+                "buffers": [{"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]}]},
+        primitive={"topology": "triangle-list", "cull_mode": "none"},
+        fragment={"module": module, "entry_point": "fs", "targets": [{"format": "rgba8unorm"}]})
+    counts = device.create_buffer(size=4 * size * size, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+    tex = device.create_texture(size=(size, size, 1), format="rgba8unorm", usage=wgpu.TextureUsage.RENDER_ATTACHMENT)
+    vb = device.create_buffer_with_data(data=positions.astype(np.float32), usage=wgpu.BufferUsage.VERTEX)
+    ib = device.create_buffer_with_data(data=faces.astype(np.uint32), usage=wgpu.BufferUsage.INDEX)
+    group = device.create_bind_group(layout=pipe.get_bind_group_layout(0),
+                                     entries=[{"binding": 0, "resource": {"buffer": counts}}])
+    enc = device.create_command_encoder()
+    rp = enc.begin_render_pass(color_attachments=[{"view": tex.create_view(), "load_op": "clear", "store_op": "store",
+                                                   "clear_value": (0, 0, 0, 0)}])
+    rp.set_pipeline(pipe)
+    rp.set_bind_group(0, group)
+    rp.set_vertex_buffer(0, vb)
+    rp.set_index_buffer(ib, "uint32")
+    rp.draw_indexed(faces.size)
+    rp.end()
+    device.queue.submit([enc.finish()])
+    return np.frombuffer(device.queue.read_buffer(counts), np.uint32).reshape(size, size)
+
+
+def test_shared_edges_no_gaps_no_double_coverage(renderer):
+    """A fan and a jittered grid covering the whole viewport: every pixel exactly once,
+    including centres that lie exactly on shared edges."""
+    size = 64
+    rng = np.random.default_rng(5)
+    n = 9
+    t = np.linspace(-1.0, 1.0, n)
+    x, y = np.meshgrid(t, t)
+    inner = (np.abs(x) < 1) & (np.abs(y) < 1)
+    x = np.where(inner, x + rng.uniform(-0.05, 0.05, x.shape), x)
+    y = np.where(inner, y + rng.uniform(-0.05, 0.05, y.shape), y)
+    x[4, 4], y[4, 4] = 1.0 / size, -1.0 / size  # a vertex exactly on a pixel centre
+    positions = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1), indexing="ij")
+    a = (i * n + j).ravel()
+    faces = np.concatenate([np.column_stack([a, a + 1, a + n + 1]), np.column_stack([a, a + n + 1, a + n])])
+    counts = _count_fragments(renderer, positions, faces, size)
+    assert (counts == 1).all(), np.argwhere(counts != 1)[:10]
+
+
+def test_analytic_plane_closed_form():
+    """Orthographic camera, plane facing it, directional light: every pixel is
+    ρe + ρa·Ia_g + ρd·Id·cos θ + ρs·Is·max(r·v, 0)^f exactly."""
+    d = np.array([0.0, -0.6, -0.8])
+    light = L(type="directional", direction=tuple(d), diffuse=(0.9, 0.7, 0.5), specular=(0.5, 0.5, 0.5))
+    mat = M(emission=(0.01, 0.02, 0.03), specular=(1, 1, 1), shininess=3.0)
+    s = scene([O(shape="plane", scale=3.0, material=mat)], [light], size=16,
+              camera=wgshade.Camera(projection="orthographic", height=2.0),
+              lighting=wgshade.Lighting(viewer="infinite"))
+    img = wgshade.reference(s, mode="analytic")
+    l = -d  # unit already
+    n = np.array([0.0, 0.0, 1.0])
+    r = 2 * (n @ l) * n - l
+    expected = (np.array([0.01, 0.02, 0.03]) + 0.2 * 0.2 + 0.8 * np.array([0.9, 0.7, 0.5]) * (n @ l)
+                + 0.5 * max(r @ np.array([0, 0, 1.0]), 0) ** 3.0)
+    assert np.allclose(img[..., :3], expected, rtol=1e-14, atol=0)
+    assert (img[..., 3] == 1).all()
+
+
+def test_analytic_sphere_matches_fine_tessellation():
+    """A 100:1-free check: the raster reference converges to the analytic ellipsoid."""
+    base = dict(lights=[L(type="point", position=(2, 2, 3))], size=48)
+    errs = []
+    for seg in (16, 64):
+        s = scene([O(shape="sphere", segments=seg, scale=(1, 0.6, 0.8), rotate=(10, 20, 30))], **base)
+        a, r = wgshade.reference(s, mode="analytic"), wgshade.reference(s, mode="raster")
+        both = (a[..., 3] == 1) & (r[..., 3] == 1)
+        errs.append(np.abs(a - r)[both].max())
+    assert errs[1] < errs[0] / 4
+
+
+def test_analytic_sphere_silhouette_and_normals():
+    """Unit sphere under an orthographic camera: covered pixels are those with x² + y² < 1,
+    and the emission-free, ambient-free diffuse under a light along +z equals n_z = √(1 − x² − y²)."""
+    size = 32
+    s = scene([O(shape="sphere", material=M(ambient=(0, 0, 0), diffuse=(1, 1, 1)))],
+              [L(type="directional", direction=(0, 0, -1))], size=size,
+              camera=wgshade.Camera(projection="orthographic", height=2.0),
+              lighting=wgshade.Lighting(global_ambient=(0, 0, 0)))
+    img = wgshade.reference(s, mode="analytic")
+    c = (2 * np.arange(size) + 1) / size - 1
+    x, y = np.meshgrid(c, -c)
+    rr = x * x + y * y
+    assert np.array_equal(img[..., 3] == 1, rr <= 1)
+    assert np.allclose(img[..., 0][rr <= 1], np.sqrt(1 - rr[rr <= 1]), atol=1e-12)

@@ -1,0 +1,79 @@
+"""The command line: render, reference, check, the demo, --print-wgsl, python -m."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import imageio.v3 as iio
+import numpy as np
+
+import wgshade
+
+SCENE = """
+[render]
+width = 48
+height = 40
+[[light]]
+type = "point"
+position = [1, 2, 3]
+[[object]]
+shape = "sphere"
+segments = 16
+[object.material]
+specular = [1, 1, 1]
+shininess = 20
+"""
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "wgshade", *args], capture_output=True, text=True)
+
+
+def test_render_npy_png_and_reference(renderer, tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    assert run("render", str(path), "-o", str(tmp_path / "a.npy")).returncode == 0
+    assert run("render", str(path), "-o", str(tmp_path / "a.png")).returncode == 0
+    assert run("reference", str(path), "-o", str(tmp_path / "r.npy")).returncode == 0
+    assert run("reference", str(path), "-o", str(tmp_path / "an.npy"), "--mode", "analytic").returncode == 0
+    a = np.load(tmp_path / "a.npy")
+    assert a.dtype == np.float32 and a.shape == (40, 48, 4)
+    assert np.array_equal(a, renderer.render(wgshade.load_scene(path)))
+    png = iio.imread(tmp_path / "a.png")
+    assert png.dtype == np.uint8 and png.shape == (40, 48, 3)
+    from wgshade.output import srgb_encode
+    assert np.array_equal(png, srgb_encode(a[..., :3]))
+    r = np.load(tmp_path / "r.npy")
+    assert r.dtype == np.float64 and r.shape == (40, 48, 4)
+    assert not list(tmp_path.glob(".wgshade-*"))  # no temporary files left behind
+
+
+def test_srgb_encoding_points():
+    from wgshade.output import srgb_encode
+    assert srgb_encode(np.array([0.0, 1.0, 2.0, -1.0, 0.0031308, 0.5])).tolist() == [0, 255, 255, 0, 10, 188]
+
+
+def test_check_passes_and_prints_figures(renderer, tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    r = run("check", str(path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "adapter:" in r.stdout and "max abs" in r.stdout and "reference" in r.stdout and "PASS" in r.stdout
+
+
+def test_demo_renders(renderer, tmp_path):
+    script = os.path.join(os.path.dirname(sys.executable), "wgshade")  # the console script
+    r = subprocess.run([script, "render", "-o", str(tmp_path / "demo.png")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    img = iio.imread(tmp_path / "demo.png")
+    assert img.shape == (256, 768, 3)
+
+
+def test_print_wgsl(renderer, tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    r = run("render", str(path), "--print-wgsl")
+    assert r.returncode == 0
+    assert "@fragment" in r.stdout and "fn point_light" in r.stdout and "spot_factor" not in r.stdout

@@ -1,0 +1,120 @@
+"""The struct layer: WGSL offsets and sizes, and a GPU round trip proving host and shader agree."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import wgpu
+
+from wgshade.layout import Struct
+from wgshade.specialize import (Features, directional_struct, frame_struct, material_struct, point_struct,
+                                spot_struct)
+
+
+def test_vec3_aligns_to_16_and_scalars_pack_into_its_tail():
+    s = Struct("S", (("a", "vec3<f32>"), ("b", "f32"), ("c", "vec3<f32>"), ("d", "vec2<f32>"), ("e", "f32")))
+    assert s.offsets == {"a": 0, "b": 12, "c": 16, "d": 32, "e": 40}
+    assert s.size == 48 and s.alignment == 16
+    assert s.dtype.itemsize == 48
+    assert [s.dtype.fields[n][1] for n in ("a", "b", "c", "d", "e")] == [0, 12, 16, 32, 40]
+
+
+def test_struct_size_rounds_up_to_alignment():
+    assert Struct("A", (("x", "f32"),)).size == 4
+    assert Struct("B", (("x", "f32"), ("y", "vec2<f32>"))).offsets == {"x": 0, "y": 8}
+    assert Struct("C", (("v", "vec3<f32>"),)).size == 16
+    assert Struct("D", (("m", "mat4x4<f32>"), ("v", "vec3<f32>"))).size == 80
+
+
+def test_wgsl_text_lists_fields_in_order():
+    text = Struct("Light", (("position", "vec3<f32>"), ("power", "f32"))).wgsl()
+    assert text.splitlines()[0] == "struct Light {"
+    assert "position: vec3<f32>," in text and "power: f32," in text
+    assert text.index("position") < text.index("power")
+
+
+def test_rejects_unknown_types_and_empty_structs():
+    with pytest.raises(ValueError):
+        Struct("X", (("a", "vec3<f16>"),))
+    with pytest.raises(ValueError):
+        Struct("X", ())
+
+
+def test_pack_zero_fills_and_keeps_at_least_one_element():
+    s = Struct("S", (("a", "vec3<f32>"), ("b", "f32")))
+    arr = s.pack([])
+    assert arr.shape == (1,) and arr.tobytes() == bytes(16)
+    arr = s.pack([{"a": (1, 2, 3), "b": 4}, {"b": 5}])
+    assert np.frombuffer(arr.tobytes(), np.float32).tolist() == [1, 2, 3, 4, 0, 0, 0, 5]
+
+
+ALL_FEATURES = [Features(point=True, directional=True, spot=True, attenuation=a, ambient=m, specular=s)
+                for a, m, s in itertools.product([False, True], repeat=3)]
+STRUCTS = [frame_struct, material_struct, point_struct, directional_struct, spot_struct]
+
+
+def _round_trip(device, struct: Struct, rows):
+    """Upload packed structs; a compute shader copies every field out as f32 values."""
+    names = [n for n, _ in struct.fields]
+    comps = {"f32": 1, "u32": 1, "vec2<f32>": 2, "vec3<f32>": 3, "vec4<f32>": 4, "vec4<u32>": 4, "mat4x4<f32>": 16}
+    per = sum(comps[t] for _, t in struct.fields)
+    body = []
+    k = 0
+    for n, t in struct.fields:
+        if t == "mat4x4<f32>":
+            for c in range(4):
+                for r in range(4):
+                    body.append(f"out[base + {k}u] = src[i].{n}[{c}][{r}];")
+                    k += 1
+        elif comps[t] == 1:
+            body.append(f"out[base + {k}u] = f32(src[i].{n});")
+            k += 1
+        else:
+            for c in range(comps[t]):
+                body.append(f"out[base + {k}u] = f32(src[i].{n}[{c}]);")
+                k += 1
+    code = struct.wgsl() + f"""
+@group(0) @binding(0) var<storage, read> src: array<{struct.name}>;
+@group(0) @binding(1) var<storage, read_write> out: array<f32>;
+@compute @workgroup_size(1) fn main(@builtin(global_invocation_id) id: vec3<u32>) {{
+    let i = id.x;
+    let base = i * {per}u;
+    {chr(10).join(body)}
+}}"""
+    data = struct.pack(rows)
+    module = device.create_shader_module(code=code)
+    pipe = device.create_compute_pipeline(layout="auto", compute={"module": module, "entry_point": "main"})
+    src = device.create_buffer_with_data(data=data, usage=wgpu.BufferUsage.STORAGE)
+    out = device.create_buffer(size=4 * per * len(rows), usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+    group = device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[
+        {"binding": 0, "resource": {"buffer": src}}, {"binding": 1, "resource": {"buffer": out}}])
+    enc = device.create_command_encoder()
+    cp = enc.begin_compute_pass()
+    cp.set_pipeline(pipe)
+    cp.set_bind_group(0, group)
+    cp.dispatch_workgroups(len(rows))
+    cp.end()
+    device.queue.submit([enc.finish()])
+    return np.frombuffer(device.queue.read_buffer(out), np.float32).reshape(len(rows), per)
+
+
+@pytest.mark.parametrize("features", ALL_FEATURES, ids=lambda f: "-".join(sorted(f.names())))
+@pytest.mark.parametrize("make", STRUCTS, ids=lambda m: m.__name__)
+def test_gpu_reads_what_the_host_packed(renderer, features, make):
+    struct = make(features)
+    rng = np.random.default_rng(3)
+    rows, expected = [], []
+    for _ in range(3):
+        row, flat = {}, []
+        for n, t in struct.fields:
+            shape = {"f32": (), "u32": (), "vec2<f32>": (2,), "vec3<f32>": (3,), "vec4<f32>": (4,),
+                     "vec4<u32>": (4,), "mat4x4<f32>": (4, 4)}[t]
+            v = rng.integers(0, 1000, shape) if "u32" in t else rng.normal(size=shape).astype(np.float32)
+            row[n] = v
+            flat.extend(np.ravel(v).tolist())  # a matrix field holds WGSL's columns as rows
+        rows.append(row)
+        expected.append(flat)
+    got = _round_trip(renderer.device, struct, rows)
+    assert np.array_equal(got, np.float32(expected))

@@ -1,0 +1,68 @@
+"""Specialization: a scene's WGSL carries only the lights and terms it uses."""
+
+from __future__ import annotations
+
+import wgshade
+from helpers import L, M, O, scene, shiny
+from wgshade.specialize import scene_features
+
+
+def wgsl_of(renderer, s) -> str:
+    return "\n".join(renderer.wgsl(s).values())
+
+
+def test_minimal_gouraud_scene_has_no_unused_code(renderer):
+    s = scene([O(shape="sphere", shading="gouraud")], [L(type="point", position=(1, 1, 3))])
+    code = wgsl_of(renderer, s)
+    for absent in ("spot_factor", "SpotLight", "attenuation(", "specular_factor", "pow(", "DirectionalLight",
+                   "ambient_term", "reflect_dir", "front_facing) front: bool) -> @location(0) vec4<f32> {\n    var n",
+                   "back_colour", "view_vector"):
+        assert absent not in code, absent
+    assert "fn point_light" in code and "@vertex" in code
+    assert "fn fs_main" in code and "shade(in.world" not in code  # no per-fragment lighting
+
+
+def test_phong_scene_lights_per_fragment_and_keeps_what_it_uses(renderer):
+    s = scene([O(shape="sphere", shading="phong", material=shiny(20))],
+              [L(type="spot", position=(0, 0, 3), cutoff=30, attenuation=(1, 0.1, 0)),
+               L(type="directional", direction=(0, 0, -1), ambient=(0.1, 0.1, 0.1))],
+              lighting=wgshade.Lighting(model="blinn", viewer="infinite", two_sided=True))
+    code = wgsl_of(renderer, s)
+    for present in ("fn spot_factor", "fn attenuation", "fn directional_light", "fn ambient_term",
+                    "safe_normalize(l + v)", "frame.view_dir", "shade(in.world, n)", "if (!front)"):
+        assert present in code, present
+    for absent in ("fn point_light", "PointLight", "fn reflect_dir", "frame.eye", "out.colour = shade"):
+        assert absent not in code, absent
+
+
+def test_no_specular_when_no_material_has_it(renderer):
+    s = scene([O(material=M(specular=(0, 0, 0), shininess=50))], [L(type="point", position=(1, 1, 1))])
+    f = scene_features(wgshade.validate_scene(s))
+    assert not f.specular
+    assert "specular" not in wgsl_of(renderer, s).replace("// #if specular", "")
+
+
+def test_unit_attenuation_is_left_out():
+    s = scene([O()], [L(type="point", position=(1, 1, 1), attenuation=(1, 0, 0)),
+                      L(type="directional", direction=(0, 0, -1), attenuation=(1, 2, 3))])
+    assert not scene_features(wgshade.validate_scene(s)).attenuation
+
+
+def test_mixed_modes_get_one_pipeline_each(renderer):
+    s = scene([O(shading="flat"), O(shading="gouraud"), O(shading="phong"), O(shading="phong", interpolation="screen"),
+               O(shading="phong")], [L(position=(1, 1, 1))])
+    modules = renderer.wgsl(s)
+    assert len(modules) == 4
+    interps = sorted(k.wgsl_interpolation for k in modules)
+    assert interps == ["flat", "linear", "perspective", "perspective"]
+    assert any("@interpolate(linear)" in c for c in modules.values())
+    assert any("@interpolate(flat)" in c for c in modules.values())
+
+
+def test_changing_features_compiles_a_new_pipeline(renderer):
+    s = scene([O(shape="sphere", segments=8)], [L(position=(1, 1, 3))])
+    renderer.render(s)
+    n = renderer.stats["pipelines"]
+    s.lights.append(L(type="spot", position=(0, 0, 3)))
+    renderer.render(s)
+    assert renderer.stats["pipelines"] == n + 1

@@ -1,0 +1,161 @@
+"""Bad input, in scene files (through the command line) and in the Python API."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+import wgshade
+from helpers import L, O, scene
+
+GOOD = """
+[render]
+width = 32
+height = 32
+[camera]
+eye = [0, 0, 5]
+[[light]]
+type = "point"
+position = [1, 1, 3]
+[[object]]
+shape = "sphere"
+segments = 8
+[object.material]
+specular = [1, 1, 1]
+shininess = 10
+"""
+
+SPHERE = 'shape = "sphere"\nsegments = 8'
+# (replacement of a line of GOOD or extra text, the key the message must name)
+BAD_FILES = [
+    ("width = 32", "width = 0", "render.width"),
+    ("width = 32", "width = 32.5", "render.width"),
+    ("width = 32", "width = \"big\"", "render.width"),
+    ("width = 32", "widht = 32", "render.widht"),
+    ("eye = [0, 0, 5]", "eye = [0, 0, 0]", "camera.target"),
+    ("eye = [0, 0, 5]", "eye = [0, nan, 5]", "camera.eye[1]"),
+    ("eye = [0, 0, 5]", "eye = [0, 0, inf]", "camera.eye[2]"),
+    ("eye = [0, 0, 5]", "eye = [0, 5]", "camera.eye"),
+    ("eye = [0, 0, 5]", "up = [0, 0, 1]", "camera.up"),
+    ("eye = [0, 0, 5]", "fov_y = 180", "camera.fov_y"),
+    ("eye = [0, 0, 5]", "near = 0", "camera.near"),
+    ("eye = [0, 0, 5]", "far = 0.05", "camera.far"),
+    ("eye = [0, 0, 5]", "projection = \"fisheye\"", "camera.projection"),
+    ("type = \"point\"", "type = \"area\"", "light[0].type"),
+    ("position = [1, 1, 3]", "", "light[0].position"),
+    ("position = [1, 1, 3]", "position = [1, 1, 3]\ndirection = [0, 0, 0]", "light[0].direction"),
+    ("position = [1, 1, 3]", "position = [1, 1, 3]\nattenuation = [0, 0, 0]", "light[0].attenuation"),
+    ("position = [1, 1, 3]", "position = [1, 1, 3]\nattenuation = [1, -1, 0]", "light[0].attenuation[1]"),
+    ("position = [1, 1, 3]", "position = [1, 1, 3]\ncutoff = 120", "light[0].cutoff"),
+    ("position = [1, 1, 3]", "position = [1, 1, 3]\nexponent = -1", "light[0].exponent"),
+    ("position = [1, 1, 3]", "position = [1, 1, 3]\ndiffuse = [1e300, 0, 0]", "light[0].diffuse"),
+    ("shape = \"sphere\"", "shape = \"cube\"", "object[0].shape"),
+    ("segments = 8", "segments = 0", "object[0].segments"),
+    ("segments = 8", "segments = 8\nscale = [1, 0, 1]", "object[0].scale"),
+    ("segments = 8", "segments = 8\nshading = \"toon\"", "object[0].shading"),
+    ("segments = 8", "segments = 8\ninterpolation = \"cubic\"", "object[0].interpolation"),
+    ("segments = 8", "segments = 8\npath = \"x.obj\"", "object[0].path"),
+    ("shininess = 10", "shininess = -1", "object[0].material.shininess"),
+    ("shininess = 10", "shininess = 10\ncolour = [1, 0, 0]", "object[0].material.colour"),
+    ("[[object]]", "[extra]\n[[object]]", "extra"),
+    (SPHERE, "shape = \"mesh\"\npath = \"missing.obj\"", "object[0].path"),
+    (SPHERE, "shape = \"mesh\"\npath = \"garbage.obj\"", "object[0].path"),
+    (SPHERE, "shape = \"mesh\"\npath = \"cube.stl\"\nnormals = \"file\"", "object[0].normals"),
+    (SPHERE, "shape = \"mesh\"\npath = \"cube.stl\"\nsegments = 3", "object[0].segments"),
+    ("[render]", "[render\n", ""),
+]
+
+
+def _cube_stl(folder):
+    import trimesh
+
+    trimesh.creation.box().export(folder / "cube.stl")
+    (folder / "garbage.obj").write_bytes(b"\x00\x01 this is not a mesh \xff")
+
+
+def _run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "wgshade", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("old,new,key", BAD_FILES, ids=[b[2] or "syntax" for b in BAD_FILES])
+def test_bad_scene_file_one_line_exit_2_nothing_written(tmp_path, old, new, key):
+    text = GOOD.replace(old, new, 1)
+    assert text != GOOD
+    _cube_stl(tmp_path)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(wgshade.SceneError) as e:
+        wgshade.load_scene(path)
+    assert e.value.key == key
+    assert e.value.file == str(path)
+    out = tmp_path / "out.png"
+    out.write_bytes(b"previous")
+    r = _run("render", str(path), "-o", str(out))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert str(path) in lines[0] and key in lines[0] and "Traceback" not in r.stderr
+    assert out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["bad.toml", "out.png", "cube.stl", "garbage.obj"])
+
+
+def test_missing_and_unreadable_scene_files(tmp_path):
+    r = _run("render", str(tmp_path / "nope.toml"), "-o", str(tmp_path / "o.png"))
+    assert r.returncode == 2 and "nope.toml" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    p = tmp_path / "locked.toml"
+    p.write_text(GOOD)
+    p.chmod(0)
+    if os.geteuid() != 0:  # root reads anything
+        r = _run("render", str(p), "-o", str(tmp_path / "o.png"))
+        assert r.returncode == 2
+
+
+def test_bad_output_paths(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(GOOD)
+    for out, fault in ((tmp_path / "o.jpg", ".npy or .png"), (tmp_path / "no" / "o.png", "does not exist")):
+        r = _run("render", str(path), "-o", str(out))
+        assert r.returncode == 2 and fault in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_later_commands_say_so():
+    r = _run("watch", "x.toml")
+    assert r.returncode == 2 and "not available" in r.stderr
+
+
+@pytest.mark.parametrize("mutate,key", [
+    (lambda s: setattr(s.lights[0], "position", (1, float("nan"), 1)), "light[0].position[1]"),
+    (lambda s: setattr(s.lights[0], "position", None), "light[0].position"),
+    (lambda s: setattr(s.lights[0], "type", "laser"), "light[0].type"),
+    (lambda s: setattr(s.camera, "target", s.camera.eye), "camera.target"),
+    (lambda s: setattr(s.objects[0].material, "shininess", float("inf")), "object[0].material.shininess"),
+    (lambda s: setattr(s.objects[0], "scale", "big"), "object[0].scale"),
+    (lambda s: setattr(s.render, "height", -3), "render.height"),
+    (lambda s: setattr(s.lighting, "two_sided", "yes"), "lighting.two_sided"),
+    (lambda s: (setattr(s.objects[0], "shape", "mesh"), setattr(s.objects[0], "segments", None)), "object[0].path"),
+])
+def test_python_api_raises_scene_errors(renderer, mutate, key):
+    s = scene([O(shape="sphere", segments=8)], [L(type="point", position=(1, 1, 3))])
+    mutate(s)
+    for call in (renderer.render, lambda x: wgshade.reference(x, mode="raster"), wgshade.validate_scene):
+        with pytest.raises(wgshade.SceneError) as e:
+            call(s)
+        assert e.value.key == key and e.value.file == "<scene>"
+
+
+def test_reference_rejects_unknown_mode():
+    with pytest.raises(wgshade.SceneError, match="mode"):
+        wgshade.reference(scene([O()], []), mode="exact")
+
+
+def test_good_scene_loads_with_contract_defaults(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(GOOD)
+    s = wgshade.load_scene(p)
+    assert s.lighting.model == "phong" and s.lighting.global_ambient == (0.2, 0.2, 0.2)
+    assert s.objects[0].material.diffuse == (0.8, 0.8, 0.8) and s.objects[0].material.ambient == (0.2, 0.2, 0.2)
+    assert s.lights[0].attenuation == (1.0, 0.0, 0.0) and s.lights[0].cutoff == 180.0
+    assert s.render.background == (0.0, 0.0, 0.0) and s.camera.up == (0.0, 1.0, 0.0)
