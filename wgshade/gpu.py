@@ -158,7 +158,7 @@ class Renderer:
             primitive={"topology": wgpu.PrimitiveTopology.triangle_list,
                        "front_face": wgpu.FrontFace.ccw, "cull_mode": wgpu.CullMode.none},
             depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True,
-                           "depth_compare": wgpu.CompareFunction.less},
+                           "depth_compare": wgpu.CompareFunction.less} if key.depth else None,
             multisample={"count": 1},
             fragment={"module": module, "entry_point": "fs_main", "targets": [{"format": COLOUR_FORMAT}]},
         )
@@ -286,11 +286,12 @@ class Renderer:
         target = self._target_for(w, h)
         encoder = self.device.create_command_encoder()
         bg = s.render.background
+        depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
+                 "depth_store_op": wgpu.StoreOp.discard, "depth_clear_value": 1.0}
         rp = encoder.begin_render_pass(
             color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear,
                                 "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],
-            depth_stencil_attachment={"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
-                                      "depth_store_op": wgpu.StoreOp.store, "depth_clear_value": 1.0},
+            depth_stencil_attachment=depth if keys and keys[0].depth else None,
         )
         rp.set_bind_group(0, frame_group)
         for i, (obj, pipeline) in enumerate(zip(s.objects, pipelines)):

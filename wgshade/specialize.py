@@ -48,6 +48,7 @@ class PipelineKey:
     features: Features
     shading: str  # "flat" | "gouraud" | "phong"
     interpolation: str  # "perspective" | "screen"
+    depth: bool = True  # a depth test; a lone plane cannot occlude itself and needs none
 
     def names(self) -> set[str]:
         return self.features.names() | {self.shading}
@@ -83,7 +84,13 @@ def scene_features(scene: Scene) -> Features:
 def pipeline_keys(scene: Scene) -> list[PipelineKey]:
     """One key per object, in object order."""
     features = scene_features(scene)
-    return [PipelineKey(features, o.shading, o.interpolation) for o in scene.objects]
+    depth = needs_depth(scene)
+    return [PipelineKey(features, o.shading, o.interpolation, depth) for o in scene.objects]
+
+
+def needs_depth(scene: Scene) -> bool:
+    """Whether anything can hide anything: not for a single plane (flat, drawn once)."""
+    return not (len(scene.objects) == 1 and scene.objects[0].shape == "plane")
 
 
 # --- the structs, declared once -------------------------------------------------------
