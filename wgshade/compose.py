@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from .errors import ShaderError
@@ -21,10 +20,11 @@ _PLACEHOLDER = re.compile(r"\{\{(\w+)\}\}")
 
 def builtin_shader_dir() -> Path:
     """The folder holding the shipped WGSL: ``wgshade/wgsl`` in a wheel, ``wgsl/`` in a checkout."""
-    beside = Path(__file__).resolve().parent.parent / "wgsl"
-    if (beside / SHADER_FILES[0]).is_file():
-        return beside
-    return Path(str(resources.files("wgshade.wgsl")))
+    here = Path(__file__).resolve().parent
+    for folder in (here.parent / "wgsl", here / "wgsl"):
+        if (folder / SHADER_FILES[0]).is_file():
+            return folder
+    raise FileNotFoundError(f"the WGSL sources are missing (looked in {here.parent / 'wgsl'} and {here / 'wgsl'})")
 
 
 def read_sources(shader_dir: str | Path | None = None) -> dict[str, str]:
