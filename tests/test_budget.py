@@ -143,7 +143,7 @@ def test_analytic_plane_closed_form():
 
 
 def test_analytic_sphere_matches_fine_tessellation():
-    """A 100:1-free check: the raster reference converges to the analytic ellipsoid."""
+    """The raster reference of an ellipsoid converges to the analytic one as segments grow."""
     base = dict(lights=[L(type="point", position=(2, 2, 3))], size=48)
     errs = []
     for seg in (16, 64):

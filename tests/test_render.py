@@ -170,8 +170,7 @@ def test_image_conventions(renderer):
 
 
 def test_background_and_alpha(renderer):
-    s = scene([O(shape="sphere", scale=0.3)], [POINT], render=None) if False else scene(
-        [O(shape="sphere", scale=0.3)], [POINT])
+    s = scene([O(shape="sphere", scale=0.3)], [POINT])
     s.render.background = (0.25, 0.5, 0.75)
     img = renderer.render(s)
     assert (img[0, 0] == np.float32([0.25, 0.5, 0.75, 0.0])).all()
@@ -230,3 +229,14 @@ def test_image_larger_than_device_allows(renderer):
     s.render.width = renderer.max_texture + 1
     with pytest.raises(wgshade.SceneError, match=r"render\.width.*exceeds"):
         renderer.render(s)
+
+
+def test_light_buffers_grow_and_shrink(renderer):
+    """More lights than the storage buffer held reallocate it; the bind groups follow."""
+    s = scene([O(shape="sphere", segments=12, material=shiny(8))], [POINT])
+    assert_matches_reference(renderer, s)
+    s.lights = [L(type="point", position=(np.cos(a), np.sin(a), 2.5), diffuse=(0.03, 0.03, 0.03),
+                  specular=(0.03, 0.03, 0.03)) for a in np.linspace(0, 6, 40)]
+    assert_matches_reference(renderer, s)
+    s.lights = s.lights[:3]
+    assert_matches_reference(renderer, s)

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from .errors import DeviceError, SceneError, ShaderError, WgshadeError
+from .errors import SceneError, WgshadeError
 
 LATER = {"watch": "the shader hot-reload tool", "shaders": "shader export",
          "sweep": "the error-against-time sweep", "stability": "the stability catalogue"}
@@ -97,10 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.fn(args)
-    except ShaderError as e:
-        print(f"wgshade: {e}", file=sys.stderr)
-        return 2
-    except (SceneError, DeviceError, WgshadeError) as e:
+    except WgshadeError as e:  # SceneError, ShaderError, DeviceError
         print(f"wgshade: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -62,7 +62,8 @@ def shader_error(composed: Composed, label: str, exc: Exception) -> ShaderError:
         return ShaderError(f"{label}: error: {first}", path=label, raw=raw)
     line, col = int(m.group(1)), int(m.group(2))
     path, src_line = composed.locate(line)
-    code_line = composed.code.splitlines()[line - 1] if line <= len(composed.code.splitlines()) else ""
+    code = composed.code.splitlines()
+    code_line = code[line - 1] if line <= len(code) else ""
     message = f"{path}:{src_line}:{col}: error: {first}\n    {code_line.strip()}"
     return ShaderError(message, path=path, line=src_line, col=col, raw=raw)
 
@@ -109,7 +110,7 @@ class Renderer:
         self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()
         self._storage: dict[str, wgpu.GPUBuffer] = {}
         self._frame_buffers: dict[Features, wgpu.GPUBuffer] = {}
-        self._frame_groups: dict[tuple, wgpu.GPUBindGroup] = {}
+        self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
         self._materials: list[tuple[wgpu.GPUBuffer, dict]] = []
         self._target: _Target | None = None
 
@@ -175,6 +176,7 @@ class Renderer:
         if buf is None or buf.size < nbytes:
             buf = self.device.create_buffer(size=1 << (nbytes - 1).bit_length(), usage=usage | wgpu.BufferUsage.COPY_DST)
             self._storage[name] = buf
+            self._groups.clear()  # bind groups that held the replaced buffer are stale
         self.device.queue.write_buffer(buf, 0, data)
         return buf
 
@@ -224,10 +226,10 @@ class Renderer:
                 rows = [light_row(l, f) for l in lights[kind]]
                 buf = self._buffer(("lights", kind, f), struct(f).pack(rows), wgpu.BufferUsage.STORAGE)
                 entries.append({"binding": binding, "resource": {"buffer": buf}})
-        gkey = (f, *(id(e["resource"]["buffer"]) for e in entries))
-        if gkey not in self._frame_groups:
-            self._frame_groups[gkey] = self.device.create_bind_group(layout=self._bind_layouts(f)[0], entries=entries)
-        return self._frame_groups[gkey]
+        gkey = (f, *(e["resource"]["buffer"] for e in entries))
+        if gkey not in self._groups:
+            self._groups[gkey] = self.device.create_bind_group(layout=self._bind_layouts(f)[0], entries=entries)
+        return self._groups[gkey]
 
     def _material_group(self, index: int, obj: Object, f: Features) -> wgpu.GPUBindGroup:
         m = obj.material
@@ -235,11 +237,11 @@ class Renderer:
         if f.specular:
             row |= {"specular": m.specular, "shininess": m.shininess}
         buf = self._buffer(("material", index, f), material_struct(f).pack([row]), wgpu.BufferUsage.UNIFORM)
-        gkey = ("material", index, f, id(buf))
-        if gkey not in self._frame_groups:
-            self._frame_groups[gkey] = self.device.create_bind_group(
+        gkey = ("material", f, buf)
+        if gkey not in self._groups:
+            self._groups[gkey] = self.device.create_bind_group(
                 layout=self._bind_layouts(f)[1], entries=[{"binding": 0, "resource": {"buffer": buf}}])
-        return self._frame_groups[gkey]
+        return self._groups[gkey]
 
     def _target_for(self, width: int, height: int) -> _Target:
         t = self._target

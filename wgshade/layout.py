@@ -10,6 +10,7 @@ storage buffer use that size as their stride.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -51,11 +52,11 @@ class Struct:
             if typ not in _TYPES:
                 raise ValueError(f"struct {self.name}: field {field} has unsupported type {typ}")
 
-    @property
+    @cached_property
     def alignment(self) -> int:
         return max(_TYPES[t][0] for _, t in self.fields)
 
-    @property
+    @cached_property
     def offsets(self) -> dict[str, int]:
         out, pos = {}, 0
         for field, typ in self.fields:
@@ -65,12 +66,12 @@ class Struct:
             pos += size
         return out
 
-    @property
+    @cached_property
     def size(self) -> int:
         field, typ = self.fields[-1]
         return _round_up(self.offsets[field] + _TYPES[typ][1], self.alignment)
 
-    @property
+    @cached_property
     def dtype(self) -> np.dtype:
         """Structured dtype with WGSL's offsets and ``itemsize == size``.
 

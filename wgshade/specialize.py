@@ -13,6 +13,7 @@ depend on the features, and turned into both WGSL and NumPy by
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 from .layout import Struct
 from .scene import Scene
@@ -105,6 +106,7 @@ def _colour_fields(f: Features) -> list[tuple[str, str]]:
     return fields
 
 
+@lru_cache(maxsize=None)
 def frame_struct(f: Features) -> Struct:
     fields = [("view_proj", "mat4x4<f32>"), ("global_ambient", V3), ("counts", "vec4<u32>")]
     if f.specular:
@@ -112,6 +114,7 @@ def frame_struct(f: Features) -> Struct:
     return Struct("Frame", tuple(fields))
 
 
+@lru_cache(maxsize=None)
 def material_struct(f: Features) -> Struct:
     fields = [("emission", V3), ("ambient", V3), ("diffuse", V3)]
     if f.specular:
@@ -119,6 +122,7 @@ def material_struct(f: Features) -> Struct:
     return Struct("Material", tuple(fields))
 
 
+@lru_cache(maxsize=None)
 def point_struct(f: Features) -> Struct:
     fields = [("position", V3), *_colour_fields(f)]
     if f.attenuation:
@@ -126,10 +130,12 @@ def point_struct(f: Features) -> Struct:
     return Struct("PointLight", tuple(fields))
 
 
+@lru_cache(maxsize=None)
 def directional_struct(f: Features) -> Struct:
     return Struct("DirectionalLight", (("to_light", V3), *_colour_fields(f)))
 
 
+@lru_cache(maxsize=None)
 def spot_struct(f: Features) -> Struct:
     fields = [("position", V3), *_colour_fields(f)]
     if f.attenuation:
@@ -138,6 +144,7 @@ def spot_struct(f: Features) -> Struct:
     return Struct("SpotLight", tuple(fields))
 
 
+@lru_cache(maxsize=None)
 def surface_struct(f: Features) -> Struct:
     fields = [("position", V3), ("normal", V3)]
     if f.specular:

@@ -193,8 +193,8 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
             P = mesh.positions.astype(np.float64)
             n = safe_normalize(mesh.normals.astype(np.float64))
             zeros = np.zeros(len(P))
-            mag_f, bnd_f = shade_budget(P, n, m, scene, zeros, zeros + NORMALIZE_ERR)
-            mag_b, bnd_b = shade_budget(P, -n, m, scene, zeros, zeros + NORMALIZE_ERR) if two_sided else (mag_f, bnd_f)
+            bnd_f = shade_budget(P, n, m, scene, zeros, zeros + NORMALIZE_ERR)[1]
+            bnd_b = shade_budget(P, -n, m, scene, zeros, zeros + NORMALIZE_ERR)[1] if two_sided else bnd_f
             idx = mesh.faces[tri]
             ref_f = shade(P, n, m, scene)
             ref_b = shade(P, -n, m, scene) if two_sided else ref_f

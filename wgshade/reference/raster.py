@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import pixel_centres_ndc, view_projection
+from ..camera import view_projection
 from ..geometry import flat_attributes, object_mesh
 from ..scene import Scene
 from .lighting import safe_normalize, shade
