@@ -105,6 +105,7 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed
     args = light_term_args(key.features)
     values = {"interpolation": key.wgsl_interpolation, "point_terms": args,
               "directional_terms": args, "spot_terms": args}
+    values |= {f"{kind}_count": str(n) for kind, n in zip(("point", "directional", "spot"), key.features.counts)}
     lines: list[tuple[str, tuple[str, int]]] = []
     for i, line in enumerate(prologue(key.features).splitlines(), start=1):
         lines.append((line, ("<generated prologue>", i)))

@@ -12,7 +12,6 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-import trimesh
 
 from .errors import SceneError
 from .scene import Object
@@ -81,6 +80,8 @@ def plane(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """trimesh's UV sphere, ``segments`` around and ``segments // 2`` from pole to pole."""
+    import trimesh  # imported on first use: it costs a third of a second
+
     m = trimesh.creation.uv_sphere(radius=1.0, count=[max(segments // 2, 2), segments])
     vertices = np.asarray(m.vertices, dtype=np.float64)
     normals = vertices / np.linalg.norm(vertices, axis=1, keepdims=True)  # exact sphere normals
@@ -91,6 +92,8 @@ def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
     # The scene's own geometry keeps the file's vertex normals; trimesh.load(force="mesh")
     # and Scene.dump() drop them, so the graph's transforms are applied here.
+    import trimesh
+
     scene = trimesh.load_scene(path, process=False)
     vertices, faces, file_normals, smooth, offset = [], [], [], [], 0
     for node in scene.graph.nodes_geometry:

@@ -174,9 +174,10 @@ class Renderer:
         nbytes = max(data.nbytes, 16)
         buf = self._storage.get(name)
         if buf is None or buf.size < nbytes:
+            if buf is not None:  # bind groups holding the buffer it replaces are stale
+                self._groups = {k: g for k, g in self._groups.items() if buf not in k}
             buf = self.device.create_buffer(size=1 << (nbytes - 1).bit_length(), usage=usage | wgpu.BufferUsage.COPY_DST)
             self._storage[name] = buf
-            self._groups.clear()  # bind groups that held the replaced buffer are stale
         self.device.queue.write_buffer(buf, 0, data)
         return buf
 
@@ -211,8 +212,7 @@ class Renderer:
         lights = {kind: [l for l in s.lights if l.type == kind] for kind in ("point", "directional", "spot")}
         st = frame_struct(f)
         vp = view_projection(s.camera, s.render.width, s.render.height)
-        row = {"view_proj": vp.T, "global_ambient": s.lighting.global_ambient,
-               "counts": (len(lights["point"]), len(lights["directional"]), len(lights["spot"]), 0)}
+        row = {"view_proj": vp.T, "global_ambient": s.lighting.global_ambient}
         if f.specular:
             eye, target = np.array(s.camera.eye), np.array(s.camera.target)
             if f.viewer == "local":

@@ -2,8 +2,10 @@
 
 :func:`scene_features` reads a validated scene and returns the features its
 pipelines are compiled with; :func:`pipeline_key` adds the stage and the
-interpolation of one object. Everything else (positions, colours, counts) is
-uniform data, so changing it reuses the cached pipelines.
+interpolation of one object. The number of lights of each kind is part of the
+specialization (constant loop bounds run much faster on lavapipe); everything
+else (positions, colours, materials, camera, transforms) is uniform data, so
+changing it reuses the cached pipelines.
 
 The uniform and storage structs are declared here once, as field lists that
 depend on the features, and turned into both WGSL and NumPy by
@@ -34,6 +36,7 @@ class Features:
     model: str = "phong"  # "phong" | "blinn"; matters only with specular
     viewer: str = "local"  # "local" | "infinite"; matters only with specular
     two_sided: bool = False
+    counts: tuple[int, int, int] = (0, 0, 0)  # point, directional and spot lights
 
     def names(self) -> set[str]:
         """The preprocessor names that are true."""
@@ -79,6 +82,7 @@ def scene_features(scene: Scene) -> Features:
         model=scene.lighting.model if specular else "phong",
         viewer=scene.lighting.viewer if specular else "local",
         two_sided=scene.lighting.two_sided,
+        counts=tuple(sum(l.type == k for l in scene.lights) for k in ("point", "directional", "spot")),
     )
 
 
@@ -108,7 +112,7 @@ def _colour_fields(f: Features) -> list[tuple[str, str]]:
 
 @lru_cache(maxsize=None)
 def frame_struct(f: Features) -> Struct:
-    fields = [("view_proj", "mat4x4<f32>"), ("global_ambient", V3), ("counts", "vec4<u32>")]
+    fields = [("view_proj", "mat4x4<f32>"), ("global_ambient", V3)]
     if f.specular:
         fields.append(("eye", V3) if f.viewer == "local" else ("view_dir", V3))
     return Struct("Frame", tuple(fields))

@@ -46,6 +46,7 @@ fn view_vector(P: vec3<f32>) -> vec3<f32> {
 // #endif
 
 // I = Ie + ρa·Ia_global + Σ lights, summed point, directional, spot, each in scene order.
+// The light counts are compile-time constants: lavapipe runs constant-bound loops far faster.
 fn shade(P: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     var s: Surface;
     s.position = P;
@@ -55,17 +56,17 @@ fn shade(P: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
 // #endif
     var c = material.emission + material.ambient * frame.global_ambient;
 // #if point
-    for (var i = 0u; i < frame.counts.x; i++) {
+    for (var i = 0u; i < {{point_count}}u; i++) {
         c += point_light(point_lights[i], s);
     }
 // #endif
 // #if directional
-    for (var i = 0u; i < frame.counts.y; i++) {
+    for (var i = 0u; i < {{directional_count}}u; i++) {
         c += directional_light(directional_lights[i], s);
     }
 // #endif
 // #if spot
-    for (var i = 0u; i < frame.counts.z; i++) {
+    for (var i = 0u; i < {{spot_count}}u; i++) {
         c += spot_light(spot_lights[i], s);
     }
 // #endif
