@@ -24,8 +24,7 @@ DEFECTS = [
     ("lighting.wgsl", "return 1.0 / max(a.x + a.y * d + a.z * d * d, ATT_MIN);",
      "return 1.0 / max(a.x + a.y * d + a.z * d * d + 1e-4, ATT_MIN);"),
     ("fragment_lit.wgsl", "var n = safe_normalize(in.normal);", "var n = in.normal;"),
-    ("lights.wgsl", "var c = material.emission + material.ambient * frame.global_ambient;",
-     "var c = material.emission + material.ambient * frame.global_ambient * 1.0001;"),
+    ("lights.wgsl", "var c = material.base;", "var c = material.base * 1.0001;"),
 ]
 
 

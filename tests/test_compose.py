@@ -71,3 +71,4 @@ def test_shader_error_names_the_users_file_and_line(tmp_path):
     assert e.value.path == "lighting.wgsl"
     assert e.value.line in (target + 1, target + 2)
     assert str(e.value).startswith(f"lighting.wgsl:{e.value.line}:")
+    assert "expected" in str(e.value).splitlines()[0]  # naga's diagnosis, not wgpu's "Validation Error"

@@ -9,8 +9,8 @@ import pytest
 import wgpu
 
 from wgshade.layout import Struct
-from wgshade.specialize import (Features, directional_struct, frame_struct, material_struct, point_struct,
-                                spot_struct)
+from wgshade.specialize import (Features, colours_binding, directional_struct, frame_struct, light_bindings,
+                                light_colours_struct, material_struct, point_struct, spot_struct)
 
 
 def test_vec3_aligns_to_16_and_scalars_pack_into_its_tail():
@@ -52,7 +52,7 @@ def test_pack_zero_fills_and_keeps_at_least_one_element():
 
 ALL_FEATURES = [Features(point=True, directional=True, spot=True, attenuation=a, ambient=m, specular=s)
                 for a, m, s in itertools.product([False, True], repeat=3)]
-STRUCTS = [frame_struct, material_struct, point_struct, directional_struct, spot_struct]
+STRUCTS = [frame_struct, material_struct, light_colours_struct, point_struct, directional_struct, spot_struct]
 
 
 def _round_trip(device, struct: Struct, rows):
@@ -118,3 +118,15 @@ def test_gpu_reads_what_the_host_packed(renderer, features, make):
         expected.append(flat)
     got = _round_trip(renderer.device, struct, rows)
     assert np.array_equal(got, np.float32(expected))
+
+
+def test_light_arrays_are_uniform_when_they_fit_else_storage():
+    small = Features(point=True, specular=True, ambient=True, counts=(3, 0, 0))
+    big = Features(directional=True, specular=True, ambient=True, counts=(0, 1400, 0))
+    assert light_bindings(small)["point"].space == "uniform"
+    assert light_bindings(small)["point"].wgsl() == "@group(0) @binding(1) var<uniform> point_lights: array<PointLight, 3>;"
+    assert colours_binding(small).space == "uniform"
+    assert colours_binding(big).struct.size * 1400 > 65536
+    assert colours_binding(big).space == "storage"
+    assert colours_binding(big).wgsl().endswith("var<storage, read> light_colours: array<LightColours>;")
+    assert colours_binding(Features()) is None

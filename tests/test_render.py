@@ -240,3 +240,14 @@ def test_light_buffers_grow_and_shrink(renderer):
     assert_matches_reference(renderer, s)
     s.lights = s.lights[:3]
     assert_matches_reference(renderer, s)
+
+
+def test_lights_beyond_a_uniform_buffer_use_storage(renderer):
+    """1400 lights: the per-object colour products outgrow 64 KiB and move to a storage buffer."""
+    rng = np.random.default_rng(11)
+    lights = [L(type="directional", direction=tuple(rng.normal(size=3) - [0, 0, 2]), ambient=(1e-4,) * 3,
+                diffuse=(4e-4,) * 3, specular=(4e-4,) * 3) for _ in range(1400)]
+    s = scene([O(shape="sphere", segments=12, material=shiny(10))], lights, size=32)
+    from wgshade.specialize import colours_binding, scene_features
+    assert colours_binding(scene_features(wgshade.validate_scene(s))).space == "storage"
+    assert_matches_reference(renderer, s)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import ShaderError
-from .specialize import PipelineKey, light_term_args, prologue
+from .specialize import PipelineKey, prologue
 
 SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
 _DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
@@ -102,9 +102,7 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed
     """The WGSL module of one pipeline key."""
     sources = sources if sources is not None else read_sources()
     names = key.names()
-    args = light_term_args(key.features)
-    values = {"interpolation": key.wgsl_interpolation, "point_terms": args,
-              "directional_terms": args, "spot_terms": args}
+    values = {"interpolation": key.wgsl_interpolation}
     values |= {f"{kind}_count": str(n) for kind, n in zip(("point", "directional", "spot"), key.features.counts)}
     lines: list[tuple[str, tuple[str, int]]] = []
     for i, line in enumerate(prologue(key.features).splitlines(), start=1):

@@ -16,8 +16,8 @@ from .compose import Composed, compose, read_sources
 from .errors import DeviceError, SceneError, ShaderError
 from .geometry import Mesh, flat_attributes, object_mesh
 from .scene import Object, Scene
-from .specialize import (LIGHT_BINDINGS, Features, PipelineKey, frame_struct, material_struct,
-                         pipeline_keys, scene_features)
+from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
+                         material_struct, pipeline_keys, scene_features)
 from .validate import validate_scene
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
@@ -55,8 +55,9 @@ _WGSL_LOCATION = re.compile(r"wgsl:(\d+):(\d+)")
 def shader_error(composed: Composed, label: str, exc: Exception) -> ShaderError:
     """Turn a wgpu validation error into ``FILE:LINE:COL: error: MESSAGE``."""
     raw = str(getattr(exc, "message", None) or exc)
-    first = next((l.strip() for l in raw.splitlines() if l.strip()), raw.strip())
-    first = re.sub(r"^Shader '[^']*' parsing error:\s*", "", first)
+    # naga's own line ("Shader 'x' parsing error: ...") says what is wrong; wgpu's wrapper does not
+    naga = re.search(r"Shader '[^']*' [\w ]*error:\s*(.+)", raw)
+    first = naga.group(1).strip() if naga else next((l.strip() for l in raw.splitlines() if l.strip()), raw.strip())
     m = _WGSL_LOCATION.search(raw)
     if not m:
         return ShaderError(f"{label}: error: {first}", path=label, raw=raw)
@@ -128,14 +129,16 @@ class Renderer:
     def _bind_layouts(self, f: Features):
         if f not in self._layouts:
             vis = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
-            entries = [{"binding": 0, "visibility": vis, "buffer": {"type": wgpu.BufferBindingType.uniform}}]
-            for kind, binding, _, _ in LIGHT_BINDINGS:
-                if getattr(f, kind):
-                    entries.append({"binding": binding, "visibility": vis,
-                                    "buffer": {"type": wgpu.BufferBindingType.read_only_storage}})
-            frame = self.device.create_bind_group_layout(entries=entries)
-            material = self.device.create_bind_group_layout(entries=[
-                {"binding": 0, "visibility": vis, "buffer": {"type": wgpu.BufferBindingType.uniform}}])
+
+            def entry(binding: int, space: str) -> dict:
+                kind = wgpu.BufferBindingType.uniform if space == "uniform" else wgpu.BufferBindingType.read_only_storage
+                return {"binding": binding, "visibility": vis, "buffer": {"type": kind}}
+
+            frame = self.device.create_bind_group_layout(
+                entries=[entry(0, "uniform")] + [entry(b.binding, b.space) for b in light_bindings(f).values()])
+            colours = colours_binding(f)
+            material = self.device.create_bind_group_layout(
+                entries=[entry(0, "uniform")] + ([entry(1, colours.space)] if colours else []))
             layout = self.device.create_pipeline_layout(bind_group_layouts=[frame, material])
             self._layouts[f] = (frame, material, layout)
         return self._layouts[f]
@@ -169,7 +172,11 @@ class Renderer:
 
     # --- data ---------------------------------------------------------------------------
 
-    def _buffer(self, name: str, data: np.ndarray, usage) -> wgpu.GPUBuffer:
+    def _array_buffer(self, name, binding: Binding, rows: list[dict]) -> wgpu.GPUBuffer:
+        usage = wgpu.BufferUsage.UNIFORM if binding.space == "uniform" else wgpu.BufferUsage.STORAGE
+        return self._buffer(name, binding.struct.pack(rows), usage)
+
+    def _buffer(self, name, data: np.ndarray, usage) -> wgpu.GPUBuffer:
         """A reusable buffer slot, grown (to a power of two) only when ``data`` does not fit."""
         nbytes = max(data.nbytes, 16)
         buf = self._storage.get(name)
@@ -209,10 +216,9 @@ class Renderer:
         return gb
 
     def _frame_bind_group(self, s: Scene, f: Features) -> wgpu.GPUBindGroup:
-        lights = {kind: [l for l in s.lights if l.type == kind] for kind in ("point", "directional", "spot")}
         st = frame_struct(f)
         vp = view_projection(s.camera, s.render.width, s.render.height)
-        row = {"view_proj": vp.T, "global_ambient": s.lighting.global_ambient}
+        row = {"view_proj": vp.T}
         if f.specular:
             eye, target = np.array(s.camera.eye), np.array(s.camera.target)
             if f.viewer == "local":
@@ -221,26 +227,29 @@ class Renderer:
                 row["view_dir"] = (eye - target) / np.linalg.norm(eye - target)
         frame = self._buffer(("frame", f), st.pack([row]), wgpu.BufferUsage.UNIFORM)
         entries = [{"binding": 0, "resource": {"buffer": frame}}]
-        for kind, binding, _, struct in LIGHT_BINDINGS:
-            if getattr(f, kind):
-                rows = [light_row(l, f) for l in lights[kind]]
-                buf = self._buffer(("lights", kind, f), struct(f).pack(rows), wgpu.BufferUsage.STORAGE)
-                entries.append({"binding": binding, "resource": {"buffer": buf}})
+        for kind, b in light_bindings(f).items():
+            buf = self._array_buffer(("lights", kind, f), b, [light_row(l, f) for l in s.lights if l.type == kind])
+            entries.append({"binding": b.binding, "resource": {"buffer": buf}})
         gkey = (f, *(e["resource"]["buffer"] for e in entries))
         if gkey not in self._groups:
             self._groups[gkey] = self.device.create_bind_group(layout=self._bind_layouts(f)[0], entries=entries)
         return self._groups[gkey]
 
-    def _material_group(self, index: int, obj: Object, f: Features) -> wgpu.GPUBindGroup:
+    def _material_group(self, index: int, obj: Object, s: Scene, f: Features) -> wgpu.GPUBindGroup:
         m = obj.material
-        row = {"emission": m.emission, "ambient": m.ambient, "diffuse": m.diffuse}
+        row = {"base": np.add(m.emission, np.multiply(m.ambient, s.lighting.global_ambient))}
         if f.specular:
-            row |= {"specular": m.specular, "shininess": m.shininess}
+            row["shininess"] = m.shininess
         buf = self._buffer(("material", index, f), material_struct(f).pack([row]), wgpu.BufferUsage.UNIFORM)
-        gkey = ("material", f, buf)
+        entries = [{"binding": 0, "resource": {"buffer": buf}}]
+        colours = colours_binding(f)
+        if colours is not None:
+            ordered = [l for kind in KINDS for l in s.lights if l.type == kind]
+            cbuf = self._array_buffer(("colours", index, f), colours, [colour_row(m, l, f) for l in ordered])
+            entries.append({"binding": 1, "resource": {"buffer": cbuf}})
+        gkey = ("material", f, *(e["resource"]["buffer"] for e in entries))
         if gkey not in self._groups:
-            self._groups[gkey] = self.device.create_bind_group(
-                layout=self._bind_layouts(f)[1], entries=[{"binding": 0, "resource": {"buffer": buf}}])
+            self._groups[gkey] = self.device.create_bind_group(layout=self._bind_layouts(f)[1], entries=entries)
         return self._groups[gkey]
 
     def _target_for(self, width: int, height: int) -> _Target:
@@ -301,7 +310,7 @@ class Renderer:
             if gb.count == 0:
                 continue
             rp.set_pipeline(pipeline)
-            rp.set_bind_group(1, self._material_group(i, obj, f))
+            rp.set_bind_group(1, self._material_group(i, obj, s, f))
             rp.set_vertex_buffer(0, gb.vertices)
             if gb.indices is not None:
                 rp.set_index_buffer(gb.indices, wgpu.IndexFormat.uint32)
@@ -324,13 +333,19 @@ class Renderer:
         return image
 
 
-def light_row(light, f: Features) -> dict:
-    """The uniform fields of one validated light (directions normalized in float64)."""
-    row = {"diffuse": light.diffuse}
+def colour_row(m, light, f: Features) -> dict:
+    """One object's colour products with one light, formed in float64 (rounded once on upload)."""
+    row = {"diffuse": np.multiply(m.diffuse, light.diffuse)}
     if f.ambient:
-        row["ambient"] = light.ambient
+        row["ambient"] = np.multiply(m.ambient, light.ambient)
     if f.specular:
-        row["specular"] = light.specular
+        row["specular"] = np.multiply(m.specular, light.specular)
+    return row
+
+
+def light_row(light, f: Features) -> dict:
+    """The geometric fields of one validated light (directions normalized in float64)."""
+    row = {}
     if light.type == "directional":
         d = np.asarray(light.direction, dtype=np.float64)
         row["to_light"] = -d / np.linalg.norm(d)

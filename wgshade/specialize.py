@@ -99,20 +99,17 @@ def needs_depth(scene: Scene) -> bool:
 
 
 # --- the structs, declared once -------------------------------------------------------
+# Like OpenGL implementations, the products of material and light colours (ρa·Ia, ρd·Id,
+# ρs·Is) and the constant part Ie + ρa·Ia_global are formed once per render on the host,
+# per object; the shader only scales them. Light structs carry geometry only.
 
-def _colour_fields(f: Features) -> list[tuple[str, str]]:
-    fields = []
-    if f.ambient:
-        fields.append(("ambient", V3))
-    fields.append(("diffuse", V3))
-    if f.specular:
-        fields.append(("specular", V3))
-    return fields
+# WebGPU's guaranteed maximum uniform binding size: larger light arrays go to storage.
+UNIFORM_LIMIT = 65536
 
 
 @lru_cache(maxsize=None)
 def frame_struct(f: Features) -> Struct:
-    fields = [("view_proj", "mat4x4<f32>"), ("global_ambient", V3)]
+    fields = [("view_proj", "mat4x4<f32>")]
     if f.specular:
         fields.append(("eye", V3) if f.viewer == "local" else ("view_dir", V3))
     return Struct("Frame", tuple(fields))
@@ -120,15 +117,27 @@ def frame_struct(f: Features) -> Struct:
 
 @lru_cache(maxsize=None)
 def material_struct(f: Features) -> Struct:
-    fields = [("emission", V3), ("ambient", V3), ("diffuse", V3)]
+    fields = [("base", V3)]  # Ie + ρa·Ia_global
     if f.specular:
-        fields += [("specular", V3), ("shininess", "f32")]
+        fields.append(("shininess", "f32"))
     return Struct("Material", tuple(fields))
 
 
 @lru_cache(maxsize=None)
+def light_colours_struct(f: Features) -> Struct:
+    """One object's colour products with one light."""
+    fields = []
+    if f.ambient:
+        fields.append(("ambient", V3))  # ρa·Ia
+    fields.append(("diffuse", V3))  # ρd·Id
+    if f.specular:
+        fields.append(("specular", V3))  # ρs·Is
+    return Struct("LightColours", tuple(fields))
+
+
+@lru_cache(maxsize=None)
 def point_struct(f: Features) -> Struct:
-    fields = [("position", V3), *_colour_fields(f)]
+    fields = [("position", V3)]
     if f.attenuation:
         fields.append(("attenuation", V3))
     return Struct("PointLight", tuple(fields))
@@ -136,12 +145,12 @@ def point_struct(f: Features) -> Struct:
 
 @lru_cache(maxsize=None)
 def directional_struct(f: Features) -> Struct:
-    return Struct("DirectionalLight", (("to_light", V3), *_colour_fields(f)))
+    return Struct("DirectionalLight", (("to_light", V3),))
 
 
 @lru_cache(maxsize=None)
 def spot_struct(f: Features) -> Struct:
-    fields = [("position", V3), *_colour_fields(f)]
+    fields = [("position", V3)]
     if f.attenuation:
         fields.append(("attenuation", V3))
     fields += [("axis", V3), ("cos_cutoff", "f32"), ("exponent", "f32")]
@@ -156,24 +165,56 @@ def surface_struct(f: Features) -> Struct:
     return Struct("Surface", tuple(fields))
 
 
-# binding slots of group 0: frame, then one storage array per light kind present
-LIGHT_BINDINGS = (("point", 1, "point_lights", point_struct),
-                  ("directional", 2, "directional_lights", directional_struct),
-                  ("spot", 3, "spot_lights", spot_struct))
+@dataclass(frozen=True)
+class Binding:
+    """One array of structs bound to the shaders: where it sits and in which address space."""
+
+    group: int
+    binding: int
+    var: str
+    struct: Struct
+    count: int
+
+    @property
+    def space(self) -> str:
+        """``"uniform"`` (fixed-size array, faster on lavapipe) when it fits, else ``"storage"``."""
+        return "uniform" if self.struct.size * self.count <= UNIFORM_LIMIT else "storage"
+
+    def wgsl(self) -> str:
+        if self.space == "uniform":
+            return (f"@group({self.group}) @binding({self.binding}) "
+                    f"var<uniform> {self.var}: array<{self.struct.name}, {self.count}>;")
+        return f"@group({self.group}) @binding({self.binding}) var<storage, read> {self.var}: array<{self.struct.name}>;"
 
 
-def light_term_args(f: Features) -> str:
-    """The light's fields handed to ``light_terms`` (mirrors its specialized signature)."""
-    return ", ".join(f"L.{name}" for name, _ in _colour_fields(f))
+KINDS = ("point", "directional", "spot")
+_LIGHT_STRUCTS = {"point": point_struct, "directional": directional_struct, "spot": spot_struct}
+
+
+@lru_cache(maxsize=None)
+def light_bindings(f: Features) -> dict[str, Binding]:
+    """Group 0, bindings 1–3: the lights of each kind present."""
+    return {kind: Binding(0, 1 + i, f"{kind}_lights", _LIGHT_STRUCTS[kind](f), n)
+            for i, (kind, n) in enumerate(zip(KINDS, f.counts)) if n}
+
+
+@lru_cache(maxsize=None)
+def colours_binding(f: Features) -> Binding | None:
+    """Group 1, binding 1: the object's colour products, lights in point, directional, spot order."""
+    total = sum(f.counts)
+    return Binding(1, 1, "light_colours", light_colours_struct(f), total) if total else None
 
 
 def prologue(f: Features) -> str:
     """Generated WGSL: the structs and the resource declarations of these features."""
-    parts = [frame_struct(f).wgsl(), material_struct(f).wgsl(), surface_struct(f).wgsl()]
+    parts = [frame_struct(f).wgsl(), material_struct(f).wgsl(), surface_struct(f).wgsl(),
+             light_colours_struct(f).wgsl()]
     decls = ["@group(0) @binding(0) var<uniform> frame: Frame;",
              "@group(1) @binding(0) var<uniform> material: Material;"]
-    for kind, binding, var, struct in LIGHT_BINDINGS:
-        if getattr(f, kind):
-            parts.append(struct(f).wgsl())
-            decls.append(f"@group(0) @binding({binding}) var<storage, read> {var}: array<{struct(f).name}>;")
+    for b in light_bindings(f).values():
+        parts.append(b.struct.wgsl())
+        decls.append(b.wgsl())
+    colours = colours_binding(f)
+    if colours is not None:
+        decls.append(colours.wgsl())
     return "\n\n".join(parts) + "\n\n" + "\n".join(decls) + "\n"

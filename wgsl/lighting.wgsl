@@ -32,15 +32,15 @@ fn lambert(n: vec3<f32>, l: vec3<f32>) -> f32 {
     return max(dot(n, l), 0.0);
 }
 
-// ρd·Id·max(n·l, 0)
-fn diffuse_term(n: vec3<f32>, l: vec3<f32>, light_diffuse: vec3<f32>) -> vec3<f32> {
-    return material.diffuse * light_diffuse * lambert(n, l);
+// ρd·Id·max(n·l, 0); the product ρd·Id (c.diffuse) is formed on the host, per object.
+fn diffuse_term(n: vec3<f32>, l: vec3<f32>, c: LightColours) -> vec3<f32> {
+    return c.diffuse * lambert(n, l);
 }
 
 // #if ambient
 // ρa·Ia of one light.
-fn ambient_term(light_ambient: vec3<f32>) -> vec3<f32> {
-    return material.ambient * light_ambient;
+fn ambient_term(c: LightColours) -> vec3<f32> {
+    return c.ambient;
 }
 // #endif
 
@@ -66,11 +66,11 @@ fn specular_factor(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, f: f32) -> f32 {
 
 // #if specular
 // ρs·Is·S, with S = 0 where n·l <= 0 (the light is behind the surface).
-fn specular_term(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, light_specular: vec3<f32>) -> vec3<f32> {
+fn specular_term(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, c: LightColours) -> vec3<f32> {
     if (dot(n, l) <= 0.0) {
         return vec3<f32>(0.0);
     }
-    return material.specular * light_specular * specular_factor(n, l, v, material.shininess);
+    return c.specular * specular_factor(n, l, v, material.shininess);
 }
 // #endif
 
@@ -93,23 +93,17 @@ fn spot_factor(l: vec3<f32>, axis: vec3<f32>, cos_cutoff: f32, exponent: f32) ->
 // #endif
 
 // The bracket of the lighting equation for one light: ρa·Ia + ρd·Id·(n·l) + ρs·Is·S.
+fn light_terms(s: Surface, l: vec3<f32>, c: LightColours) -> vec3<f32> {
 // #if ambient && specular
-fn light_terms(s: Surface, l: vec3<f32>, ambient: vec3<f32>, diffuse: vec3<f32>, specular: vec3<f32>) -> vec3<f32> {
-    return ambient_term(ambient) + diffuse_term(s.normal, l, diffuse) + specular_term(s.normal, l, s.to_viewer, specular);
-}
+    return ambient_term(c) + diffuse_term(s.normal, l, c) + specular_term(s.normal, l, s.to_viewer, c);
 // #endif
 // #if ambient && !specular
-fn light_terms(s: Surface, l: vec3<f32>, ambient: vec3<f32>, diffuse: vec3<f32>) -> vec3<f32> {
-    return ambient_term(ambient) + diffuse_term(s.normal, l, diffuse);
-}
+    return ambient_term(c) + diffuse_term(s.normal, l, c);
 // #endif
 // #if !ambient && specular
-fn light_terms(s: Surface, l: vec3<f32>, diffuse: vec3<f32>, specular: vec3<f32>) -> vec3<f32> {
-    return diffuse_term(s.normal, l, diffuse) + specular_term(s.normal, l, s.to_viewer, specular);
-}
+    return diffuse_term(s.normal, l, c) + specular_term(s.normal, l, s.to_viewer, c);
 // #endif
 // #if !ambient && !specular
-fn light_terms(s: Surface, l: vec3<f32>, diffuse: vec3<f32>) -> vec3<f32> {
-    return diffuse_term(s.normal, l, diffuse);
-}
+    return diffuse_term(s.normal, l, c);
 // #endif
+}

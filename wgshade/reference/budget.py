@@ -92,7 +92,8 @@ def light_budget(L: Light, m: Material, scene: Scene, P, n, dP, dn):
     dnl = dn + dl + DOT_ERR
     lam = np.maximum(nl, 0.0)
     diffuse = rd_id * lam[:, None]
-    b_diffuse = rd_id * dnl[:, None] + diffuse * 4 * ROUND  # two products, two rounded colours
+    # ρd·Id is formed in float64 on the host and rounded once on upload; then one product
+    b_diffuse = rd_id * dnl[:, None] + diffuse * 2 * ROUND
     if scene.lighting.model == "phong":
         x = np.maximum(dot(reflect_dir(n, l), v), 0.0)
         dx = 2 * dnl + 2 * dn + dl + dv + 3 * DOT_ERR  # r = 2(n·l)n − l, then r·v
@@ -105,13 +106,13 @@ def light_budget(L: Light, m: Material, scene: Scene, P, n, dP, dn):
     S = np.where(lit, np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else 1.0, 0.0)
     dS = np.where(lit, pow_err(x, f, dx), 0.0)
     specular = rs_is * S[:, None]
-    b_specular = rs_is * dS[:, None] + specular * 4 * ROUND
+    b_specular = rs_is * dS[:, None] + specular * 2 * ROUND
     # the guard n·l > 0 may flip within the error of n·l: allow the whole jump
     unsure = np.abs(nl) <= dnl
     S_near = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else np.ones_like(x)
     b_specular = np.where(unsure[:, None], np.maximum(b_specular, rs_is * (S_near + dS)[:, None]), b_specular)
     bracket = np.abs(ambient) + diffuse + specular
-    b_bracket = np.abs(ambient) * 3 * ROUND + b_diffuse + b_specular + bracket * 2 * ROUND
+    b_bracket = np.abs(ambient) * ROUND + b_diffuse + b_specular + bracket * 2 * ROUND
     factor = np.ones(len(P))
     b_factor_rel = np.zeros(len(P))
     if dist is not None:
@@ -147,7 +148,7 @@ def shade_budget(P, n, m: Material, scene: Scene, dP, dn):
     """(|I| summed term by term (N, 3), error bound (N, 3)) of shade(P, n)."""
     base = np.abs(np.asarray(m.emission)) + np.abs(np.asarray(m.ambient) * np.asarray(scene.lighting.global_ambient))
     total = np.broadcast_to(base, P.shape).copy()
-    bound = np.broadcast_to(base * 3 * ROUND + FLUSH, P.shape).copy()
+    bound = np.broadcast_to(base * ROUND + FLUSH, P.shape).copy()  # host-formed, rounded once
     for L in scene.lights:
         c, b = light_budget(L, m, scene, P, n, dP, dn)
         total += c

@@ -5,7 +5,9 @@ Arrays are vectorized over points: vectors are (N, 3), scalars (N,). Unlike the
 shader, this is never specialized: absent terms are evaluated with their zero
 values, which must give the same result as leaving them out.
 Nothing here is shared with the shader path (the GPU's uniforms are packed
-in wgshade/gpu.py); lights are read straight from the validated scene.
+in wgshade/gpu.py); lights are read straight from the validated scene. As on
+the GPU, the colour products ρ·I are formed first (light_colours) and the
+geometry-dependent factors applied to them.
 """
 
 from __future__ import annotations
@@ -39,12 +41,26 @@ def lambert(n, l):
     return np.maximum(dot(n, l), 0.0)
 
 
-def diffuse_term(m: Material, n, l, light_diffuse):
-    return np.asarray(m.diffuse) * np.asarray(light_diffuse) * lambert(n, l)[..., None]
+@dataclass(frozen=True)
+class LightColours:
+    """One object's colour products with one light: ρa·Ia, ρd·Id, ρs·Is (each (3,))."""
+
+    ambient: np.ndarray
+    diffuse: np.ndarray
+    specular: np.ndarray
 
 
-def ambient_term(m: Material, light_ambient):
-    return np.asarray(m.ambient) * np.asarray(light_ambient)
+def light_colours(m: Material, L: Light) -> LightColours:
+    return LightColours(np.multiply(m.ambient, L.ambient), np.multiply(m.diffuse, L.diffuse),
+                        np.multiply(m.specular, L.specular))
+
+
+def diffuse_term(n, l, c: LightColours):
+    return c.diffuse * lambert(n, l)[..., None]
+
+
+def ambient_term(c: LightColours):
+    return c.ambient
 
 
 def reflect_dir(n, l):
@@ -60,9 +76,9 @@ def specular_factor_blinn(n, l, v, f):
     return pow_guarded(np.maximum(dot(n, h), 0.0), f)
 
 
-def specular_term(m: Material, model: str, n, l, v, light_specular):
+def specular_term(m: Material, model: str, n, l, v, c: LightColours):
     factor = (specular_factor_phong if model == "phong" else specular_factor_blinn)(n, l, v, m.shininess)
-    term = np.asarray(m.specular) * np.asarray(light_specular) * factor[..., None]
+    term = c.specular * factor[..., None]
     return np.where((dot(n, l) <= 0.0)[..., None], 0.0, term)
 
 
@@ -83,8 +99,8 @@ class Surface:
 
 
 def light_terms(s: Surface, m: Material, model: str, l, light: Light):
-    return (ambient_term(m, light.ambient) + diffuse_term(m, s.normal, l, light.diffuse)
-            + specular_term(m, model, s.normal, l, s.to_viewer, light.specular))
+    c = light_colours(m, light)
+    return ambient_term(c) + diffuse_term(s.normal, l, c) + specular_term(m, model, s.normal, l, s.to_viewer, c)
 
 
 def point_light(L: Light, s: Surface, m: Material, model: str):
@@ -125,6 +141,11 @@ def view_vector(P, scene: Scene):
     return np.broadcast_to((eye - target) / np.linalg.norm(eye - target), P.shape)
 
 
+def base_colour(m: Material, scene: Scene) -> np.ndarray:
+    """The light-independent part Ie + ρa·Ia_global, (3,)."""
+    return np.asarray(m.emission) + np.asarray(m.ambient) * np.asarray(scene.lighting.global_ambient)
+
+
 def shade(P: np.ndarray, n: np.ndarray, m: Material, scene: Scene) -> np.ndarray:
     """I = Ie + ρa·Ia_global + Σ lights (point, then directional, then spot).
 
@@ -139,7 +160,7 @@ def shade(P: np.ndarray, n: np.ndarray, m: Material, scene: Scene) -> np.ndarray
     """
     s = Surface(P, n, view_vector(P, scene))
     model = scene.lighting.model
-    c = np.asarray(m.emission) + np.asarray(m.ambient) * np.asarray(scene.lighting.global_ambient)
+    c = base_colour(m, scene)
     c = np.broadcast_to(c, P.shape).copy()
     for kind, fn in (("point", point_light), ("directional", directional_light), ("spot", spot_light)):
         for L in scene.lights:
