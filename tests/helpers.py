@@ -21,13 +21,13 @@ def shiny(f=32.0, **kw) -> wgshade.Material:
     return M(specular=(0.9, 0.8, 0.7), shininess=f, **kw)
 
 
-def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=False) -> Comparison:
+def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=True) -> Comparison:
     """Render on the GPU, compare with the raster reference within the derived budget.
 
     ``min_compared``: the share of covered pixels that must be compared (not
     don't-care), so a test cannot pass by masking everything. ``goal``: also
-    require the project goal |err| ≤ 1e-5·(1 + |ref|), which lavapipe's
-    attribute interpolation does not always meet (see docs/error-budget.md).
+    require the project goal |err| ≤ 1e-5·(1 + |ref|) wherever the derived
+    budget says float32 can meet it (see docs/error-budget.md).
     """
     v = wgshade.validate_scene(s)
     gpu = renderer.render(v)
@@ -41,5 +41,5 @@ def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=False) -> Co
     assert np.isfinite(gpu).all()
     assert c.ok, c.summary()
     if goal:
-        assert c.max_goal_ratio <= 1.0, c.summary()
+        assert c.over_attainable_goal == 0, c.summary()
     return c

@@ -167,3 +167,34 @@ def test_analytic_sphere_silhouette_and_normals():
     rr = x * x + y * y
     assert np.array_equal(img[..., 3] == 1, rr <= 1)
     assert np.allclose(img[..., 0][rr <= 1], np.sqrt(1 - rr[rr <= 1]), atol=1e-12)
+
+
+def test_lavapipe_interpolation_follows_the_budgets_model(renderer, tmp_path):
+    """The interpolated normal the fragment stage sees is within INTERP_ULPS·EPS of the
+    extrapolated magnitude max|aᵢ| + |∂a/∂x|·x + |∂a/∂y|·y, and the (x + y) term is needed:
+    lavapipe anchors its plane equations at the framebuffer origin. A driver that changes
+    this changes the budget's premise, and this test says so."""
+    from wgshade.reference.budget import EPS, INTERP_ULPS, interp_err
+
+    for f in builtin_shader_dir().glob("*.wgsl"):
+        shutil.copy(f, tmp_path)
+    frag = (tmp_path / "fragment_lit.wgsl").read_text()
+    line = "return vec4<f32>(shade(in.world, n), 1.0);"
+    assert line in frag
+    (tmp_path / "fragment_lit.wgsl").write_text(frag.replace(line, "return vec4<f32>(in.normal, 1.0);"))
+    probe = wgshade.Renderer(shader_dir=tmp_path)
+    s = wgshade.validate_scene(scene([O(shape="sphere", segments=32)], [L(position=(1, 2, 3))], size=160))
+    gpu = probe.render(s)[..., :3].astype(np.float64)
+    res = raster_reference(s)
+    fr, mesh = res.fragments, res.meshes[0]
+    care = fr.covered & ~fr.dont_care
+    rows, cols = np.nonzero(care)
+    nv = mesh.normals.astype(np.float64)[mesh.faces[fr.tri[care]]]
+    exact = np.einsum("ni,nic->nc", fr.bary[care], nv)
+    err = np.abs(gpu[care] - exact)
+    xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
+    bound = interp_err(nv, fr.grad[care], xy, fr.spread[care])
+    assert (err <= bound).all(), (err / bound).max()
+    # without the distance from the origin the observed error would exceed the model
+    near_origin_only = INTERP_ULPS * EPS * np.abs(nv).max(axis=1)
+    assert (err > near_origin_only).any()

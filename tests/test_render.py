@@ -23,7 +23,9 @@ SPOT = L(type="spot", position=(0.0, 0.5, 3.0), direction=(0.0, -0.15, -1.0), cu
 def test_shading_modes_and_interpolation(renderer, shading, interpolation):
     s = scene([O(shape="sphere", segments=12, shading=shading, interpolation=interpolation, rotate=(60, 10, 0),
                  material=shiny(24))], [POINT, SUN, SPOT])
-    assert_matches_reference(renderer, s, goal=shading == "flat")
+    c = assert_matches_reference(renderer, s)
+    if shading == "flat":  # no interpolation: the goal holds on every compared pixel
+        assert c.max_goal_ratio <= 1.0, c.summary()
 
 
 @pytest.mark.parametrize("term", ["emission", "global_ambient", "light_ambient", "diffuse", "specular"])

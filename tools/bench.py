@@ -6,6 +6,8 @@
    against a bare wgpu-py pipeline that evaluates the same per-pixel lighting.
 2. Cold start: `wgshade render` of a 512×512 PNG in a new process, against a bare wgpu-py
    process that creates the device, compiles one pipeline, renders and writes the PNG.
+3. The NumPy reference: raster and analytic modes of a 64-segment sphere at 256², and the
+   derived error budget (what a CI check costs beyond the render).
 """
 
 from __future__ import annotations
@@ -127,6 +129,43 @@ def cold(cmd: list[str], repeat: int) -> list[float]:
     return times
 
 
+SPHERE = """
+[render]
+width = 256
+height = 256
+[[light]]
+type = "point"
+position = [2, 2, 3]
+[[object]]
+shape = "sphere"
+segments = 64
+[object.material]
+specular = [1, 1, 1]
+shininess = 32
+"""
+
+
+def reference_times(repeat: int) -> dict[str, list[float]]:
+    import tomllib
+
+    import wgshade
+    from wgshade.reference.budget import raster_budget
+    from wgshade.reference.raster import raster_reference
+
+    s = wgshade.scene_from_dict(tomllib.loads(SPHERE))
+    out: dict[str, list[float]] = {"raster": [], "raster + budget": [], "analytic": []}
+    for _ in range(repeat):
+        t = time.perf_counter()
+        res = raster_reference(s)
+        out["raster"].append(time.perf_counter() - t)
+        raster_budget(s, res.meshes, res.fragments)
+        out["raster + budget"].append(time.perf_counter() - t)
+        t = time.perf_counter()
+        wgshade.reference(s, mode="analytic")
+        out["analytic"].append(time.perf_counter() - t)
+    return out
+
+
 def fmt(ts: list[float]) -> str:
     return f"median {1e3 * statistics.median(ts):7.1f} ms (min {1e3 * min(ts):.1f}, max {1e3 * max(ts):.1f})"
 
@@ -160,6 +199,9 @@ def main() -> None:
     print(f"  bare wgpu-py : {fmt(cb)}")
     print(f"  wgshade      : {fmt(cw)}")
     print(f"  ratio        : {statistics.median(cw) / statistics.median(cb):.2f}")
+    print("reference, 64-segment sphere (7 680 triangles) at 256²")
+    for name, ts in reference_times(5).items():
+        print(f"  {name:15s}: {fmt(ts)}")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,12 @@ class Comparison:
         max |GPU − ref| / (GOAL · (1 + |ref|)): ≤ 1 meets the goal.
     max_budget_ratio : float
         max |GPU − ref| / budget: ≤ 1 is within the derived budget.
+    over_goal : int
+        Compared pixel channels that miss the goal (not a failure: see docs/error-budget.md).
+    over_attainable_goal : int
+        Of those, the channels whose derived budget is itself within the goal, i.e. where
+        float32 arithmetic could have met it: 0 means every miss is at an ill-conditioned
+        pixel (in practice, sliver triangles far from the framebuffer origin).
     """
 
     compared: int
@@ -42,6 +48,8 @@ class Comparison:
     rmse: float
     max_goal_ratio: float
     max_budget_ratio: float
+    over_goal: int = 0
+    over_attainable_goal: int = 0
     gpu_seconds: float = float("nan")
     reference_seconds: float = float("nan")
 
@@ -52,7 +60,8 @@ class Comparison:
     def summary(self) -> str:
         return (f"compared {self.compared} px: coverage mismatches {self.coverage_mismatches}, "
                 f"over budget {self.over_budget}; max abs {self.max_abs:.3g}, rmse {self.rmse:.3g}, "
-                f"max err/budget {self.max_budget_ratio:.3g}, max err/goal {self.max_goal_ratio:.3g}; "
+                f"max err/budget {self.max_budget_ratio:.3g}, max err/goal {self.max_goal_ratio:.3g} "
+                f"({self.over_goal} channels over it, {self.over_attainable_goal} where attainable); "
                 f"GPU {1e3 * self.gpu_seconds:.1f} ms, reference {1e3 * self.reference_seconds:.1f} ms")
 
 
@@ -72,11 +81,16 @@ def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_ca
         over += int((~np.isfinite(gpu[..., :3][care])).sum())
     if err.size:
         max_abs, rmse = float(err.max()), float(np.sqrt(np.mean(err ** 2)))
-        goal = float((err / (GOAL * (1.0 + np.abs(r)))).max())
+        goal_tol = GOAL * (1.0 + np.abs(r))
+        goal_ratio = err / goal_tol
+        goal, over_goal = float(goal_ratio.max()), int((goal_ratio > 1.0).sum())
+        over_attainable = int(((goal_ratio > 1.0) & (bnd <= goal_tol)).sum())
         ratio = float((err / bnd).max())
     else:
         max_abs = rmse = goal = ratio = 0.0
-    return Comparison(int(care.sum()), mismatch, over, max_abs, rmse, goal, ratio, **times)
+        over_goal = over_attainable = 0
+    return Comparison(int(care.sum()), mismatch, over, max_abs, rmse, goal, ratio, over_goal, over_attainable,
+                      **times)
 
 
 def check(scene: Scene, renderer=None) -> Comparison:
