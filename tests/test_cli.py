@@ -77,3 +77,30 @@ def test_print_wgsl(renderer, tmp_path):
     r = run("render", str(path), "--print-wgsl")
     assert r.returncode == 0
     assert "@fragment" in r.stdout and "fn point_light" in r.stdout and "spot_factor" not in r.stdout
+
+
+def test_png_matches_reference_through_quantization(renderer, tmp_path):
+    from wgshade.compare import png_outside_budget
+    from wgshade.reference.budget import raster_budget
+    from wgshade.reference.raster import raster_reference
+
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    assert run("render", str(path), "-o", str(tmp_path / "a.png")).returncode == 0
+    png = iio.imread(tmp_path / "a.png")
+    s = wgshade.load_scene(path)
+    res = raster_reference(s)
+    budget = raster_budget(s, res.meshes, res.fragments)
+    assert png_outside_budget(png, res.image, budget, res.fragments.dont_care) == 0
+    # and it is not vacuous: one LSB off is caught
+    assert png_outside_budget(np.clip(png.astype(int) + 1, 0, 255).astype(np.uint8), res.image, budget,
+                              res.fragments.dont_care) > 0
+
+
+def test_image_larger_than_device_from_the_command_line(renderer, tmp_path):
+    path = tmp_path / "big.toml"
+    path.write_text(SCENE.replace("width = 48", f"width = {renderer.max_texture + 1}"))
+    out = tmp_path / "o.png"
+    r = run("render", str(path), "-o", str(out))
+    assert r.returncode == 2 and "render.width" in r.stderr and str(path) in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()

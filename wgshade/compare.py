@@ -93,6 +93,23 @@ def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_ca
                       **times)
 
 
+def png_outside_budget(png: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray) -> int:
+    """Compared pixel channels of an 8-bit sRGB PNG (H, W, 3) that no value within the
+    budget of the reference could have quantized to.
+
+    The PNG step (clamp, sRGB encode, round) is monotone, so a float within
+    [ref − budget, ref + budget] must land in [q(ref − budget), q(ref + budget)]: the
+    quantization error needs no tolerance of its own.
+    """
+    from .output import srgb_encode
+
+    care = ~dont_care & (ref[..., 3] == 1.0)
+    lo = srgb_encode(ref[..., :3] - budget)
+    hi = srgb_encode(ref[..., :3] + budget)
+    bad = (png < lo) | (png > hi)
+    return int(bad[care].sum())
+
+
 def check(scene: Scene, renderer=None) -> Comparison:
     """Render ``scene`` on the GPU and compare it with the raster reference."""
     from .gpu import Renderer
