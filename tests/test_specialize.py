@@ -20,6 +20,7 @@ def test_minimal_gouraud_scene_has_no_unused_code(renderer):
         assert absent not in code, absent
     assert "fn point_light" in code and "@vertex" in code
     assert "fn fs_main" in code and "shade(in.world" not in code  # no per-fragment lighting
+    assert "front_facing" not in code
 
 
 def test_phong_scene_lights_per_fragment_and_keeps_what_it_uses(renderer):

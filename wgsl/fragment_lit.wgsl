@@ -22,7 +22,11 @@ fn vs_main(in: VertexIn) -> VertexOut {
 }
 
 @fragment
+// #if two_sided
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+// #else
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+// #endif
     var n = safe_normalize(in.normal);
 // #if two_sided
     if (!front) {

@@ -36,7 +36,11 @@ fn vs_main(in: VertexIn) -> VertexOut {
 }
 
 @fragment
+// #if two_sided
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+// #else
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+// #endif
 // #if two_sided
     if (!front) {
         return vec4<f32>(in.back_colour, 1.0);

@@ -1,0 +1,82 @@
+"""The bare wgpu-py baseline: one hand-written pipeline lighting a full-view plane per pixel
+(ambient, Lambert diffuse and r·v specular from one point light), exactly the lighting that
+wgshade's PLANE scene in tools/bench.py asks for, with no generality at all.
+
+    python tools/bare.py SIZE OUT.png     # the cold-start baseline: device, pipeline, frame, PNG
+"""
+
+import sys
+
+import numpy as np
+import wgpu
+
+CODE = """
+struct U { vp: mat4x4<f32>, eye: vec3<f32>, light: vec3<f32> };
+@group(0) @binding(0) var<uniform> u: U;
+struct V { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32> };
+@vertex fn vs(@location(0) p: vec3<f32>) -> V { return V(u.vp * vec4<f32>(p, 1.0), p); }
+@fragment fn fs(in: V) -> @location(0) vec4<f32> {
+    let n = vec3<f32>(0.0, 0.0, 1.0);
+    let l = normalize(u.light - in.p);
+    let v = normalize(u.eye - in.p);
+    let nl = dot(n, l);
+    let r = 2.0 * nl * n - l;
+    var c = vec3<f32>(0.04) + vec3<f32>(0.8) * max(nl, 0.0);
+    if (nl > 0.0) { c += vec3<f32>(pow(max(dot(r, v), 0.0), 32.0)); }
+    return vec4<f32>(c, 1.0);
+}"""
+
+
+def make_frame(size: int):
+    """A device and a pipeline; returns ``frame()`` -> (size, size, 4) float32 image."""
+    dev = wgpu.gpu.request_adapter_sync(power_preference="high-performance").request_device_sync()
+    mod = dev.create_shader_module(code=CODE)
+    pipe = dev.create_render_pipeline(
+        layout="auto",
+        vertex={"module": mod, "entry_point": "vs", "buffers": [
+            {"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]}]},
+        primitive={"topology": "triangle-list"},
+        fragment={"module": mod, "entry_point": "fs", "targets": [{"format": "rgba32float"}]})
+    # orthographic full view of the square [-1, 1]², camera at z = 5 as in the PLANE scene
+    vp = np.eye(4, dtype=np.float32)
+    vp[2, 2], vp[2, 3] = -0.1, 0.5
+    ub = np.zeros(24, np.float32)
+    ub[:16], ub[16:19], ub[20:23] = vp.T.ravel(), (0, 0, 5), (0.3, 0.2, 1.5)
+    ubuf = dev.create_buffer_with_data(data=ub, usage=wgpu.BufferUsage.UNIFORM)
+    quad = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
+    vbuf = dev.create_buffer_with_data(data=quad, usage=wgpu.BufferUsage.VERTEX)
+    bg = dev.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[{"binding": 0, "resource": {"buffer": ubuf}}])
+    tex = dev.create_texture(size=(size, size, 1), format="rgba32float",
+                             usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+    view = tex.create_view()
+    row = -(-16 * size // 256) * 256
+    rb = dev.create_buffer(size=row * size, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+
+    def frame() -> np.ndarray:
+        enc = dev.create_command_encoder()
+        rp = enc.begin_render_pass(color_attachments=[{"view": view, "load_op": "clear", "store_op": "store",
+                                                       "clear_value": (0, 0, 0, 0)}])
+        rp.set_pipeline(pipe)
+        rp.set_bind_group(0, bg)
+        rp.set_vertex_buffer(0, vbuf)
+        rp.draw(6)
+        rp.end()
+        enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
+                                   (size, size, 1))
+        dev.queue.submit([enc.finish()])
+        rb.map_sync(wgpu.MapMode.READ)
+        img = np.frombuffer(rb.read_mapped(copy=False), np.float32).reshape(size, row // 4)[:, :4 * size]
+        img = img.reshape(size, size, 4).copy()
+        rb.unmap()
+        return img
+
+    return frame
+
+
+if __name__ == "__main__":
+    import imageio.v3 as iio
+
+    size, out = int(sys.argv[1]), sys.argv[2]
+    c = np.clip(make_frame(size)()[..., :3], 0.0, 1.0)
+    srgb = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+    iio.imwrite(out, np.round(srgb * 255).astype(np.uint8))
