@@ -253,3 +253,12 @@ def test_lights_beyond_a_uniform_buffer_use_storage(renderer):
     from wgshade.specialize import colours_binding, scene_features
     assert colours_binding(scene_features(wgshade.validate_scene(s))).space == "storage"
     assert_matches_reference(renderer, s)
+
+
+def test_subnormal_inputs_flush_within_budget(renderer):
+    """lavapipe flushes subnormal float32 values to zero; the budget's 2^-126 floor covers it."""
+    tiny = (1e-39, 2e-39, 5e-40)  # subnormal in float32
+    s = scene([O(shape="sphere", segments=12, material=M(emission=tiny, ambient=(0, 0, 0), diffuse=(1, 1, 1)))],
+              [L(type="point", position=(1, 2, 3), diffuse=(0.5, 0.5, 0.5))],
+              lighting=wgshade.Lighting(global_ambient=(0, 0, 0)))
+    assert_matches_reference(renderer, s)
