@@ -109,10 +109,8 @@ class Renderer:
         self._pipelines: dict[PipelineKey, wgpu.GPURenderPipeline] = {}
         self._layouts: dict[Features, tuple] = {}
         self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()
-        self._storage: dict[str, wgpu.GPUBuffer] = {}
-        self._frame_buffers: dict[Features, wgpu.GPUBuffer] = {}
+        self._storage: dict[tuple, wgpu.GPUBuffer] = {}  # reusable buffer slots by name
         self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
-        self._materials: list[tuple[wgpu.GPUBuffer, dict]] = []
         self._target: _Target | None = None
 
     @property
