@@ -193,8 +193,9 @@ def test_lavapipe_interpolation_follows_the_budgets_model(renderer, tmp_path):
     exact = np.einsum("ni,nic->nc", fr.bary[care], nv)
     err = np.abs(gpu[care] - exact)
     xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-    bound = interp_err(nv, fr.grad[care], xy, fr.spread[care])
+    frag = {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear")}
+    bound = interp_err(nv, frag, xy)
     assert (err <= bound).all(), (err / bound).max()
     # without the distance from the origin the observed error would exceed the model
-    near_origin_only = INTERP_ULPS * EPS * np.abs(nv).max(axis=1)
+    near_origin_only = interp_err(nv, frag, np.zeros_like(xy))
     assert (err > near_origin_only).any()

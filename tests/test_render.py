@@ -262,3 +262,22 @@ def test_subnormal_inputs_flush_within_budget(renderer):
               [L(type="point", position=(1, 2, 3), diffuse=(0.5, 0.5, 0.5))],
               lighting=wgshade.Lighting(global_ambient=(0, 0, 0)))
     assert_matches_reference(renderer, s)
+
+
+@pytest.mark.parametrize("segments", [1, 6])
+@pytest.mark.parametrize("shading", ["gouraud", "phong"])
+def test_ground_plane_crossing_the_eye_plane(renderer, segments, shading):
+    """A ground plane reaching behind the camera: its triangles cross w = 0 and are clipped at
+    the near plane. The reference handles them with homogeneous barycentrics and compares them
+    like any other (only the clip line itself is don't-care)."""
+    ground = O(shape="plane", segments=segments, scale=20.0, rotate=(-90, 0, 0), shading=shading,
+               material=shiny(12))
+    s = scene([ground], [L(type="point", position=(0.5, 2.0, 0.0), attenuation=(1, 0.2, 0.05)), SUN],
+              camera=wgshade.Camera(eye=(0, 1.0, 3.0), target=(0, 0, 0)), size=96)
+    v = wgshade.validate_scene(s)
+    from wgshade.camera import view_projection
+    from wgshade.geometry import object_mesh
+    mesh = object_mesh(v.objects[0])
+    w = (np.c_[mesh.positions, np.ones(len(mesh.positions))] @ view_projection(v.camera, 96, 96).T)[:, 3]
+    assert (w < 0).any() and (w > 0).any()  # some vertices behind the eye
+    assert_matches_reference(renderer, s, min_compared=0.8)

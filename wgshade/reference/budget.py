@@ -9,10 +9,9 @@ EPS = 2^-23 (one ULP at 1.0):
 - x/y is 2.5 ULP, inverseSqrt 2 ULP, so normalize() is within NORMALIZE_ERR;
 - pow(x, y) = exp2(y·log2 x): log2 is within 2^-21 absolute on [0.5, 2]
   (3 ULP elsewhere), exp2 within 3 + 2|y·log2 x| ULP;
-- an interpolated attribute a is within
-  INTERP_ULPS · EPS · (max|a_i| + |∂a/∂x|·x + |∂a/∂y|·y) · (w_max / w_min)
-  at pixel (x, y): lavapipe anchors its plane equations at the framebuffer
-  origin, so the value it extrapolates to the origin is what gets rounded;
+- lavapipe interpolates through plane equations p = p0 + px·x + py·y anchored at
+  the framebuffer origin (perspective-correct: A = Σ λ'_i·a_i and 1/w = Σ λ'_i,
+  then a division); each evaluates within INTERP_ULPS · EPS · (|p0| + |px·x| + |py·y|);
 - lavapipe flushes subnormals: an absolute floor of 2^-126 per term.
 
 Where a discontinuity of the model (specular guard n·l = 0, spot cone edge)
@@ -31,7 +30,7 @@ EPS = 2.0 ** -23
 ROUND = EPS / 2  # one correctly rounded operation
 NORMALIZE_ERR = 4 * EPS  # dot (1.5 EPS) → inverseSqrt (2 ULP, halved by the sqrt: 0.75 + 2) → × (0.5)
 DOT_ERR = 1.5 * EPS  # dot of unit vectors: 3 products, 2 sums
-INTERP_ULPS = 8.0  # plane-equation setup (4 roundings), evaluation (2 mul-adds), perspective divide (2.5 ULP)
+INTERP_ULPS = 4.0  # per plane equation: set-up (4 roundings) and evaluation (2 mul-adds), in EPS/2 each
 LOG2_ABS = 2.0 ** -21
 FLUSH = 2.0 ** -126
 
@@ -158,15 +157,32 @@ def shade_budget(P, n, m: Material, scene: Scene, dP, dn):
     return total, bound
 
 
-def interp_err(values: np.ndarray, grad: np.ndarray, xy: np.ndarray, spread: np.ndarray) -> np.ndarray:
-    """Error bound of interpolating per-vertex ``values`` (N, 3 vertices, C) on the GPU.
+def _plane_magnitude(value: np.ndarray, slope: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """|p0| + |px·x| + |py·y| of a plane equation p = p0 + px·x + py·y evaluated at ``xy``
+    (N, 2), bounded through p0 = p − px·x − py·y. ``value`` (N, C), ``slope`` (N, C, 2)."""
+    return np.abs(value) + 2.0 * np.einsum("nck,nk->nc", np.abs(slope), xy)
 
-    ``grad`` (N, 3, 2) are the screen-space weight gradients, ``xy`` (N, 2) the
-    pixel centres, ``spread`` (N,) the w ratio. Returns (N, C).
+
+def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
+    """Error bound of the GPU's interpolation of per-vertex ``values`` (N, 3 vertices, C).
+
+    ``frag`` holds the pixels' ``plane`` (N, 3), ``plane_grad`` (N, 3, 2), ``clip_w``
+    (N, 3) and ``linear`` (N,) from the rasterizer; ``xy`` (N, 2) are the pixel centres.
+    Perspective-correct: lavapipe evaluates A = Σ lambda'_i·a_i and 1/w = Σ lambda'_i as
+    plane equations and divides; screen-linear: one plane equation in lambda'_i·w_i.
+    Returns (N, C).
     """
-    slope = np.einsum("nvc,nvk->nck", values, grad)  # (N, C, 2): ∂a/∂x, ∂a/∂y
-    extrapolated = np.abs(values).max(axis=1) + np.einsum("nck,nk->nc", np.abs(slope), xy)
-    return INTERP_ULPS * EPS * extrapolated * spread[:, None]
+    lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
+    weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
+    wgrad = np.where(linear[:, None, None], grad * frag["clip_w"][..., None], grad)
+    num = np.einsum("nv,nvc->nc", weights, values)
+    num_err = INTERP_ULPS * EPS * _plane_magnitude(num, np.einsum("nvk,nvc->nck", wgrad, values), xy)
+    den = weights.sum(axis=1)
+    den_err = INTERP_ULPS * EPS * _plane_magnitude(den[:, None], wgrad.sum(axis=1)[:, None], xy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = num / den[:, None]
+        persp = (num_err + np.abs(a) * den_err) / np.abs(den)[:, None] + 2.5 * EPS * np.abs(a)
+    return np.where(linear[:, None], num_err, np.nan_to_num(persp, nan=np.inf))
 
 
 def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
@@ -181,7 +197,7 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
         tri, b = frags.tri[sel], frags.bary[sel]
         rows, cols = np.nonzero(sel)
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-        grad, spread = frags.grad[sel], frags.spread[sel]
+        frag = {k: getattr(frags, k)[sel] for k in ("plane", "plane_grad", "clip_w", "linear")}
         flip = (~frags.front[sel] if two_sided else np.zeros(len(tri), bool))[:, None]
         m = obj.material
         if obj.shading == "flat":
@@ -202,7 +218,7 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
             bnd = np.where(flip, np.einsum("ni,nic->nc", np.abs(b), bnd_b[idx]),
                            np.einsum("ni,nic->nc", np.abs(b), bnd_f[idx]))
             colours = np.where(flip[..., None], ref_b[idx], ref_f[idx])
-            out[sel] = bnd + interp_err(colours, grad, xy, spread)
+            out[sel] = bnd + interp_err(colours, frag, xy)
         else:
             idx = mesh.faces[tri]
             Pv = mesh.positions.astype(np.float64)[idx]
@@ -212,8 +228,8 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
             n_len = np.linalg.norm(n_raw, axis=1)
             n = safe_normalize(n_raw)
             n = np.where(flip, -n, n)
-            dP = np.linalg.norm(interp_err(Pv, grad, xy, spread), axis=1)
-            dn = np.minimum(np.linalg.norm(interp_err(nv, grad, xy, spread), axis=1)
+            dP = np.linalg.norm(interp_err(Pv, frag, xy), axis=1)
+            dn = np.minimum(np.linalg.norm(interp_err(nv, frag, xy), axis=1)
                             / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
             out[sel] = shade_budget(P, n, m, scene, dP, dn)[1]
     return out

@@ -20,7 +20,8 @@ from .lighting import safe_normalize, shade
 
 # Pixel centres closer than this to a triangle edge are don't-care (in pixels).
 # lavapipe snaps vertices to 1/256 pixel, moving an edge by at most √2/512 px; the
-# float32 vertex transform moves it by far less at the sizes allowed. See docs/error-budget.md.
+# float32 vertex transform moves it by far less at the sizes allowed. The near and far clip
+# lines count as edges. See docs/error-budget.md.
 EDGE_MARGIN_PX = 1.0 / 128.0
 # Surfaces whose NDC depths differ by less than this at a pixel are don't-care (z-fighting).
 DEPTH_MARGIN = 2.0 ** -16
@@ -43,11 +44,17 @@ class Fragments:
         as the object's interpolation says).
     front : (H, W) bool
         The winner is seen from its front (counter-clockwise on screen).
-    grad : (H, W, 3, 2) float64
-        Gradient (d/dx, d/dy per pixel) of the winner's screen-linear weights.
-    spread : (H, W) float64
-        max w / min w of the winner's vertices (1 for screen-linear).
-    The last two feed the interpolation error of docs/error-budget.md.
+    plane : (H, W, 3) float64
+        The winner's homogeneous barycentrics lambda' at the pixel centre: lambda'_i is
+        affine in the pixel position, Σ lambda'_i = 1/w, and lambda'_i·w_i are the
+        screen-linear weights.
+    plane_grad : (H, W, 3, 2) float64
+        Their gradient, d/dx and d/dy per pixel.
+    clip_w : (H, W, 3) float64
+        The winner's vertex clip w.
+    linear : (H, W) bool
+        The winner is interpolated screen-linearly.
+    The last four feed the interpolation error of docs/error-budget.md.
     """
 
     covered: np.ndarray
@@ -56,8 +63,10 @@ class Fragments:
     tri: np.ndarray
     bary: np.ndarray
     front: np.ndarray
-    grad: np.ndarray
-    spread: np.ndarray
+    plane: np.ndarray
+    plane_grad: np.ndarray
+    clip_w: np.ndarray
+    linear: np.ndarray
 
 
 def _pairs(clip_tri: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -117,18 +126,19 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
         z = (lam * clip_tri[tri][..., 2]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
         wv = clip_tri[tri][..., 3]
         screen = lam * wv  # screen-linear weights
-        # signed distance (pixels) from the centre to each edge, for triangles in front of the eye
-        ndc = clip_tri[..., :2] / clip_tri[..., 3:4]
-        px = np.stack([(ndc[..., 0] + 1.0) * width / 2.0, (1.0 - ndc[..., 1]) * height / 2.0], axis=-1)
-        e = np.roll(px, -1, axis=1) - np.roll(px, 1, axis=1)  # edge opposite vertex i
-        area2 = np.abs(e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0])
-        edge_len = np.linalg.norm(e, axis=2)
-        dist = screen * (area2[:, None] / np.maximum(edge_len, 1e-300))[tri]
-    all_front = (clip_tri[..., 3] > 0).all(1)[tri]
+        # Each lambda'_i, and the clip-space z and z − w, are affine in the pixel position: their
+        # zero lines are the triangle's edges on screen and the near and far clip lines, also for
+        # triangles that cross the eye plane. Value / |gradient| is the distance in pixels.
+        lgrad = np.stack([minv[:, :, 0] * (2.0 / width), -minv[:, :, 1] * (2.0 / height)], axis=-1)  # (F, 3, 2)
+        zc, wc = clip_tri[..., 2], clip_tri[..., 3]
+        edges = np.concatenate([lam, (lam * zc[tri]).sum(1, keepdims=True),
+                                (lam * (wc[tri] - zc[tri])).sum(1, keepdims=True)], axis=1)
+        edge_grads = np.concatenate([lgrad, np.einsum("fik,fi->fk", lgrad, zc)[:, None],
+                                     np.einsum("fik,fi->fk", lgrad, wc - zc)[:, None]], axis=1)
+        dist = edges / np.linalg.norm(edge_grads, axis=2)[tri]  # signed: positive inside
     in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
     inside = (lam > 0).all(1) & in_depth
-    band = np.where(all_front, (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1),
-                    inside) & in_depth
+    band = (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1) & (total > 0)
     pix = rows * width + cols
     n_pix = width * height
 
@@ -160,22 +170,21 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     front = np.zeros(n_pix, bool)
     front[covered] = det[tri[wp]] > 0
     # lavapipe evaluates plane equations anchored at the framebuffer origin (lp_setup_tri.c):
-    # the budget needs each winner's screen-space weight gradients and w spread
+    # the budget needs the winner's plane equations (lambda' and its gradient, vertex w)
     t = tri[wp]
-    a = np.concatenate([px, np.ones(px.shape[:2] + (1,))], axis=2).transpose(0, 2, 1)  # [x; y; 1]
-    ainv = np.zeros_like(a)
-    ok = np.abs(np.linalg.det(a)) > 1e-300 if len(a) else np.zeros(0, bool)
-    ainv[ok] = np.linalg.inv(a[ok])
-    grad = np.zeros((n_pix, 3, 2))
-    grad[covered] = np.nan_to_num(ainv[t][:, :, :2], nan=np.inf)
-    wabs = np.abs(clip_tri[..., 3])
-    wratio = np.where(linear_of, 1.0, wabs.max(1) / np.maximum(wabs.min(1), 1e-300))
-    spread = np.ones(n_pix)
-    spread[covered] = wratio[t]
+    plane = np.zeros((n_pix, 3))
+    plane[covered] = lam[wp]
+    plane_grad = np.zeros((n_pix, 3, 2))
+    plane_grad[covered] = lgrad[t]
+    clip_w = np.zeros((n_pix, 3))
+    clip_w[covered] = clip_tri[t][..., 3]
+    linear = np.zeros(n_pix, bool)
+    linear[covered] = linear_of[t]
     shape = (height, width)
     return Fragments(covered.reshape(shape), dont_care.reshape(shape), obj.reshape(shape),
                      tri_local.reshape(shape), bary.reshape(shape + (3,)), front.reshape(shape),
-                     grad.reshape(shape + (3, 2)), spread.reshape(shape))
+                     plane.reshape(shape + (3,)), plane_grad.reshape(shape + (3, 2)), clip_w.reshape(shape + (3,)),
+                     linear.reshape(shape))
 
 
 @dataclass
