@@ -36,6 +36,14 @@ def test_phong_scene_lights_per_fragment_and_keeps_what_it_uses(renderer):
         assert absent not in code, absent
 
 
+def test_constant_normals_are_passed_flat(renderer):
+    light = [L(type="point", position=(1, 1, 3))]
+    plane = "\n".join(renderer.wgsl(scene([O(shape="plane", shading="phong")], light)).values())
+    sphere = "\n".join(renderer.wgsl(scene([O(shape="sphere", shading="phong")], light)).values())
+    assert "@interpolate(flat) normal" in plane and "@interpolate(perspective) world" in plane
+    assert "@interpolate(perspective) normal" in sphere
+
+
 def test_no_specular_when_no_material_has_it(renderer):
     s = scene([O(material=M(specular=(0, 0, 0), shininess=50))], [L(type="point", position=(1, 1, 1))])
     f = scene_features(wgshade.validate_scene(s))

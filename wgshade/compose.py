@@ -102,7 +102,7 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed
     """The WGSL module of one pipeline key."""
     sources = sources if sources is not None else read_sources()
     names = key.names()
-    values = {"interpolation": key.wgsl_interpolation}
+    values = {"interpolation": key.wgsl_interpolation, "normal_interpolation": key.wgsl_normal_interpolation}
     values |= {f"{kind}_count": str(n) for kind, n in zip(("point", "directional", "spot"), key.features.counts)}
     lines: list[tuple[str, tuple[str, int]]] = []
     for i, line in enumerate(prologue(key.features).splitlines(), start=1):

@@ -145,6 +145,12 @@ def load_mesh(path: str, *, key: str = "path") -> LoadedMesh:
     return mesh
 
 
+def has_constant_normals(obj: Object) -> bool:
+    """Whether each triangle's three vertex normals are equal (a plane, face normals), so that
+    interpolating them is the identity and the GPU can pass them flat."""
+    return obj.shape == "plane" or (obj.shape == "mesh" and obj.normals == "face")
+
+
 def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if obj.shape == "plane":
         return plane(obj.segments)

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+from .geometry import has_constant_normals
 from .layout import Struct
 from .scene import Scene
 
@@ -53,6 +54,7 @@ class PipelineKey:
     shading: str  # "flat" | "gouraud" | "phong"
     interpolation: str  # "perspective" | "screen"
     depth: bool = True  # a depth test; a lone plane cannot occlude itself and needs none
+    constant_normals: bool = False  # phong: every triangle's vertex normals are equal, passed flat
 
     def names(self) -> set[str]:
         return self.features.names() | {self.shading}
@@ -66,6 +68,10 @@ class PipelineKey:
         if self.shading == "flat":
             return "flat"
         return "perspective" if self.interpolation == "perspective" else "linear"
+
+    @property
+    def wgsl_normal_interpolation(self) -> str:
+        return "flat" if self.constant_normals else self.wgsl_interpolation
 
 
 def scene_features(scene: Scene) -> Features:
@@ -90,7 +96,8 @@ def pipeline_keys(scene: Scene) -> list[PipelineKey]:
     """One key per object, in object order."""
     features = scene_features(scene)
     depth = needs_depth(scene)
-    return [PipelineKey(features, o.shading, o.interpolation, depth) for o in scene.objects]
+    return [PipelineKey(features, o.shading, o.interpolation, depth,
+                        o.shading == "phong" and has_constant_normals(o)) for o in scene.objects]
 
 
 def needs_depth(scene: Scene) -> bool:

@@ -1,5 +1,6 @@
 // Phong shading: positions and normals are interpolated, the normal renormalized, and the
-// lighting runs for every fragment.
+// lighting runs for every fragment. Where every triangle's vertex normals are equal (a plane,
+// face normals) interpolating them is the identity: they are passed flat, exactly.
 
 struct VertexIn {
     @location(0) position: vec3<f32>,
@@ -9,7 +10,7 @@ struct VertexIn {
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) @interpolate({{interpolation}}) world: vec3<f32>,
-    @location(1) @interpolate({{interpolation}}) normal: vec3<f32>,
+    @location(1) @interpolate({{normal_interpolation}}) normal: vec3<f32>,
 }
 
 @vertex

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import flat_attributes
+from ..geometry import flat_attributes, has_constant_normals
 from ..scene import Light, Material, Scene
 from .lighting import attenuation, dot, reflect_dir, safe_normalize, shade, spot_cos_cutoff
 
@@ -229,7 +229,10 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
             n = safe_normalize(n_raw)
             n = np.where(flip, -n, n)
             dP = np.linalg.norm(interp_err(Pv, frag, xy), axis=1)
-            dn = np.minimum(np.linalg.norm(interp_err(nv, frag, xy), axis=1)
-                            / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
+            if has_constant_normals(obj):  # passed flat: the vertex normal itself
+                dn = np.full(len(tri), NORMALIZE_ERR)
+            else:
+                dn = np.minimum(np.linalg.norm(interp_err(nv, frag, xy), axis=1)
+                                / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
             out[sel] = shade_budget(P, n, m, scene, dP, dn)[1]
     return out
