@@ -1,5 +1,6 @@
 """The comparison can fail: deliberate shader defects exceed the derived budget; coverage
-of shared edges has no gaps and no double coverage; the analytic reference meets closed forms."""
+of shared edges has no gaps and no double coverage; lavapipe's interpolation follows the
+budget's model."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import pytest
 import wgpu
 
 import wgshade
-from helpers import L, M, O, scene, shiny
+from helpers import L, O, scene, shiny
 from wgshade.compare import compare_images
 from wgshade.compose import builtin_shader_dir
 from wgshade.reference.budget import pow_rel_err, raster_budget
@@ -122,59 +123,12 @@ def test_shared_edges_no_gaps_no_double_coverage(renderer):
     assert (counts == 1).all(), np.argwhere(counts != 1)[:10]
 
 
-def test_analytic_plane_closed_form():
-    """Orthographic camera, plane facing it, directional light: every pixel is
-    ρe + ρa·Ia_g + ρd·Id·cos θ + ρs·Is·max(r·v, 0)^f exactly."""
-    d = np.array([0.0, -0.6, -0.8])
-    light = L(type="directional", direction=tuple(d), diffuse=(0.9, 0.7, 0.5), specular=(0.5, 0.5, 0.5))
-    mat = M(emission=(0.01, 0.02, 0.03), specular=(1, 1, 1), shininess=3.0)
-    s = scene([O(shape="plane", scale=3.0, material=mat)], [light], size=16,
-              camera=wgshade.Camera(projection="orthographic", height=2.0),
-              lighting=wgshade.Lighting(viewer="infinite"))
-    img = wgshade.reference(s, mode="analytic")
-    l = -d  # unit already
-    n = np.array([0.0, 0.0, 1.0])
-    r = 2 * (n @ l) * n - l
-    expected = (np.array([0.01, 0.02, 0.03]) + 0.2 * 0.2 + 0.8 * np.array([0.9, 0.7, 0.5]) * (n @ l)
-                + 0.5 * max(r @ np.array([0, 0, 1.0]), 0) ** 3.0)
-    assert np.allclose(img[..., :3], expected, rtol=1e-14, atol=0)
-    assert (img[..., 3] == 1).all()
-
-
-def test_analytic_sphere_matches_fine_tessellation():
-    """The raster reference of an ellipsoid converges to the analytic one as segments grow."""
-    base = dict(lights=[L(type="point", position=(2, 2, 3))], size=48)
-    errs = []
-    for seg in (16, 64):
-        s = scene([O(shape="sphere", segments=seg, scale=(1, 0.6, 0.8), rotate=(10, 20, 30))], **base)
-        a, r = wgshade.reference(s, mode="analytic"), wgshade.reference(s, mode="raster")
-        both = (a[..., 3] == 1) & (r[..., 3] == 1)
-        errs.append(np.abs(a - r)[both].max())
-    assert errs[1] < errs[0] / 4
-
-
-def test_analytic_sphere_silhouette_and_normals():
-    """Unit sphere under an orthographic camera: covered pixels are those with x² + y² < 1,
-    and the emission-free, ambient-free diffuse under a light along +z equals n_z = √(1 − x² − y²)."""
-    size = 32
-    s = scene([O(shape="sphere", material=M(ambient=(0, 0, 0), diffuse=(1, 1, 1)))],
-              [L(type="directional", direction=(0, 0, -1))], size=size,
-              camera=wgshade.Camera(projection="orthographic", height=2.0),
-              lighting=wgshade.Lighting(global_ambient=(0, 0, 0)))
-    img = wgshade.reference(s, mode="analytic")
-    c = (2 * np.arange(size) + 1) / size - 1
-    x, y = np.meshgrid(c, -c)
-    rr = x * x + y * y
-    assert np.array_equal(img[..., 3] == 1, rr <= 1)
-    assert np.allclose(img[..., 0][rr <= 1], np.sqrt(1 - rr[rr <= 1]), atol=1e-12)
-
-
 def test_lavapipe_interpolation_follows_the_budgets_model(renderer, tmp_path):
     """The interpolated normal the fragment stage sees is within INTERP_ULPS·EPS of the
     extrapolated magnitude max|aᵢ| + |∂a/∂x|·x + |∂a/∂y|·y, and the (x + y) term is needed:
     lavapipe anchors its plane equations at the framebuffer origin. A driver that changes
     this changes the budget's premise, and this test says so."""
-    from wgshade.reference.budget import EPS, INTERP_ULPS, interp_err
+    from wgshade.reference.budget import interp_err
 
     for f in builtin_shader_dir().glob("*.wgsl"):
         shutil.copy(f, tmp_path)

@@ -57,7 +57,6 @@ STRUCTS = [frame_struct, material_struct, light_colours_struct, point_struct, di
 
 def _round_trip(device, struct: Struct, rows):
     """Upload packed structs; a compute shader copies every field out as f32 values."""
-    names = [n for n, _ in struct.fields]
     comps = {"f32": 1, "u32": 1, "vec2<f32>": 2, "vec3<f32>": 3, "vec4<f32>": 4, "vec4<u32>": 4, "mat4x4<f32>": 16}
     per = sum(comps[t] for _, t in struct.fields)
     body = []

@@ -46,7 +46,7 @@ def test_each_term_alone(renderer, term):
         mat.specular, light.specular = (1.0, 0.9, 0.8), (1.0, 1.0, 1.0)
     s = scene([O(shape="sphere", segments=24, material=mat)], [light],
               lighting=wgshade.Lighting(global_ambient=g))
-    c = assert_matches_reference(renderer, s)
+    assert_matches_reference(renderer, s)
     img = renderer.render(s)
     assert img[..., :3].max() > 0.05, f"{term} contributes nothing: the test would be vacuous"
 

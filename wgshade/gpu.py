@@ -14,7 +14,7 @@ import wgpu
 from .camera import view_projection
 from .compose import Composed, compose, read_sources
 from .errors import DeviceError, SceneError, ShaderError
-from .geometry import Mesh, flat_attributes, object_mesh
+from .geometry import flat_attributes, object_mesh
 from .scene import Object, Scene
 from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
                          material_struct, pipeline_keys, scene_features)

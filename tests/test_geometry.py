@@ -1,0 +1,81 @@
+"""Geometry and camera: shapes, transforms, normals and the view/projection conventions."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from wgshade import Camera, Object
+from wgshade.camera import projection_matrix, view_matrix
+from wgshade.geometry import load_mesh, model_matrix, object_mesh, plane, sphere
+from wgshade.validate import validate_scene
+from wgshade.scene import Scene
+
+
+def _winding_normals(v, f):
+    return np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+
+
+def test_plane_is_the_unit_square_facing_plus_z():
+    v, n, f = plane(3)
+    assert v.min(0).tolist() == [-1, -1, 0] and v.max(0).tolist() == [1, 1, 0]
+    assert (n == [0, 0, 1]).all() and len(f) == 2 * 3 * 3
+    assert (_winding_normals(v, f)[:, 2] > 0).all()  # counter-clockwise seen from +z
+
+
+def test_sphere_normals_are_normalized_positions_and_wind_outward():
+    v, n, f = sphere(24)
+    assert np.allclose(np.linalg.norm(v, axis=1), 1) and np.allclose(n, v)
+    centroid = v[f].mean(1)
+    assert (np.einsum("ij,ij->i", _winding_normals(v, f), centroid) > 0).all()
+
+
+def test_model_matrix_order_is_t_rz_ry_rx_s():
+    m = model_matrix((1, 2, 3), (90, 0, 0), (2, 1, 1))
+    assert np.allclose(m @ [1, 0, 0, 1], [3, 2, 3, 1])  # scaled x, rotation about x keeps it
+    assert np.allclose(m @ [0, 1, 0, 1], [1, 2, 4, 1])  # y rotates to +z
+
+
+def test_normals_use_the_inverse_transpose_and_are_renormalized():
+    obj = validate_scene(Scene(objects=[Object(shape="sphere", segments=16, scale=(4.0, 1.0, 0.5))])).objects[0]
+    mesh = object_mesh(obj)
+    p = mesh.positions.astype(np.float64)
+    expected = p / np.array([16.0, 1.0, 0.25])  # gradient of x²/16 + y² + z²/0.25
+    expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+    assert np.allclose(mesh.normals, expected, atol=1e-6)
+
+
+def test_mirroring_keeps_counter_clockwise_front_faces():
+    obj = validate_scene(Scene(objects=[Object(shape="sphere", segments=12, scale=(-1.0, 1.0, 1.0))])).objects[0]
+    mesh = object_mesh(obj)
+    v = mesh.positions.astype(np.float64)
+    outward = np.einsum("ij,ij->i", _winding_normals(v, mesh.faces.astype(int)), v[mesh.faces].mean(1))
+    assert (outward > 0).all()
+
+
+def test_file_normals_survive_loading(tmp_path):
+    """trimesh.load(force="mesh") drops a file's vertex normals; load_mesh must not."""
+    path = tmp_path / "tri.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1 0 0\nvn 0 1 0\nvn 0 0 1\nf 1//1 2//2 3//3\n")
+    mesh = load_mesh(str(path))
+    assert mesh.has_file_normals
+    assert np.allclose(mesh.file_normals, np.eye(3))
+    box = tmp_path / "box.stl"
+    trimesh.creation.box().export(box)
+    assert not load_mesh(str(box)).has_file_normals  # STL has face normals only
+
+
+def test_view_matrix_puts_the_eye_at_the_origin_looking_down_minus_z():
+    cam = Camera(eye=(1.0, 2.0, 3.0), target=(1.0, 2.0, -7.0))
+    v = view_matrix(cam)
+    assert np.allclose(v @ [1, 2, 3, 1], [0, 0, 0, 1])
+    assert np.allclose(v @ [1, 2, -7, 1], [0, 0, -10, 1])
+    assert np.allclose(v @ [1, 3, 3, 1], [0, 1, 0, 1])  # +y up
+
+
+def test_projection_maps_near_to_0_and_far_to_1():
+    for cam in (Camera(near=0.5, far=20.0), Camera(projection="orthographic", near=0.5, far=20.0)):
+        p = projection_matrix(cam, 1.5)
+        for z, expected in ((-0.5, 0.0), (-20.0, 1.0)):
+            clip = p @ [0, 0, z, 1]
+            assert np.isclose(clip[2] / clip[3], expected)
