@@ -13,6 +13,10 @@ need_pkgs=()
 for pkg in libvulkan1 mesa-vulkan-drivers; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" || need_pkgs+=("$pkg")
 done
+# Debian's own python3 needs python3-venv (ensurepip) to make a virtual environment
+if [ ! -x "$venv/bin/python" ] && ! python3 -c "import ensurepip, venv" 2>/dev/null; then
+    need_pkgs+=("python3-venv")
+fi
 if [ ${#need_pkgs[@]} -gt 0 ]; then
     sudo=""
     [ "$(id -u)" -eq 0 ] || sudo="sudo"
