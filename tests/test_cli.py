@@ -48,6 +48,9 @@ def test_render_npy_png_and_reference(renderer, tmp_path):
     r = np.load(tmp_path / "r.npy")
     assert r.dtype == np.float64 and r.shape == (40, 48, 4)
     assert not list(tmp_path.glob(".wgshade-*"))  # no temporary files left behind
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "a.png").stat().st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's 0600
 
 
 def test_srgb_encoding_points():

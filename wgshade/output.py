@@ -48,6 +48,9 @@ def write_image(path: str, image: np.ndarray, *, dtype=np.float32) -> None:
                 np.save(f, np.ascontiguousarray(image, dtype=dtype))
             else:
                 f.write(iio.imwrite("<bytes>", srgb_encode(image[..., :3]), extension=".png"))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
