@@ -26,14 +26,15 @@ def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=True) -> Com
 
     ``min_compared``: the share of covered pixels that must be compared (not
     don't-care), so a test cannot pass by masking everything. ``goal``: also
-    require the project goal |err| ≤ 1e-5·(1 + |ref|) wherever the derived
-    budget says float32 can meet it (see docs/error-budget.md).
+    require the project goal |err| ≤ 1e-5·(1 + |ref|) on every compared pixel
+    except those of sliver triangles (under SLIVER_AREA px²), and wherever the
+    derived budget says float32 can meet it (see docs/error-budget.md).
     """
     v = wgshade.validate_scene(s)
     gpu = renderer.render(v)
     res = raster_reference(v)
     budget = raster_budget(v, res.meshes, res.fragments)
-    c = compare_images(gpu, res.image, budget, res.fragments.dont_care)
+    c = compare_images(gpu, res.image, budget, res.fragments.dont_care, res.fragments.area)
     covered = int(res.fragments.covered.sum())
     compared_covered = int((res.fragments.covered & ~res.fragments.dont_care).sum())
     assert covered > 0, "the scene covers no pixel"
@@ -42,4 +43,5 @@ def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=True) -> Com
     assert c.ok, c.summary()
     if goal:
         assert c.over_attainable_goal == 0, c.summary()
+        assert c.over_goal_off_slivers == 0, c.summary()
     return c

@@ -55,6 +55,8 @@ class Fragments:
     linear : (H, W) bool
         The winner is interpolated screen-linearly.
     The last four feed the interpolation error of docs/error-budget.md.
+    area : (H, W) float64
+        The winner's area on screen in px² (inf for a triangle crossing the eye plane).
     """
 
     covered: np.ndarray
@@ -67,6 +69,7 @@ class Fragments:
     plane_grad: np.ndarray
     clip_w: np.ndarray
     linear: np.ndarray
+    area: np.ndarray
 
 
 def _pairs(clip_tri: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -180,11 +183,17 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     clip_w[covered] = clip_tri[t][..., 3]
     linear = np.zeros(n_pix, bool)
     linear[covered] = linear_of[t]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        px = clip_tri[..., :2] / clip_tri[..., 3:4] * [width / 2.0, height / 2.0]
+        e1, e2 = px[:, 1] - px[:, 0], px[:, 2] - px[:, 0]
+        tri_area = np.where((clip_tri[..., 3] > 0).all(1), np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) / 2, np.inf)
+    area = np.zeros(n_pix)
+    area[covered] = tri_area[t]
     shape = (height, width)
     return Fragments(covered.reshape(shape), dont_care.reshape(shape), obj.reshape(shape),
                      tri_local.reshape(shape), bary.reshape(shape + (3,)), front.reshape(shape),
                      plane.reshape(shape + (3,)), plane_grad.reshape(shape + (3, 2)), clip_w.reshape(shape + (3,)),
-                     linear.reshape(shape))
+                     linear.reshape(shape), area.reshape(shape))
 
 
 @dataclass
