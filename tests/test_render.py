@@ -281,3 +281,13 @@ def test_ground_plane_crossing_the_eye_plane(renderer, segments, shading):
     w = (np.c_[mesh.positions, np.ones(len(mesh.positions))] @ view_projection(v.camera, 96, 96).T)[:, 3]
     assert (w < 0).any() and (w > 0).any()  # some vertices behind the eye
     assert_matches_reference(renderer, s, min_compared=0.8)
+
+
+def test_rerendering_after_changes_is_exact(renderer):
+    """Buffers are reused and unchanged uploads skipped: A, then B, then A again gives A's pixels."""
+    a = scene([O(shape="sphere", segments=12, material=shiny(8))], [POINT, SPOT])
+    first = renderer.render(a)
+    b = scene([O(shape="sphere", segments=12, material=shiny(8, diffuse=(0.1, 0.9, 0.1)))],
+              [L(type="point", position=(-1, 0, 2)), SPOT])
+    assert not np.array_equal(renderer.render(b), first)
+    assert np.array_equal(renderer.render(a), first)

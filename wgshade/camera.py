@@ -7,14 +7,19 @@ import numpy as np
 from .scene import Camera
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross costs ~30 µs a call for 3-vectors; this is on every frame's path
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def view_matrix(camera: Camera) -> np.ndarray:
     """World -> view: camera at the origin looking down −z, +y up. (4, 4)."""
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (camera.eye, camera.target, camera.up))
     f = target - eye
     f /= np.linalg.norm(f)
-    s = np.cross(f, up)
+    s = _cross(f, up)
     s /= np.linalg.norm(s)
-    u = np.cross(s, f)
+    u = _cross(s, f)
     m = np.eye(4)
     m[0, :3], m[1, :3], m[2, :3] = s, u, -f
     m[:3, 3] = -m[:3, :3] @ eye

@@ -110,6 +110,7 @@ class Renderer:
         self._layouts: dict[Features, tuple] = {}
         self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()
         self._storage: dict[tuple, wgpu.GPUBuffer] = {}  # reusable buffer slots by name
+        self._uploaded: dict[tuple, bytes] = {}  # what each slot holds
         self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
         self._target: _Target | None = None
 
@@ -183,7 +184,11 @@ class Renderer:
                 self._groups = {k: g for k, g in self._groups.items() if buf not in k}
             buf = self.device.create_buffer(size=1 << (nbytes - 1).bit_length(), usage=usage | wgpu.BufferUsage.COPY_DST)
             self._storage[name] = buf
-        self.device.queue.write_buffer(buf, 0, data)
+            self._uploaded.pop(name, None)
+        content = data.tobytes()
+        if self._uploaded.get(name) != content:  # each wgpu call costs ~10 µs: skip unchanged uploads
+            self.device.queue.write_buffer(buf, 0, content)
+            self._uploaded[name] = content
         return buf
 
     def _geometry_buffers(self, obj: Object) -> _GeometryBuffers:
@@ -289,7 +294,7 @@ class Renderer:
                 raise SceneError(f"{value} exceeds this device's largest texture, {self.max_texture}",
                                  key=f"render.{key}", file=s.source)
         f = scene_features(s)
-        keys = pipeline_keys(s)
+        keys = pipeline_keys(s, f)
         pipelines = [self._pipeline(k) for k in keys]
         frame_group = self._frame_bind_group(s, f)
         target = self._target_for(w, h)

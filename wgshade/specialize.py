@@ -92,9 +92,9 @@ def scene_features(scene: Scene) -> Features:
     )
 
 
-def pipeline_keys(scene: Scene) -> list[PipelineKey]:
-    """One key per object, in object order."""
-    features = scene_features(scene)
+def pipeline_keys(scene: Scene, features: Features | None = None) -> list[PipelineKey]:
+    """One key per object, in object order (``features``: the scene's, if already known)."""
+    features = features or scene_features(scene)
     depth = needs_depth(scene)
     return [PipelineKey(features, o.shading, o.interpolation, depth,
                         o.shading == "phong" and has_constant_normals(o)) for o in scene.objects]
