@@ -68,6 +68,18 @@ def test_mixed_modes_get_one_pipeline_each(renderer):
     assert any("@interpolate(flat)" in c for c in modules.values())
 
 
+def test_shininess_is_a_pipeline_constant(renderer):
+    """A new shininess makes a new pipeline from the same shader module."""
+    s = scene([O(shape="sphere", segments=8, material=shiny(17.0))], [L(position=(1, 1, 3))])
+    assert "override SHININESS: f32;" in wgsl_of(renderer, s)
+    renderer.render(s)
+    modules, pipelines = renderer.stats["shader_modules"], renderer.stats["pipelines"]
+    s.objects[0].material.shininess = 18.5
+    renderer.render(s)
+    assert renderer.stats["shader_modules"] == modules
+    assert renderer.stats["pipelines"] == pipelines + 1
+
+
 def test_changing_features_compiles_a_new_pipeline(renderer):
     s = scene([O(shape="sphere", segments=8)], [L(position=(1, 1, 3))])
     renderer.render(s)

@@ -107,6 +107,7 @@ class Renderer:
         self.sources = read_sources(shader_dir)
         self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0}
         self._pipelines: dict[PipelineKey, wgpu.GPURenderPipeline] = {}
+        self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
         self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()
         self._storage: dict[tuple, wgpu.GPUBuffer] = {}  # reusable buffer slots by name
@@ -121,9 +122,12 @@ class Renderer:
     # --- shaders and pipelines ------------------------------------------------------
 
     def wgsl(self, scene: Scene) -> dict[PipelineKey, str]:
-        """The composed WGSL of each pipeline the scene needs (validated first)."""
+        """The composed WGSL of each shader module the scene needs (validated first).
+
+        Pipelines that differ only in the ``SHININESS`` override share a module.
+        """
         s = validate_scene(scene)
-        return {k: compose(k, self.sources).code for k in dict.fromkeys(pipeline_keys(s))}
+        return {k: compose(k, self.sources).code for k in dict.fromkeys(k.module_key() for k in pipeline_keys(s))}
 
     def _bind_layouts(self, f: Features):
         if f not in self._layouts:
@@ -145,25 +149,30 @@ class Renderer:
     def _pipeline(self, key: PipelineKey) -> wgpu.GPURenderPipeline:
         if key in self._pipelines:
             return self._pipelines[key]
-        composed = compose(key, self.sources)
-        label = key.stage_file
-        try:
-            module = self.device.create_shader_module(label=label, code=composed.code)
-        except wgpu.GPUError as e:
-            raise shader_error(composed, label, e) from None
-        self.stats["shader_modules"] += 1
+        module = self._modules.get(key.module_key())
+        if module is None:
+            composed = compose(key, self.sources)
+            label = key.stage_file
+            try:
+                module = self.device.create_shader_module(label=label, code=composed.code)
+            except wgpu.GPUError as e:
+                raise shader_error(composed, label, e) from None
+            self._modules[key.module_key()] = module
+            self.stats["shader_modules"] += 1
+        constants = {"SHININESS": key.shininess} if key.features.specular else {}
         attrs = [{"format": wgpu.VertexFormat.float32x3, "offset": 12 * i, "shader_location": i}
                  for i in range(3 if key.shading == "flat" else 2)]
         pipeline = self.device.create_render_pipeline(
             layout=self._bind_layouts(key.features)[2],
-            vertex={"module": module, "entry_point": "vs_main",
+            vertex={"module": module, "entry_point": "vs_main", "constants": constants,
                     "buffers": [{"array_stride": 12 * len(attrs), "attributes": attrs}]},
             primitive={"topology": wgpu.PrimitiveTopology.triangle_list,
                        "front_face": wgpu.FrontFace.ccw, "cull_mode": wgpu.CullMode.none},
             depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True,
                            "depth_compare": wgpu.CompareFunction.less} if key.depth else None,
             multisample={"count": 1},
-            fragment={"module": module, "entry_point": "fs_main", "targets": [{"format": COLOUR_FORMAT}]},
+            fragment={"module": module, "entry_point": "fs_main", "constants": constants,
+                      "targets": [{"format": COLOUR_FORMAT}]},
         )
         self.stats["pipelines"] += 1
         self._pipelines[key] = pipeline
@@ -241,8 +250,6 @@ class Renderer:
     def _material_group(self, index: int, obj: Object, s: Scene, f: Features) -> wgpu.GPUBindGroup:
         m = obj.material
         row = {"base": np.add(m.emission, np.multiply(m.ambient, s.lighting.global_ambient))}
-        if f.specular:
-            row["shininess"] = m.shininess
         buf = self._buffer(("material", index, f), material_struct(f).pack([row]), wgpu.BufferUsage.UNIFORM)
         entries = [{"binding": 0, "resource": {"buffer": buf}}]
         colours = colours_binding(f)

@@ -3,9 +3,10 @@
 :func:`scene_features` reads a validated scene and returns the features its
 pipelines are compiled with; :func:`pipeline_key` adds the stage and the
 interpolation of one object. The number of lights of each kind is part of the
-specialization (constant loop bounds run much faster on lavapipe); everything
-else (positions, colours, materials, camera, transforms) is uniform data, so
-changing it reuses the cached pipelines.
+specialization (constant loop bounds run much faster on lavapipe), and so is an
+object's shininess, as a pipeline constant (a new pipeline, not a new shader
+module); everything else (positions, colours, camera, transforms) is uniform
+data, so changing it reuses the cached pipelines.
 
 The uniform and storage structs are declared here once, as field lists that
 depend on the features, and turned into both WGSL and NumPy by
@@ -14,6 +15,7 @@ depend on the features, and turned into both WGSL and NumPy by
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -55,6 +57,11 @@ class PipelineKey:
     interpolation: str  # "perspective" | "screen"
     depth: bool = True  # a depth test; a lone plane cannot occlude itself and needs none
     constant_normals: bool = False  # phong: every triangle's vertex normals are equal, passed flat
+    shininess: float = 0.0  # the WGSL override SHININESS (with specular): one pipeline, not one module, per value
+
+    def module_key(self) -> "PipelineKey":
+        """The key of the shader module: pipelines that differ only in shininess share it."""
+        return dataclasses.replace(self, shininess=0.0)
 
     def names(self) -> set[str]:
         return self.features.names() | {self.shading}
@@ -97,7 +104,8 @@ def pipeline_keys(scene: Scene, features: Features | None = None) -> list[Pipeli
     features = features or scene_features(scene)
     depth = needs_depth(scene)
     return [PipelineKey(features, o.shading, o.interpolation, depth,
-                        o.shading == "phong" and has_constant_normals(o)) for o in scene.objects]
+                        o.shading == "phong" and has_constant_normals(o),
+                        o.material.shininess if features.specular else 0.0) for o in scene.objects]
 
 
 def needs_depth(scene: Scene) -> bool:
@@ -124,10 +132,7 @@ def frame_struct(f: Features) -> Struct:
 
 @lru_cache(maxsize=None)
 def material_struct(f: Features) -> Struct:
-    fields = [("base", V3)]  # Ie + ρa·Ia_global
-    if f.specular:
-        fields.append(("shininess", "f32"))
-    return Struct("Material", tuple(fields))
+    return Struct("Material", (("base", V3),))  # Ie + ρa·Ia_global; the shininess is a pipeline constant
 
 
 @lru_cache(maxsize=None)

@@ -65,12 +65,16 @@ fn specular_factor(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, f: f32) -> f32 {
 // #endif
 
 // #if specular
+// The shininess f of the object drawn, set per pipeline: lavapipe runs a constant exponent
+// much faster than one read from a uniform buffer.
+override SHININESS: f32;
+
 // ρs·Is·S, with S = 0 where n·l <= 0 (the light is behind the surface).
 fn specular_term(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, c: LightColours) -> vec3<f32> {
     if (dot(n, l) <= 0.0) {
         return vec3<f32>(0.0);
     }
-    return c.specular * specular_factor(n, l, v, material.shininess);
+    return c.specular * specular_factor(n, l, v, SHININESS);
 }
 // #endif
 
