@@ -79,3 +79,39 @@ def test_projection_maps_near_to_0_and_far_to_1():
         for z, expected in ((-0.5, 0.0), (-20.0, 1.0)):
             clip = p @ [0, 0, z, 1]
             assert np.isclose(clip[2] / clip[3], expected)
+
+
+def test_torus_normals_are_the_closed_form_and_the_gradient():
+    from wgshade.geometry import torus
+    from wgshade.reference.analytic import torus_gradient
+
+    v, n, f = torus(1.5, 0.4, 24, 12)
+    g = torus_gradient(v, 1.5, 0.4)
+    assert np.allclose(n, g / np.linalg.norm(g, axis=1, keepdims=True), atol=1e-12)
+    ring = np.linalg.norm(v[:, :2], axis=1)
+    assert np.allclose((ring - 1.5) ** 2 + v[:, 2] ** 2, 0.4 ** 2)  # on the surface
+    tube_centre = 1.5 * v[:, :2] / ring[:, None]
+    centroid = v[f].mean(1)
+    centre_of_face = tube_centre[f].mean(1)
+    outward = centroid - np.column_stack([centre_of_face, np.zeros(len(f))])
+    assert (np.einsum("ij,ij->i", _winding_normals(v, f), outward) > 0).all()
+
+
+def test_subdivide_splits_each_triangle_in_four_without_cracks():
+    from wgshade.geometry import subdivide
+
+    v, n, f = sphere(8)
+    edges = {tuple(sorted(e)) for t in f for e in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0]))}
+    v2, n2, f2 = subdivide(v, n, f, 1)
+    assert len(f2) == 4 * len(f)
+    assert len(v2) == len(v) + len(edges)  # one shared midpoint per edge
+    assert np.allclose(np.linalg.norm(n2, axis=1), 1.0)
+    # a new vertex is its edge's midpoint; its normal the renormalized mean of the ends'
+    for k, (i, j) in enumerate(sorted(edges)[:20]):
+        mid = (v[i] + v[j]) / 2
+        hit = np.flatnonzero(np.all(np.isclose(v2, mid), axis=1))
+        assert len(hit) == 1
+        m = (n[i] + n[j]) / np.linalg.norm(n[i] + n[j])
+        assert np.allclose(n2[hit[0]], m)
+    v3, _, f3 = subdivide(v, n, f, 2)
+    assert len(f3) == 16 * len(f)

@@ -84,3 +84,32 @@ def test_attenuation_and_spot():
     assert ref.spot_factor(inside, axis, np.cos(np.radians(30)), 5.0)[0] == 1.0
     outside = np.array([[np.sin(np.radians(40)), 0.0, np.cos(np.radians(40))]])
     assert ref.spot_factor(outside, axis, np.cos(np.radians(30)), 5.0)[0] == 0.0
+
+
+def test_analytic_torus_closed_form():
+    """Torus about z seen from +z by an orthographic camera, lit along −z: covered pixels are
+    those with R − r < ρ < R + r, and the diffuse is n_z = √(1 − ((ρ − R)/r)²)."""
+    R, r, size = 1.0, 0.4, 48
+    s = scene([O(shape="torus", major=R, minor=r, material=M(ambient=(0, 0, 0), diffuse=(1, 1, 1)))],
+              [L(type="directional", direction=(0, 0, -1))], size=size,
+              camera=wgshade.Camera(projection="orthographic", height=3.0),
+              lighting=wgshade.Lighting(global_ambient=(0, 0, 0)))
+    img = wgshade.reference(s, mode="analytic")
+    c = ((2 * np.arange(size) + 1) / size - 1) * 1.5
+    x, y = np.meshgrid(c, -c)
+    rho = np.hypot(x, y)
+    inside = np.abs(rho - R) < r
+    assert np.array_equal(img[..., 3] == 1, inside)
+    expected = np.sqrt(1 - ((rho[inside] - R) / r) ** 2)
+    assert np.allclose(img[..., 0][inside], expected, atol=1e-9)
+
+
+def test_analytic_torus_converges_with_tessellation():
+    base = dict(lights=[L(position=(2, 2, 3))], size=64)
+    errs = []
+    for seg in ([24, 12], [96, 48]):
+        s = scene([O(shape="torus", segments=seg, rotate=(60, 0, 0))], **base)
+        a, r = wgshade.reference(s, mode="analytic"), wgshade.reference(s, mode="raster")
+        both = (a[..., 3] == 1) & (r[..., 3] == 1)
+        errs.append(np.median(np.abs(a - r)[both]))
+    assert errs[1] < errs[0] / 8  # second order: 4× the segments, ~16× less error

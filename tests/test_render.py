@@ -291,3 +291,37 @@ def test_rerendering_after_changes_is_exact(renderer):
               [L(type="point", position=(-1, 0, 2)), SPOT])
     assert not np.array_equal(renderer.render(b), first)
     assert np.array_equal(renderer.render(a), first)
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_torus(renderer, shading):
+    s = scene([O(shape="torus", segments=[32, 16], rotate=(60, 20, 0), shading=shading, material=shiny(24))],
+              [POINT, SUN, SPOT])
+    assert_matches_reference(renderer, s)
+
+
+@pytest.mark.parametrize("shape", ["plane", "sphere", "torus", "mesh"])
+def test_subdivide_every_shape(renderer, tmp_path, shape):
+    import trimesh
+
+    path = None
+    if shape == "mesh":
+        path = str(tmp_path / "ico.ply")
+        trimesh.creation.icosphere(subdivisions=1).export(path)
+    obj = O(shape=shape, path=path, subdivide=2, shading="gouraud", rotate=(50, 10, 0), material=shiny(16),
+            segments=None if shape == "mesh" else ({"plane": 2, "sphere": 8, "torus": [12, 6]}[shape]))
+    assert_matches_reference(renderer, scene([obj], [POINT, SUN]))
+
+
+def test_subdivision_brings_gouraud_towards_the_highlight(renderer):
+    """The lecture: Gouraud loses highlights on big polygons; subdividing recovers them."""
+    errs = []
+    for k in (0, 1, 2, 3):
+        s = scene([O(shape="sphere", segments=8, subdivide=k, shading="gouraud", material=shiny(60))],
+                  [L(position=(1.0, 1.5, 4.0))], size=96)
+        g = renderer.render(s)
+        phong = wgshade.reference(scene([O(shape="sphere", segments=8, subdivide=k, shading="phong",
+                                           material=shiny(60))], [L(position=(1.0, 1.5, 4.0))], size=96))
+        both = (g[..., 3] == 1) & (phong[..., 3] == 1)
+        errs.append(np.abs(g[..., :3] - phong[..., :3])[both].max())
+    assert errs[0] > 0.2 and all(b < a for a, b in zip(errs, errs[1:])), errs

@@ -66,6 +66,14 @@ BAD_FILES = [
     (SPHERE, "shape = \"mesh\"\npath = \"cube.stl\"\nnormals = \"file\"", "object[0].normals"),
     (SPHERE, "shape = \"mesh\"\npath = \"cube.stl\"\nsegments = 3", "object[0].segments"),
     ("[render]", "[render\n", ""),
+    (SPHERE, "shape = \"torus\"\nminor = 1.5", "object[0].minor"),
+    (SPHERE, "shape = \"torus\"\nmajor = 0", "object[0].major"),
+    (SPHERE, "shape = \"torus\"\nsegments = [8]", "object[0].segments"),
+    (SPHERE, "shape = \"torus\"\nsegments = [8, 2]", "object[0].segments[1]"),
+    ("segments = 8", "segments = 8\nmajor = 2", "object[0].major"),
+    ("segments = 8", "segments = 8\nsubdivide = -1", "object[0].subdivide"),
+    ("segments = 8", "segments = 8\nsubdivide = 7", "object[0].subdivide"),
+    ("segments = 8", "segments = 8\nsubdivide = 1.5", "object[0].subdivide"),
 ]
 
 

@@ -89,6 +89,38 @@ def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=32)
+def torus(major: float, minor: float, around: int, tube: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The torus about the z axis, P(u, v) = ((R + r cos v) cos u, (R + r cos v) sin u, r sin v),
+    with its exact normals (cos v cos u, cos v sin u, sin v); ``around`` × ``tube`` quads."""
+    u = np.linspace(0.0, 2.0 * np.pi, around, endpoint=False)
+    v = np.linspace(0.0, 2.0 * np.pi, tube, endpoint=False)
+    uu, vv = (a.ravel() for a in np.meshgrid(u, v, indexing="ij"))  # vertex (i, j) at i * tube + j
+    normals = np.column_stack([np.cos(vv) * np.cos(uu), np.cos(vv) * np.sin(uu), np.sin(vv)])
+    ring = major + minor * np.cos(vv)
+    vertices = np.column_stack([ring * np.cos(uu), ring * np.sin(uu), minor * np.sin(vv)])
+    i, j = (a.ravel() for a in np.meshgrid(np.arange(around), np.arange(tube), indexing="ij"))
+    a = i * tube + j
+    b = ((i + 1) % around) * tube + j
+    c = ((i + 1) % around) * tube + (j + 1) % tube
+    d = i * tube + (j + 1) % tube
+    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])  # outward: u then v
+    return vertices, normals, faces
+
+
+def subdivide(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray,
+              rounds: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``rounds`` of midpoint subdivision (trimesh's: shared edges get one midpoint, so no
+    cracks); a new vertex's normal is the renormalized mean of its edge's two normals."""
+    import trimesh
+
+    for _ in range(rounds):
+        vertices, faces, attrs = trimesh.remesh.subdivide(vertices, faces, vertex_attributes={"normal": normals})
+        n = attrs["normal"]
+        length = np.linalg.norm(n, axis=1, keepdims=True)
+        normals = np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+    return vertices, normals, faces
+
+
 def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
     # The scene's own geometry keeps the file's vertex normals; trimesh.load(force="mesh")
     # and Scene.dump() drop them, so the graph's transforms are applied here.
@@ -152,10 +184,16 @@ def has_constant_normals(obj: Object) -> bool:
 
 
 def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return subdivide(*_base_shape(obj), obj.subdivide) if obj.subdivide else _base_shape(obj)
+
+
+def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if obj.shape == "plane":
         return plane(obj.segments)
     if obj.shape == "sphere":
         return sphere(obj.segments)
+    if obj.shape == "torus":
+        return torus(obj.major, obj.minor, *obj.segments)
     mesh = load_mesh(obj.path)
     if obj.normals == "face":
         tri = mesh.vertices[mesh.faces]

@@ -202,8 +202,8 @@ class Renderer:
 
     def _geometry_buffers(self, obj: Object) -> _GeometryBuffers:
         mtime = os.stat(obj.path).st_mtime_ns if obj.path else 0
-        key = (obj.shape, obj.segments, tuple(obj.translate), tuple(obj.rotate), tuple(obj.scale),
-               obj.path, mtime, obj.normals, obj.shading == "flat")
+        key = (obj.shape, obj.segments, obj.major, obj.minor, obj.subdivide, tuple(obj.translate),
+               tuple(obj.rotate), tuple(obj.scale), obj.path, mtime, obj.normals, obj.shading == "flat")
         if key in self._geometry:
             self._geometry.move_to_end(key)
             return self._geometry[key]

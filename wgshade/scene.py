@@ -74,21 +74,30 @@ class Material:
 class Object:
     """One shape with its transform M = T·Rz·Ry·Rx·S and its material.
 
-    ``segments`` defaults per shape (plane 1, sphere 32). ``path`` and
-    ``normals`` apply to ``shape = "mesh"``; a relative ``path`` is resolved
-    against the scene file's folder.
+    ``segments`` defaults per shape (plane 1, sphere 32, torus [48, 24]); a
+    torus takes ``[around the axis, around the tube]`` or one number n for
+    [n, max(n // 2, 3)]. ``major`` and ``minor`` are the torus radii.
+    ``subdivide = k`` splits every triangle into four, k times, with normals
+    at the new vertices averaged from their edge's ends and renormalized: more
+    lighting samples on the same surface (the lecture's remedy for Gouraud on
+    big polygons). ``path`` and ``normals`` apply to ``shape = "mesh"``; a
+    relative ``path`` is resolved against the scene file's folder (the working
+    directory for scenes built in Python).
     """
 
     shape: str = "sphere"
     shading: str = "phong"  # "flat" | "gouraud" | "phong"
     interpolation: str = "perspective"  # or "screen"
-    segments: Optional[int] = None
+    segments: Optional[Union[int, Sequence[int]]] = None
     translate: Vec3 = (0.0, 0.0, 0.0)
     rotate: Vec3 = (0.0, 0.0, 0.0)
     scale: Union[float, Vec3] = (1.0, 1.0, 1.0)
     material: Material = field(default_factory=Material)
     path: Optional[str] = None
     normals: Optional[str] = None  # mesh: "file" | "smooth" | "face"
+    major: Optional[float] = None  # torus: radius of the axis circle (default 1)
+    minor: Optional[float] = None  # torus: radius of the tube (default 0.25)
+    subdivide: int = 0
 
 
 @dataclass

@@ -15,8 +15,9 @@ from typing import Any
 from .errors import SceneError
 from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
 
-SHAPES = ("plane", "sphere", "mesh")
-LATER_SHAPES = ("torus", "parametric", "implicit")
+SHAPES = ("plane", "sphere", "torus", "mesh")
+LATER_SHAPES = ("parametric", "implicit")
+MAX_SUBDIVIDE = 6  # each round multiplies the triangles by 4
 SHADINGS = ("flat", "gouraud", "phong")
 INTERPOLATIONS = ("perspective", "screen")
 LIGHT_TYPES = ("point", "directional", "spot")
@@ -173,11 +174,30 @@ def _object(o: Object, base_dir: str | None) -> Object:
     shape = _choice(o.shape, "shape", SHAPES)
     segments = o.segments
     if segments is None:
-        segments = {"plane": 1, "sphere": 32}.get(shape)
+        segments = {"plane": 1, "sphere": 32, "torus": [48, 24]}.get(shape)
     elif shape == "mesh":
         raise SceneError("applies to built-in shapes, not to 'mesh'", key="segments")
-    if segments is not None:
+    if shape == "torus":
+        if isinstance(segments, (int, float)) and not isinstance(segments, bool):
+            n = _integer(segments, "segments", lo=3, hi=MAX_SEGMENTS)
+            segments = [n, max(n // 2, 3)]
+        if isinstance(segments, (str, bytes)) or not hasattr(segments, "__len__") or len(segments) != 2:
+            raise SceneError(f"expected a number or [around the axis, around the tube], got {segments!r}",
+                             key="segments")
+        segments = tuple(_integer(n, f"segments[{i}]", lo=3, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
+    elif segments is not None:
         segments = _integer(segments, "segments", lo=3 if shape == "sphere" else 1, hi=MAX_SEGMENTS)
+    major = minor = None
+    if shape == "torus":
+        major = _number(1.0 if o.major is None else o.major, "major", lo=0.0, lo_open=True)
+        minor = _number(0.25 if o.minor is None else o.minor, "minor", lo=0.0, lo_open=True)
+        if minor >= major:
+            raise SceneError(f"must be less than major ({major:g}) for a ring torus, got {minor:g}", key="minor")
+    else:
+        for k in ("major", "minor"):
+            if getattr(o, k) is not None:
+                raise SceneError("applies to shape = 'torus' only", key=k)
+    subdivide = _integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
     if isinstance(o.scale, (int, float)) and not isinstance(o.scale, bool):
         s = _number(o.scale, "scale")
         scale = (s, s, s)
@@ -212,7 +232,8 @@ def _object(o: Object, base_dir: str | None) -> Object:
         shape=shape, shading=_choice(o.shading, "shading", SHADINGS),
         interpolation=_choice(o.interpolation, "interpolation", INTERPOLATIONS),
         segments=segments, translate=_vec3(o.translate, "translate"), rotate=_vec3(o.rotate, "rotate"),
-        scale=scale, material=material, path=path, normals=normals,
+        scale=scale, material=material, path=path, normals=normals, major=major, minor=minor,
+        subdivide=subdivide,
     )
 
 

@@ -1,9 +1,10 @@
 """The analytic reference: exact surfaces by ray casting, lit per pixel with exact normals.
 
 This is the ground truth that tessellation and shading-mode errors are measured
-against: the plane is exact, and a sphere under any transform M (an ellipsoid)
-is intersected exactly in object space, its normal M^-T·p renormalized.
-Whatever an object's shading mode, it is lit per pixel here.
+against: the plane is exact, a sphere under any transform M (an ellipsoid) is
+intersected exactly in object space, its normal M^-T·p renormalized, and a
+torus by the real roots of its quartic, polished by Newton's method in float64,
+its normal M^-T·∇F. Whatever an object's shading mode, it is lit per pixel here.
 """
 
 from __future__ import annotations
@@ -60,6 +61,52 @@ def _intersect(shape: str, o: np.ndarray, d: np.ndarray) -> np.ndarray:
     raise ValueError(shape)
 
 
+def torus_roots(o: np.ndarray, d: np.ndarray, major: float, minor: float) -> np.ndarray:
+    """Ray parameters (4, N) where o + t·d meets the torus (|p|² + R² − r²)² = 4R²(x² + y²)
+    about the z axis; inf where a root is complex.
+
+    The quartic's roots are the eigenvalues of its companion matrix (vectorized over
+    rays), then polished by Newton steps on the quartic itself.
+    """
+    R2 = major * major
+    a = np.einsum("ij,ij->i", d, d)
+    b = 2.0 * np.einsum("ij,ij->i", o, d)
+    c = np.einsum("ij,ij->i", o, o) + R2 - minor * minor
+    coeffs = np.stack([a * a, 2.0 * a * b, b * b + 2.0 * a * c - 4.0 * R2 * (d[:, 0] ** 2 + d[:, 1] ** 2),
+                       2.0 * b * c - 8.0 * R2 * (o[:, 0] * d[:, 0] + o[:, 1] * d[:, 1]),
+                       c * c - 4.0 * R2 * (o[:, 0] ** 2 + o[:, 1] ** 2)], axis=1)
+    out = np.full((4, len(o)), np.inf)
+    # rays that miss the bounding sphere of radius R + r cannot hit
+    bc = np.einsum("ij,ij->i", o, o) - (major + minor) ** 2
+    near = (b * b / 4.0 - a * bc) >= 0
+    if not near.any():
+        return out
+    k = coeffs[near] / coeffs[near, :1]
+    companion = np.zeros((len(k), 4, 4))
+    companion[:, 0, :] = -k[:, 1:]
+    companion[:, [1, 2, 3], [0, 1, 2]] = 1.0
+    roots = np.linalg.eigvals(companion)  # (n, 4) complex
+    scale = 1.0 + np.abs(roots)
+    real = np.abs(roots.imag) <= 1e-6 * scale
+    t = roots.real.copy()
+    for _ in range(3):  # Newton on the quartic, in float64
+        p = (((k[:, :1] * t + k[:, 1:2]) * t + k[:, 2:3]) * t + k[:, 3:4]) * t + k[:, 4:5]
+        dp = ((4.0 * k[:, :1] * t + 3.0 * k[:, 1:2]) * t + 2.0 * k[:, 2:3]) * t + k[:, 3:4]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(dp != 0, p / dp, 0.0)
+        t = t - np.where(np.isfinite(step), step, 0.0)
+    out[:, near] = np.where(real, t, np.inf).T
+    return out
+
+
+def torus_gradient(p: np.ndarray, major: float, minor: float) -> np.ndarray:
+    """∇F of F = (|p|² + R² − r²)² − 4R²(x² + y²): the outward normal direction, (N, 3)."""
+    s = np.einsum("ij,ij->i", p, p) + major * major - minor * minor
+    g = 4.0 * s[:, None] * p
+    g[:, :2] -= 8.0 * major * major * p[:, :2]
+    return g
+
+
 def analytic_reference(scene: Scene) -> np.ndarray:
     """Float64 image (H, W, 4) of the exact surfaces of a validated scene.
 
@@ -75,7 +122,7 @@ def analytic_reference(scene: Scene) -> np.ndarray:
     best_obj = np.full(len(dirs), -1)
     best_n = np.zeros_like(dirs)
     for k, obj in enumerate(scene.objects):
-        if obj.shape not in ("plane", "sphere"):
+        if obj.shape not in ("plane", "sphere", "torus"):
             raise SceneError(f"the analytic reference has no exact form for shape {obj.shape!r}",
                              key=f"object[{k}].shape", file=scene.source)
         m = model_matrix(obj.translate, obj.rotate, obj.scale)
@@ -84,6 +131,8 @@ def analytic_reference(scene: Scene) -> np.ndarray:
         d_obj = dirs @ minv[:3, :3].T
         if obj.shape == "plane":
             cand = _intersect("plane", o_obj, d_obj)[None]
+        elif obj.shape == "torus":
+            cand = torus_roots(o_obj, d_obj, obj.major, obj.minor)
         else:
             cand = _intersect("sphere", o_obj, d_obj)
         # the nearest root inside the view volume (depth along the view axis in [near, far])
@@ -94,7 +143,12 @@ def analytic_reference(scene: Scene) -> np.ndarray:
         if not closer.any():
             continue
         p_obj = o_obj[closer] + t[closer, None] * d_obj[closer]
-        n_obj = np.tile([0.0, 0.0, 1.0], (closer.sum(), 1)) if obj.shape == "plane" else p_obj
+        if obj.shape == "plane":
+            n_obj = np.tile([0.0, 0.0, 1.0], (closer.sum(), 1))
+        elif obj.shape == "torus":
+            n_obj = torus_gradient(p_obj, obj.major, obj.minor)
+        else:
+            n_obj = p_obj
         best_n[closer] = safe_normalize(n_obj @ minv[:3, :3])  # (M^-T n) as a row vector
         best_t[closer] = t[closer]
         best_obj[closer] = k
