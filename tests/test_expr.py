@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wgshade.expr import ExprError, derivative, evaluate, parse
+from wgshade.expr import ExprError, _eval, derivative, evaluate, parse
 
 X = np.linspace(0.1, 0.9, 17)
 ENV = {"u": X, "v": 1.0 - 0.5 * X}
@@ -26,28 +26,24 @@ def test_evaluate(text, expected):
 
 @pytest.mark.parametrize("text", [
     "u * v", "u / v", "u ** 3", "u ** v", "v ** 2.5", "sin(u * v)", "cos(u) * exp(v)", "tan(u)",
-    "asin(u)", "acos(u)", "atan(u / v)", "log(u + v)", "sqrt(u * u + v)", "abs(u - 0.5)", "-(u - v) ** 2",
+    "asin(u)", "acos(u)", "atan(u / v)", "log(u + v)", "sqrt(u * u + v)", "-(u - v) ** 2",
     "2 ** u", "e ** (u * v)",
 ])
 def test_derivatives_are_exact(text):
-    """Against complex-step differentiation, which is exact to rounding for analytic functions."""
+    """Against complex-step differentiation (the same tree evaluated at var + ih), which is
+    exact to rounding for analytic functions."""
     node = parse(text, ("u", "v"))
     for var in ("u", "v"):
         d = evaluate(derivative(node, var), ENV)
         h = 1e-30
         env = {k: (val + 1j * h if k == var else val + 0j) for k, val in ENV.items()}
-        cs = _complex_eval(text, env).imag / h
+        cs = np.asarray(_eval(node, env)).imag / h
         assert np.allclose(d, cs, rtol=1e-12, atol=1e-12), (text, var)
 
 
-def _complex_eval(text, env):
-    import cmath
-    # the reference path for this test only: complex arithmetic through Python's own evaluator on
-    # a vetted expression list (test input written here, not user input)
-    fns = {"sin": np.sin, "cos": np.cos, "tan": np.tan, "asin": np.arcsin, "acos": np.arccos, "atan": np.arctan,
-           "exp": np.exp, "log": np.log, "sqrt": np.sqrt, "abs": lambda z: np.sign(z.real) * z,
-           "pi": cmath.pi, "e": cmath.e}
-    return eval(text, {"__builtins__": {}}, {**fns, **env})  # noqa: S307
+def test_derivative_of_abs_is_the_sign():
+    node = parse("abs(u - 0.5) * v", ("u", "v"))
+    assert np.allclose(evaluate(derivative(node, "u"), ENV), np.sign(X - 0.5) * ENV["v"])
 
 
 @pytest.mark.parametrize("text,fault", [
