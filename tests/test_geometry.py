@@ -115,3 +115,63 @@ def test_subdivide_splits_each_triangle_in_four_without_cracks():
         assert np.allclose(n2[hit[0]], m)
     v3, _, f3 = subdivide(v, n, f, 2)
     assert len(f3) == 16 * len(f)
+
+
+SPHERE_UV = dict(x="sin(u) * cos(v)", y="sin(u) * sin(v)", z="cos(u)", u=(0.0, np.pi), v=(0.0, 2 * np.pi))
+
+
+def _validated(**kw):
+    return validate_scene(Scene(objects=[Object(**kw)])).objects[0]
+
+
+def test_parametric_sphere_normals_are_exact_including_the_poles():
+    """m = Pu × Pv = sin u · P: outward, and vanishing at the poles, where the limit is used."""
+    from wgshade.geometry import parametric
+
+    v, n, f = parametric(_validated(shape="parametric", segments=[16, 24], **SPHERE_UV))
+    assert np.isfinite(n).all()
+    assert np.allclose(n, v / np.linalg.norm(v, axis=1, keepdims=True), atol=1e-6)
+    poles = np.abs(np.abs(v[:, 2]) - 1) < 1e-12
+    assert poles.sum() == 2 * 25 and np.allclose(n[poles], v[poles], atol=1e-6)
+
+
+def test_parametric_winding_follows_the_normal_even_for_reversed_ranges():
+    from wgshade.geometry import parametric
+
+    for u in ((0.0, np.pi), (np.pi, 0.0)):
+        v, n, f = parametric(_validated(shape="parametric", segments=[8, 12], **{**SPHERE_UV, "u": u}))
+        geo = _winding_normals(v, f)
+        big = np.linalg.norm(geo, axis=1) > 1e-9
+        assert (np.einsum("ij,ij->i", geo[big], n[f[big]].sum(1)) > 0).all()
+
+
+def test_parametric_torus_normals_are_the_closed_form():
+    from wgshade.geometry import parametric
+
+    obj = _validated(shape="parametric", x="(1 + 0.3 * cos(v)) * cos(u)", y="(1 + 0.3 * cos(v)) * sin(u)",
+                     z="0.3 * sin(v)", u=(0.0, 2 * np.pi), v=(0.0, 2 * np.pi), segments=[12, 8])
+    v, n, f = parametric(obj)
+    uu, vv = np.meshgrid(np.linspace(0, 2 * np.pi, 13), np.linspace(0, 2 * np.pi, 9), indexing="ij")
+    closed = np.column_stack([(np.cos(vv) * np.cos(uu)).ravel(), (np.cos(vv) * np.sin(uu)).ravel(), np.sin(vv).ravel()])
+    assert np.allclose(n, closed, atol=1e-12)
+
+
+def test_implicit_sphere_and_torus_normals_are_the_gradient():
+    from wgshade.geometry import implicit
+
+    v, n, f = implicit(_validated(shape="implicit", f="x**2 + y**2 + z**2 - 1",
+                                  bounds=[[-1.2, -1.2, -1.2], [1.2, 1.2, 1.2]], resolution=24))
+    assert np.allclose(n, v / np.linalg.norm(v, axis=1, keepdims=True), atol=1e-12)  # ∇f ∝ p
+    geo = _winding_normals(v, f)
+    real = np.linalg.norm(geo, axis=1) > 1e-12  # marching cubes makes zero-area triangles where f = 0 on the grid
+    assert real.mean() > 0.9
+    assert (np.einsum("ij,ij->i", geo[real], v[f[real]].mean(1)) > 0).all()  # towards increasing f
+    R, r = 1.0, 0.3
+    v, n, f = implicit(_validated(shape="implicit", f=f"(x**2 + y**2 + z**2 + {R*R - r*r})**2 - {4*R*R}*(x**2 + y**2)",
+                                  bounds=[[-1.4, -1.4, -0.4], [1.4, 1.4, 0.4]], resolution=40))
+    ring = R * v[:, :2] / np.linalg.norm(v[:, :2], axis=1, keepdims=True)
+    closed = v - np.column_stack([ring, np.zeros(len(v))])
+    closed /= np.linalg.norm(closed, axis=1, keepdims=True)
+    assert np.allclose(n, closed, atol=0.02)  # marching-cubes vertices lie near, not on, the torus
+    ring_d = np.linalg.norm(v[:, :2], axis=1) - R
+    assert np.abs(np.hypot(ring_d, v[:, 2]) - r).max() < 0.01

@@ -325,3 +325,39 @@ def test_subdivision_brings_gouraud_towards_the_highlight(renderer):
         both = (g[..., 3] == 1) & (phong[..., 3] == 1)
         errs.append(np.abs(g[..., :3] - phong[..., :3])[both].max())
     assert errs[0] > 0.2 and all(b < a for a, b in zip(errs, errs[1:])), errs
+
+
+PARAM_SPHERE = dict(shape="parametric", x="sin(u) * cos(v)", y="sin(u) * sin(v)", z="cos(u)",
+                    u=(0.0, np.pi), v=(0.0, 2 * np.pi))
+IMPLICIT_SPHERE = dict(shape="implicit", f="x**2 + y**2 + z**2 - 1", bounds=((-1.2, -1.2, -1.2), (1.2, 1.2, 1.2)))
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+@pytest.mark.parametrize("shape", ["parametric", "implicit"])
+def test_parametric_and_implicit(renderer, shape, shading):
+    kw = dict(PARAM_SPHERE, segments=(24, 48)) if shape == "parametric" else dict(IMPLICIT_SPHERE, resolution=24)
+    s = scene([O(**kw, shading=shading, rotate=(30, 0, 0), material=shiny(24))], [POINT, SUN])
+    assert_matches_reference(renderer, s)
+
+
+@pytest.mark.parametrize("kw", [dict(PARAM_SPHERE, segments=(64, 128)), dict(IMPLICIT_SPHERE, resolution=96)],
+                         ids=["parametric", "implicit"])
+def test_parametric_and_implicit_spheres_against_the_analytic_sphere(renderer, kw):
+    s = scene([O(**kw, material=shiny(16))], [POINT], size=96)
+    exact = wgshade.reference(scene([O(shape="sphere", material=shiny(16))], [POINT], size=96), mode="analytic")
+    img = renderer.render(s)
+    both = (img[..., 3] == 1) & (exact[..., 3] == 1)
+    err = np.abs(img[..., :3] - exact[..., :3])[both]
+    assert (img[..., 3] != exact[..., 3]).sum() < 0.01 * both.sum()  # silhouette pixels only
+    assert np.median(err) < 2e-3 and err.max() < 0.05
+
+
+def test_flattened_sphere_against_the_analytic_ellipsoid(renderer):
+    """A 100:1 non-uniformly scaled sphere: normals through the inverse transpose."""
+    s = scene([O(shape="sphere", segments=128, scale=(1.5, 1.5, 0.015), rotate=(50, 0, 0), material=shiny(16))],
+              [POINT, SUN], size=96)
+    assert_matches_reference(renderer, s)
+    exact = wgshade.reference(s, mode="analytic")
+    img = renderer.render(s)
+    both = (img[..., 3] == 1) & (exact[..., 3] == 1)
+    assert np.median(np.abs(img[..., :3] - exact[..., :3])[both]) < 2e-3

@@ -29,6 +29,8 @@ shininess = 10
 """
 
 SPHERE = 'shape = "sphere"\nsegments = 8'
+PARAM = 'shape = "parametric"\nx = "u"\ny = "v"\nz = "u * v"\nu = [0, 1]\nv = [0, 1]'
+IMPLICIT = 'shape = "implicit"\nf = "x*x + y*y + z*z - 0.5"\nbounds = [[-1, -1, -1], [1, 1, 1]]\nresolution = 16'
 # (replacement of a line of GOOD or extra text, the key the message must name)
 BAD_FILES = [
     ("width = 32", "width = 0", "render.width"),
@@ -74,6 +76,26 @@ BAD_FILES = [
     ("segments = 8", "segments = 8\nsubdivide = -1", "object[0].subdivide"),
     ("segments = 8", "segments = 8\nsubdivide = 7", "object[0].subdivide"),
     ("segments = 8", "segments = 8\nsubdivide = 1.5", "object[0].subdivide"),
+    (SPHERE, PARAM.replace('x = "u"', 'x = "__import__(\'os\').system(\'true\')"'), "object[0].x"),
+    (SPHERE, PARAM.replace('x = "u"', 'x = "u.real"'), "object[0].x"),
+    (SPHERE, PARAM.replace('x = "u"', 'x = "w * 2"'), "object[0].x"),
+    (SPHERE, PARAM.replace('x = "u"', 'x = "u +"'), "object[0].x"),
+    (SPHERE, PARAM.replace('y = "v"\n', ''), "object[0].y"),
+    (SPHERE, PARAM.replace("u = [0, 1]", "u = [1, 1]"), "object[0].u"),
+    (SPHERE, PARAM.replace("u = [0, 1]", "u = [0, nan]"), "object[0].u[1]"),
+    (SPHERE, PARAM + "\nsegments = [0, 4]", "object[0].segments[0]"),
+    (SPHERE, IMPLICIT.replace("resolution = 16", "resolution = 0"), "object[0].resolution"),
+    (SPHERE, IMPLICIT.replace("[1, 1, 1]]", "[1, -1, 1]]"), "object[0].bounds"),
+    (SPHERE, IMPLICIT.replace('f = "x*x + y*y + z*z - 0.5"', 'f = "x * y * q"'), "object[0].f"),
+    (SPHERE, IMPLICIT + "\nsegments = 4", "object[0].segments"),
+    ("segments = 8", "segments = 8\nf = \"x\"", "object[0].f"),
+]
+
+# faults only the geometry finds (the grid must be evaluated): exit 2 from render, SceneError from the API
+GEOMETRY_FAULTS = [
+    (PARAM.replace('x = "u"', 'x = "log(u - 0.5)"'), "object[0].x", "not finite"),
+    (IMPLICIT.replace('f = "x*x + y*y + z*z - 0.5"', 'f = "x*x + y*y + z*z + 1"'), "object[0].f", "no zero"),
+    (IMPLICIT.replace('f = "x*x + y*y + z*z - 0.5"', 'f = "sqrt(x) - 0.5"'), "object[0].f", "not finite"),
 ]
 
 
@@ -167,3 +189,19 @@ def test_good_scene_loads_with_contract_defaults(tmp_path):
     assert s.objects[0].material.diffuse == (0.8, 0.8, 0.8) and s.objects[0].material.ambient == (0.2, 0.2, 0.2)
     assert s.lights[0].attenuation == (1.0, 0.0, 0.0) and s.lights[0].cutoff == 180.0
     assert s.render.background == (0.0, 0.0, 0.0) and s.camera.up == (0.0, 1.0, 0.0)
+
+
+@pytest.mark.parametrize("new,key,fault", GEOMETRY_FAULTS, ids=[g[1] + " " + g[2] for g in GEOMETRY_FAULTS])
+def test_geometry_faults(renderer, tmp_path, new, key, fault):
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD.replace(SPHERE, new, 1))
+    s = wgshade.load_scene(path)
+    with pytest.raises(wgshade.SceneError) as e:
+        renderer.render(s)
+    assert e.value.key == key and fault in e.value.fault and e.value.file == str(path)
+    with pytest.raises(wgshade.SceneError):
+        wgshade.reference(s, mode="raster")
+    out = tmp_path / "out.npy"
+    r = _run("render", str(path), "-o", str(out))
+    assert r.returncode == 2 and key in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()

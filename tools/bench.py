@@ -8,6 +8,8 @@
    process that creates the device, compiles one pipeline, renders and writes the PNG.
 3. The NumPy reference: raster and analytic modes of a 64-segment sphere at 256², and the
    derived error budget (what a CI check costs beyond the render).
+4. Geometry: a 128×64 parametric sphere and a resolution-96 implicit sphere, from the scene
+   to float32 triangles ready to upload.
 """
 
 from __future__ import annotations
@@ -117,6 +119,30 @@ def reference_times(repeat: int) -> dict[str, list[float]]:
     return out
 
 
+def geometry_times(repeat: int) -> dict[str, list[float]]:
+    import wgshade
+    from wgshade.geometry import object_mesh
+
+    cases = {
+        "parametric 128×64": wgshade.Object(shape="parametric", x="sin(u) * cos(v)", y="sin(u) * sin(v)",
+                                            z="cos(u)", u=(0.0, 3.141592653589793), v=(0.0, 6.283185307179586),
+                                            segments=(128, 64)),
+        "implicit, res 96": wgshade.Object(shape="implicit", f="x**2 + y**2 + z**2 - 1",
+                                           bounds=((-1.2, -1.2, -1.2), (1.2, 1.2, 1.2)), resolution=96),
+    }
+    out: dict[str, list[float]] = {}
+    for name, obj in cases.items():
+        v = wgshade.validate_scene(wgshade.Scene(objects=[obj])).objects[0]
+        object_mesh(v)  # first use imports scikit-image
+        out[name] = []
+        for _ in range(repeat):
+            t = time.perf_counter()
+            mesh = object_mesh(v)
+            out[name].append(time.perf_counter() - t)
+        out[f"{name} ({mesh.triangles} triangles)"] = out.pop(name)
+    return out
+
+
 def fmt(ts: list[float]) -> str:
     return f"median {1e3 * statistics.median(ts):7.1f} ms (min {1e3 * min(ts):.1f}, max {1e3 * max(ts):.1f})"
 
@@ -150,6 +176,9 @@ def main() -> None:
     print("reference, 64-segment sphere (7 680 triangles) at 256²")
     for name, ts in reference_times(5).items():
         print(f"  {name:15s}: {fmt(ts)}")
+    print("geometry, scene to float32 triangles")
+    for name, ts in geometry_times(5).items():
+        print(f"  {name:38s}: {fmt(ts)}")
 
 
 if __name__ == "__main__":

@@ -107,6 +107,115 @@ def torus(major: float, minor: float, around: int, tube: int) -> tuple[np.ndarra
     return vertices, normals, faces
 
 
+def _finite(values: np.ndarray, key: str, where: str) -> np.ndarray:
+    bad = ~np.isfinite(values)
+    if bad.any():
+        raise SceneError(f"is not finite at {where(np.argmax(bad))}", key=key)
+    return values
+
+
+def parametric(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """P(u, v) on a (nu + 1) × (nv + 1) grid, with normals m = ∂P/∂u × ∂P/∂v from exact
+    derivatives of the expressions. Where m vanishes (a pole, a degenerate edge) the normal
+    is its limit, taken one-sidedly towards the middle of the domain: m at (u ± δu, v ± δv),
+    δ = 1e-7 of the range, normalized; where even that vanishes, the mean of the adjacent
+    grid-quad normals; where that vanishes too, 0 (lit by the base colour only), never NaN.
+    Triangles wind with m, so front faces are where m points."""
+    from .expr import derivative, evaluate, parse
+
+    nu, nv = obj.segments
+    (u0, u1), (v0, v1) = obj.u, obj.v
+    uu, vv = (a.ravel() for a in np.meshgrid(np.linspace(u0, u1, nu + 1), np.linspace(v0, v1, nv + 1),
+                                             indexing="ij"))
+    trees = {k: parse(getattr(obj, k), ("u", "v")) for k in "xyz"}
+    du = [derivative(trees[k], "u") for k in "xyz"]
+    dv = [derivative(trees[k], "v") for k in "xyz"]
+
+    def at(u, v):
+        env = {"u": u, "v": v}
+        P = np.column_stack([np.broadcast_to(evaluate(trees[k], env), u.shape) for k in "xyz"])
+        Pu = np.column_stack([np.broadcast_to(evaluate(d, env), u.shape) for d in du])
+        Pv = np.column_stack([np.broadcast_to(evaluate(d, env), u.shape) for d in dv])
+        return P, np.cross(Pu, Pv), Pu, Pv
+
+    P, m, Pu, Pv = at(uu, vv)
+    for i, k in enumerate("xyz"):
+        _finite(P[:, i], k, lambda j: f"u = {uu[j]:g}, v = {vv[j]:g}")
+    scale = np.linalg.norm(Pu, axis=1) * np.linalg.norm(Pv, axis=1)
+    length = np.linalg.norm(m, axis=1)
+    degenerate = ~np.isfinite(length) | (length <= 1e-12 * np.maximum(scale, 1e-300)) | (length == 0)
+    if degenerate.any():
+        idx = np.flatnonzero(degenerate)
+        cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
+        su = np.sign(cu - uu[idx]) * 1e-7 * abs(u1 - u0)
+        sv = np.sign(cv - vv[idx]) * 1e-7 * abs(v1 - v0)
+        m[idx] = at(uu[idx] + su, vv[idx] + sv)[1]
+    m = np.where(np.isfinite(m), m, 0.0)
+    grid = np.arange((nu + 1) * (nv + 1)).reshape(nu + 1, nv + 1)
+    a, b = grid[:-1, :-1].ravel(), grid[1:, :-1].ravel()
+    c, d = grid[1:, 1:].ravel(), grid[:-1, 1:].ravel()
+    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    if (u1 - u0) * (v1 - v0) < 0:
+        faces = faces[:, ::-1]
+    length = np.linalg.norm(m, axis=1)
+    still = length <= 1e-300
+    if still.any():  # mean of the adjacent faces' geometric normals
+        tri = P[faces]
+        fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        acc = np.zeros_like(P)
+        for k in range(3):
+            np.add.at(acc, faces[:, k], fn)
+        m[still] = acc[still]
+        length = np.linalg.norm(m, axis=1)
+    normals = np.where(length[:, None] > 1e-300, m / np.where(length > 1e-300, length, 1.0)[:, None], 0.0)
+    return P, normals, faces
+
+
+def implicit(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The surface f = 0 inside ``bounds``, polygonized by scikit-image's marching cubes at
+    ``resolution`` cells along the longest side. Vertex normals are ∇f (exact derivatives),
+    normalized, towards increasing f; where ∇f vanishes, the mesh's own angle-weighted normal;
+    triangles wind with the normals."""
+    from skimage.measure import marching_cubes
+
+    from .expr import derivative, evaluate, parse
+
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in obj.bounds)
+    h = (hi - lo).max() / obj.resolution
+    counts = np.maximum(np.ceil((hi - lo) / h).astype(int) + 1, 2)
+    axes = [np.linspace(lo[k], hi[k], counts[k]) for k in range(3)]
+    tree = parse(obj.f, ("x", "y", "z"))
+    X, Y, Z = np.meshgrid(*axes, indexing="ij")
+    values = np.broadcast_to(evaluate(tree, {"x": X, "y": Y, "z": Z}), X.shape)
+    flat = values.ravel()
+    _finite(flat, "f", lambda j: f"x = {X.ravel()[j]:g}, y = {Y.ravel()[j]:g}, z = {Z.ravel()[j]:g}")
+    if not (flat.min() < 0.0 < flat.max()):
+        raise SceneError(f"has no zero inside bounds: it ranges over [{flat.min():g}, {flat.max():g}] there "
+                         f"(at resolution {obj.resolution})", key="f")
+    spacing = tuple((hi - lo) / (counts - 1))
+    verts, faces, _, _ = marching_cubes(np.ascontiguousarray(values), level=0.0, spacing=spacing)
+    verts = verts + lo
+    env = {"x": verts[:, 0], "y": verts[:, 1], "z": verts[:, 2]}
+    g = np.column_stack([np.broadcast_to(evaluate(derivative(tree, k), env), (len(verts),)) for k in "xyz"])
+    g = np.where(np.isfinite(g), g, 0.0)
+    faces = np.asarray(faces, dtype=np.int64)
+    tri = verts[faces]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    if np.einsum("ij,ij->", fn, g[faces].sum(axis=1)) < 0:
+        faces = faces[:, ::-1]
+        fn = -fn
+    length = np.linalg.norm(g, axis=1)
+    flat_spots = length <= 1e-300
+    if flat_spots.any():
+        acc = np.zeros_like(verts)
+        for k in range(3):
+            np.add.at(acc, faces[:, k], fn)
+        g[flat_spots] = acc[flat_spots]
+        length = np.linalg.norm(g, axis=1)
+    normals = np.where(length[:, None] > 1e-300, g / np.where(length > 1e-300, length, 1.0)[:, None], 0.0)
+    return verts, normals, faces
+
+
 def subdivide(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray,
               rounds: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``rounds`` of midpoint subdivision (trimesh's: shared edges get one midpoint, so no
@@ -194,6 +303,10 @@ def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return sphere(obj.segments)
     if obj.shape == "torus":
         return torus(obj.major, obj.minor, *obj.segments)
+    if obj.shape == "parametric":
+        return parametric(obj)
+    if obj.shape == "implicit":
+        return implicit(obj)
     mesh = load_mesh(obj.path)
     if obj.normals == "face":
         tri = mesh.vertices[mesh.faces]
@@ -203,6 +316,25 @@ def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return tri.reshape(-1, 3), np.repeat(n, 3, axis=0), faces
     normals = mesh.file_normals if obj.normals == "file" else mesh.smooth_normals
     return mesh.vertices, normals, mesh.faces
+
+
+def geometry_key(obj: Object) -> tuple:
+    """Everything of a validated object that shapes its triangles (for caches)."""
+    mtime = os.stat(obj.path).st_mtime_ns if obj.path else 0
+    return (obj.shape, obj.segments, obj.major, obj.minor, obj.subdivide, tuple(obj.translate), tuple(obj.rotate),
+            tuple(obj.scale), obj.path, mtime, obj.normals, obj.x, obj.y, obj.z, obj.u, obj.v, obj.f, obj.bounds,
+            obj.resolution)
+
+
+def object_meshes(scene) -> list[Mesh]:
+    """The meshes of a validated scene's objects; a fault names the object and the file."""
+    out = []
+    for i, obj in enumerate(scene.objects):
+        try:
+            out.append(object_mesh(obj))
+        except SceneError as e:
+            raise e.within(f"object[{i}]", scene.source) from None
+    return out
 
 
 def object_mesh(obj: Object) -> Mesh:

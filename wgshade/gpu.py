@@ -14,7 +14,7 @@ import wgpu
 from .camera import view_projection
 from .compose import Composed, compose, read_sources
 from .errors import DeviceError, SceneError, ShaderError
-from .geometry import flat_attributes, object_mesh
+from .geometry import flat_attributes, geometry_key, object_mesh
 from .scene import Object, Scene
 from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
                          material_struct, pipeline_keys, scene_features)
@@ -201,9 +201,7 @@ class Renderer:
         return buf
 
     def _geometry_buffers(self, obj: Object) -> _GeometryBuffers:
-        mtime = os.stat(obj.path).st_mtime_ns if obj.path else 0
-        key = (obj.shape, obj.segments, obj.major, obj.minor, obj.subdivide, tuple(obj.translate),
-               tuple(obj.rotate), tuple(obj.scale), obj.path, mtime, obj.normals, obj.shading == "flat")
+        key = (*geometry_key(obj), obj.shading == "flat")
         if key in self._geometry:
             self._geometry.move_to_end(key)
             return self._geometry[key]
@@ -316,7 +314,10 @@ class Renderer:
         )
         rp.set_bind_group(0, frame_group)
         for i, (obj, pipeline) in enumerate(zip(s.objects, pipelines)):
-            gb = self._geometry_buffers(obj)
+            try:
+                gb = self._geometry_buffers(obj)
+            except SceneError as e:
+                raise e.within(f"object[{i}]", s.source) from None
             if gb.count == 0:
                 continue
             rp.set_pipeline(pipeline)

@@ -98,6 +98,14 @@ class Object:
     major: Optional[float] = None  # torus: radius of the axis circle (default 1)
     minor: Optional[float] = None  # torus: radius of the tube (default 0.25)
     subdivide: int = 0
+    x: Optional[str] = None  # parametric: P(u, v) = (x, y, z), expressions in u and v
+    y: Optional[str] = None
+    z: Optional[str] = None
+    u: Optional[Sequence[float]] = None  # parametric: [u0, u1]
+    v: Optional[Sequence[float]] = None  # parametric: [v0, v1]
+    f: Optional[str] = None  # implicit: the surface f(x, y, z) = 0
+    bounds: Optional[Sequence[Sequence[float]]] = None  # implicit: [[x0, y0, z0], [x1, y1, z1]]
+    resolution: Optional[int] = None  # implicit: cells along the longest side (default 64)
 
 
 @dataclass

@@ -15,8 +15,10 @@ from typing import Any
 from .errors import SceneError
 from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
 
-SHAPES = ("plane", "sphere", "torus", "mesh")
-LATER_SHAPES = ("parametric", "implicit")
+SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
+MAX_RESOLUTION = 512
+_SHAPE_KEYS = {"torus": ("major", "minor"), "parametric": ("x", "y", "z", "u", "v"),
+               "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals")}
 MAX_SUBDIVIDE = 6  # each round multiplies the triangles by 4
 SHADINGS = ("flat", "gouraud", "phong")
 INTERPOLATIONS = ("perspective", "screen")
@@ -71,6 +73,33 @@ def _vec3(value: Any, key: str, *, nonzero: bool = False, lo: float | None = Non
 
 def _colour(value: Any, key: str) -> tuple[float, float, float]:
     return _vec3(value, key, bound=MAX_COLOUR)
+
+
+def _expression(value: Any, key: str, variables: tuple[str, ...]) -> str:
+    from .expr import ExprError, parse
+
+    if value is None:
+        raise SceneError("is required", key=key)
+    try:
+        parse(value, variables)
+    except ExprError as e:
+        raise SceneError(f"{e} in {value!r}" if isinstance(value, str) else str(e), key=key) from None
+    return value
+
+
+def _range(value: Any, key: str) -> tuple[float, float]:
+    if value is None:
+        raise SceneError("is required, as [start, end]", key=key)
+    try:
+        items = list(value)
+    except TypeError:
+        items = []
+    if isinstance(value, (str, bytes)) or len(items) != 2:
+        raise SceneError(f"expected [start, end], got {value!r}", key=key)
+    a, b = _number(items[0], f"{key}[0]"), _number(items[1], f"{key}[1]")
+    if a == b:
+        raise SceneError(f"has zero width: [{a:g}, {b:g}]", key=key)
+    return (a, b)
 
 
 def _choice(value: Any, key: str, choices: tuple[str, ...]) -> str:
@@ -168,15 +197,15 @@ def _material(m: Material) -> Material:
 
 
 def _object(o: Object, base_dir: str | None) -> Object:
-    if isinstance(o.shape, str) and o.shape in LATER_SHAPES:
-        raise SceneError(f"shape {o.shape!r} is not available in this version; use one of "
-                         f"{', '.join(map(repr, SHAPES))}", key="shape")
     shape = _choice(o.shape, "shape", SHAPES)
     segments = o.segments
     if segments is None:
-        segments = {"plane": 1, "sphere": 32, "torus": [48, 24]}.get(shape)
-    elif shape == "mesh":
-        raise SceneError("applies to built-in shapes, not to 'mesh'", key="segments")
+        segments = {"plane": 1, "sphere": 32, "torus": [48, 24], "parametric": [64, 32]}.get(shape)
+    elif shape in ("mesh", "implicit"):
+        raise SceneError(f"does not apply to shape = {shape!r}"
+                         + (" (use resolution)" if shape == "implicit" else ""), key="segments")
+    if shape == "parametric" and isinstance(segments, (int, float)) and not isinstance(segments, bool):
+        segments = [segments, segments]
     if shape == "torus":
         if isinstance(segments, (int, float)) and not isinstance(segments, bool):
             n = _integer(segments, "segments", lo=3, hi=MAX_SEGMENTS)
@@ -185,18 +214,47 @@ def _object(o: Object, base_dir: str | None) -> Object:
             raise SceneError(f"expected a number or [around the axis, around the tube], got {segments!r}",
                              key="segments")
         segments = tuple(_integer(n, f"segments[{i}]", lo=3, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
+    elif shape == "parametric":
+        if isinstance(segments, (str, bytes)) or not hasattr(segments, "__len__") or len(segments) != 2:
+            raise SceneError(f"expected [nu, nv], got {segments!r}", key="segments")
+        segments = tuple(_integer(n, f"segments[{i}]", lo=1, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
     elif segments is not None:
         segments = _integer(segments, "segments", lo=3 if shape == "sphere" else 1, hi=MAX_SEGMENTS)
-    major = minor = None
+    for other, keys in _SHAPE_KEYS.items():
+        if other != shape:
+            for k in keys:
+                if getattr(o, k) is not None:
+                    raise SceneError(f"applies to shape = {other!r} only", key=k)
+    extra: dict[str, Any] = {}
     if shape == "torus":
-        major = _number(1.0 if o.major is None else o.major, "major", lo=0.0, lo_open=True)
-        minor = _number(0.25 if o.minor is None else o.minor, "minor", lo=0.0, lo_open=True)
-        if minor >= major:
-            raise SceneError(f"must be less than major ({major:g}) for a ring torus, got {minor:g}", key="minor")
-    else:
-        for k in ("major", "minor"):
-            if getattr(o, k) is not None:
-                raise SceneError("applies to shape = 'torus' only", key=k)
+        extra["major"] = _number(1.0 if o.major is None else o.major, "major", lo=0.0, lo_open=True)
+        extra["minor"] = _number(0.25 if o.minor is None else o.minor, "minor", lo=0.0, lo_open=True)
+        if extra["minor"] >= extra["major"]:
+            raise SceneError(f"must be less than major ({extra['major']:g}) for a ring torus, "
+                             f"got {extra['minor']:g}", key="minor")
+    elif shape == "parametric":
+        for k in ("x", "y", "z"):
+            extra[k] = _expression(getattr(o, k), k, ("u", "v"))
+        for k in ("u", "v"):
+            r = _range(getattr(o, k), k)
+            extra[k] = r
+    elif shape == "implicit":
+        extra["f"] = _expression(o.f, "f", ("x", "y", "z"))
+        if o.bounds is None:
+            raise SceneError("is required for shape = 'implicit'", key="bounds")
+        try:
+            lo_hi = list(o.bounds)
+        except TypeError:
+            lo_hi = []
+        if isinstance(o.bounds, (str, bytes)) or len(lo_hi) != 2:
+            raise SceneError(f"expected [[x0, y0, z0], [x1, y1, z1]], got {o.bounds!r}", key="bounds")
+        lo, hi = _vec3(lo_hi[0], "bounds[0]"), _vec3(lo_hi[1], "bounds[1]")
+        for axis, a, b in zip("xyz", lo, hi):
+            if not b > a:
+                raise SceneError(f"the {axis} range is empty or inverted: [{a:g}, {b:g}]", key="bounds")
+        extra["bounds"] = (lo, hi)
+        extra["resolution"] = _integer(64 if o.resolution is None else o.resolution, "resolution",
+                                       lo=2, hi=MAX_RESOLUTION)
     subdivide = _integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
     if isinstance(o.scale, (int, float)) and not isinstance(o.scale, bool):
         s = _number(o.scale, "scale")
@@ -220,10 +278,6 @@ def _object(o: Object, base_dir: str | None) -> Object:
         normals = _choice(normals, "normals", MESH_NORMALS)
         if normals == "file" and not mesh.has_file_normals:
             raise SceneError(f"is 'file' but {o.path} has no vertex normals", key="normals")
-    else:
-        for k in ("path", "normals"):
-            if getattr(o, k) is not None:
-                raise SceneError("applies to shape = 'mesh' only", key=k)
     try:
         material = _material(o.material)
     except SceneError as e:
@@ -232,8 +286,7 @@ def _object(o: Object, base_dir: str | None) -> Object:
         shape=shape, shading=_choice(o.shading, "shading", SHADINGS),
         interpolation=_choice(o.interpolation, "interpolation", INTERPOLATIONS),
         segments=segments, translate=_vec3(o.translate, "translate"), rotate=_vec3(o.rotate, "rotate"),
-        scale=scale, material=material, path=path, normals=normals, major=major, minor=minor,
-        subdivide=subdivide,
+        scale=scale, material=material, path=path, normals=normals, subdivide=subdivide, **extra,
     )
 
 

@@ -99,6 +99,60 @@ def torus_roots(o: np.ndarray, d: np.ndarray, major: float, minor: float) -> np.
     return out
 
 
+def implicit_roots(obj, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Ray parameter (N,) of the first zero of f along o + t·d inside the bounds (inf: none).
+
+    f is sampled at max(4·resolution, 256) points across the bounds box, the first sign
+    change bracketed and bisected to float64 precision. Zeros closer together than the
+    sampling step along a ray (grazing, thin features) can be missed: at silhouettes.
+    """
+    from ..expr import evaluate, parse
+
+    tree = parse(obj.f, ("x", "y", "z"))
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in obj.bounds)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (lo - o) / d, (hi - o) / d
+    t_in = np.nanmax(np.minimum(t1, t2), axis=1)
+    t_out = np.nanmin(np.maximum(t1, t2), axis=1)
+    out = np.full(len(o), np.inf)
+    hit = (t_out > np.maximum(t_in, 0.0)) & np.isfinite(t_in) & np.isfinite(t_out)
+    if not hit.any():
+        return out
+    idx = np.flatnonzero(hit)
+    a, b = np.maximum(t_in[idx], 0.0), t_out[idx]
+    n = max(4 * obj.resolution, 256)
+    ts = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, n)[None]
+
+    def f_at(t, rows):
+        p = o[rows, None, :] + t[..., None] * d[rows, None, :] if t.ndim == 2 else o[rows] + t[:, None] * d[rows]
+        return evaluate(tree, {"x": p[..., 0], "y": p[..., 1], "z": p[..., 2]}) + np.zeros(t.shape)
+
+    fs = f_at(ts, idx)
+    change = (np.sign(fs[:, :-1]) != np.sign(fs[:, 1:])) & np.isfinite(fs[:, :-1]) & np.isfinite(fs[:, 1:])
+    found = change.any(axis=1)
+    k = np.argmax(change, axis=1)
+    rows = idx[found]
+    lo_t, hi_t = ts[found, k[found]], ts[found, k[found] + 1]
+    f_lo = fs[found, k[found]]
+    for _ in range(60):  # bisection to float64 precision
+        mid = 0.5 * (lo_t + hi_t)
+        f_mid = f_at(mid, rows)
+        left = np.sign(f_mid) == np.sign(f_lo)
+        lo_t, f_lo = np.where(left, mid, lo_t), np.where(left, f_mid, f_lo)
+        hi_t = np.where(left, hi_t, mid)
+    out[rows] = 0.5 * (lo_t + hi_t)
+    return out
+
+
+def implicit_gradient(obj, p: np.ndarray) -> np.ndarray:
+    """∇f at points p (N, 3), from exact derivatives."""
+    from ..expr import derivative, evaluate, parse
+
+    tree = parse(obj.f, ("x", "y", "z"))
+    env = {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}
+    return np.column_stack([evaluate(derivative(tree, k), env) + np.zeros(len(p)) for k in "xyz"])
+
+
 def torus_gradient(p: np.ndarray, major: float, minor: float) -> np.ndarray:
     """∇F of F = (|p|² + R² − r²)² − 4R²(x² + y²): the outward normal direction, (N, 3)."""
     s = np.einsum("ij,ij->i", p, p) + major * major - minor * minor
@@ -122,7 +176,7 @@ def analytic_reference(scene: Scene) -> np.ndarray:
     best_obj = np.full(len(dirs), -1)
     best_n = np.zeros_like(dirs)
     for k, obj in enumerate(scene.objects):
-        if obj.shape not in ("plane", "sphere", "torus"):
+        if obj.shape not in ("plane", "sphere", "torus", "implicit"):
             raise SceneError(f"the analytic reference has no exact form for shape {obj.shape!r}",
                              key=f"object[{k}].shape", file=scene.source)
         m = model_matrix(obj.translate, obj.rotate, obj.scale)
@@ -133,6 +187,8 @@ def analytic_reference(scene: Scene) -> np.ndarray:
             cand = _intersect("plane", o_obj, d_obj)[None]
         elif obj.shape == "torus":
             cand = torus_roots(o_obj, d_obj, obj.major, obj.minor)
+        elif obj.shape == "implicit":
+            cand = implicit_roots(obj, o_obj, d_obj)[None]
         else:
             cand = _intersect("sphere", o_obj, d_obj)
         # the nearest root inside the view volume (depth along the view axis in [near, far])
@@ -147,6 +203,8 @@ def analytic_reference(scene: Scene) -> np.ndarray:
             n_obj = np.tile([0.0, 0.0, 1.0], (closer.sum(), 1))
         elif obj.shape == "torus":
             n_obj = torus_gradient(p_obj, obj.major, obj.minor)
+        elif obj.shape == "implicit":
+            n_obj = implicit_gradient(obj, p_obj)
         else:
             n_obj = p_obj
         best_n[closer] = safe_normalize(n_obj @ minv[:3, :3])  # (M^-T n) as a row vector

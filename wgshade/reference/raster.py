@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import view_projection
-from ..geometry import flat_attributes, object_mesh
+from ..geometry import flat_attributes, object_meshes
 from ..scene import Scene
 from .lighting import safe_normalize, shade
 
@@ -207,7 +207,7 @@ def raster_reference(scene: Scene) -> RasterResult:
     """Float64 image (H, W, 4) of a validated scene, with its fragments and meshes."""
     w, h = scene.render.width, scene.render.height
     vp = view_projection(scene.camera, w, h)
-    meshes = [object_mesh(o) for o in scene.objects]
+    meshes = object_meshes(scene)
     clips = [np.c_[m.positions.astype(np.float64), np.ones(len(m.positions))] @ vp.T for m in meshes]
     frags = rasterize(clips, [m.faces.astype(np.int64) for m in meshes],
                       [o.interpolation == "screen" and o.shading != "flat" for o in scene.objects], w, h)
