@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
 
 from wgshade import Camera, Object
@@ -175,3 +176,40 @@ def test_implicit_sphere_and_torus_normals_are_the_gradient():
     assert np.allclose(n, closed, atol=0.02)  # marching-cubes vertices lie near, not on, the torus
     ring_d = np.linalg.norm(v[:, :2], axis=1) - R
     assert np.abs(np.hypot(ring_d, v[:, 2]) - r).max() < 0.01
+
+
+def _exact_icosphere():
+    m = trimesh.creation.icosphere(subdivisions=2)
+    exact = m.vertices / np.linalg.norm(m.vertices, axis=1, keepdims=True)
+    return trimesh.Trimesh(m.vertices, m.faces, vertex_normals=exact, process=False), exact
+
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply", "glb"])
+def test_mesh_normals_from_the_file_smooth_and_face(tmp_path, ext):
+    mesh, exact = _exact_icosphere()
+    path = tmp_path / f"ico.{ext}"
+    mesh.export(path, include_normals=True) if ext == "obj" else mesh.export(path)
+    loaded = load_mesh(str(path))
+    assert loaded.has_file_normals
+    order = np.argsort(loaded.vertices[:, 0] * 1e6 + loaded.vertices[:, 1] * 1e3 + loaded.vertices[:, 2])
+    ref_order = np.argsort(mesh.vertices[:, 0] * 1e6 + mesh.vertices[:, 1] * 1e3 + mesh.vertices[:, 2])
+    assert np.allclose(loaded.file_normals[order], exact[ref_order], atol=1e-6)  # the file's, to float32
+    # trimesh's smooth normals are angle-weighted: close to, not equal to, the exact sphere normals
+    dev = np.abs(loaded.smooth_normals[order] - exact[ref_order]).max()
+    assert 1e-4 < dev < 0.02
+    face = object_mesh(validate_scene(Scene(objects=[Object(shape="mesh", path=str(path), normals="face")])).objects[0])
+    tri = face.positions.astype(np.float64)[face.faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    cross /= np.linalg.norm(cross, axis=1, keepdims=True)
+    assert np.allclose(face.normals[face.faces[:, 0]], cross, atol=1e-6)
+
+
+def test_stl_face_normals_are_the_facets(tmp_path):
+    path = tmp_path / "box.stl"
+    trimesh.creation.box().export(path)
+    obj = validate_scene(Scene(objects=[Object(shape="mesh", path=str(path))])).objects[0]
+    assert obj.normals == "smooth"  # an STL has no vertex normals: the default falls back
+    face = object_mesh(validate_scene(Scene(objects=[Object(shape="mesh", path=str(path), normals="face")])).objects[0])
+    n = face.normals
+    assert np.allclose(np.abs(n).max(axis=1), 1.0) and np.allclose(np.abs(n).sum(axis=1), 1.0)  # axis-aligned

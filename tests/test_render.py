@@ -361,3 +361,20 @@ def test_flattened_sphere_against_the_analytic_ellipsoid(renderer):
     img = renderer.render(s)
     both = (img[..., 3] == 1) & (exact[..., 3] == 1)
     assert np.median(np.abs(img[..., :3] - exact[..., :3])[both]) < 2e-3
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_degenerate_triangles_and_cancelling_normals_stay_finite(renderer, tmp_path, shading):
+    """A zero-area triangle and a triangle whose vertex normals cancel across it: the fallback
+    is safe_normalize's (nearly) zero normal, lit by the base colour only, on the GPU and in
+    the reference alike; never NaN."""
+    path = tmp_path / "bad.obj"
+    path.write_text(
+        "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv 2 2 0\nv 2 2 0\nv 3 3 0\n"
+        "vn 1 0 0.001\nvn -1 0 0.001\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\n"
+        "f 1//1 2//2 3//3\nf 4//4 5//5 6//6\n")
+    s = scene([O(shape="mesh", path=str(path), normals="file", shading=shading, material=shiny(8))],
+              [L(position=(0.2, 0.1, 3.0))], lighting=wgshade.Lighting(two_sided=True))
+    img = renderer.render(s)
+    assert np.isfinite(img).all()
+    assert_matches_reference(renderer, s, min_compared=0.2)
