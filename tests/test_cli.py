@@ -107,3 +107,11 @@ def test_image_larger_than_device_from_the_command_line(renderer, tmp_path):
     r = run("render", str(path), "-o", str(out))
     assert r.returncode == 2 and "render.width" in r.stderr and str(path) in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_shapes_example_renders_and_checks(renderer, tmp_path):
+    """docs/shapes.toml (torus, parametric, implicit) from the command line."""
+    example = os.path.join(os.path.dirname(__file__), "..", "docs", "shapes.toml")
+    r = run("check", example)
+    assert r.returncode == 0 and "PASS" in r.stdout, r.stdout + r.stderr
+    assert run("render", example, "-o", str(tmp_path / "s.png")).returncode == 0
