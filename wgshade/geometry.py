@@ -107,6 +107,32 @@ def torus(major: float, minor: float, around: int, tube: int) -> tuple[np.ndarra
     return vertices, normals, faces
 
 
+def unit(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` (N, 3) normalized; a zero (or non-finite) row stays zero, never NaN."""
+    v = np.where(np.isfinite(v), v, 0.0)
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(length > 1e-300, v / np.where(length > 1e-300, length, 1.0), 0.0)
+
+
+def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Cross products of the triangles' edges (F, 3), unnormalized (their length is twice the area)."""
+    tri = vertices[faces]
+    return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+
+
+def _unit_with_fallback(normals: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit normals; where a normal is zero, the area-weighted mean of its triangles' normals."""
+    normals = np.where(np.isfinite(normals), normals, 0.0)
+    zero = np.linalg.norm(normals, axis=1) <= 1e-300
+    if zero.any():
+        acc = np.zeros_like(vertices)
+        fn = face_normals(vertices, faces)
+        for k in range(3):
+            np.add.at(acc, faces[:, k], fn)
+        normals = np.where(zero[:, None], acc, normals)
+    return unit(normals)
+
+
 def _finite(values: np.ndarray, key: str, where: str) -> np.ndarray:
     bad = ~np.isfinite(values)
     if bad.any():
@@ -150,25 +176,13 @@ def parametric(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         su = np.sign(cu - uu[idx]) * 1e-7 * abs(u1 - u0)
         sv = np.sign(cv - vv[idx]) * 1e-7 * abs(v1 - v0)
         m[idx] = at(uu[idx] + su, vv[idx] + sv)[1]
-    m = np.where(np.isfinite(m), m, 0.0)
     grid = np.arange((nu + 1) * (nv + 1)).reshape(nu + 1, nv + 1)
     a, b = grid[:-1, :-1].ravel(), grid[1:, :-1].ravel()
     c, d = grid[1:, 1:].ravel(), grid[:-1, 1:].ravel()
     faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
     if (u1 - u0) * (v1 - v0) < 0:
         faces = faces[:, ::-1]
-    length = np.linalg.norm(m, axis=1)
-    still = length <= 1e-300
-    if still.any():  # mean of the adjacent faces' geometric normals
-        tri = P[faces]
-        fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        acc = np.zeros_like(P)
-        for k in range(3):
-            np.add.at(acc, faces[:, k], fn)
-        m[still] = acc[still]
-        length = np.linalg.norm(m, axis=1)
-    normals = np.where(length[:, None] > 1e-300, m / np.where(length > 1e-300, length, 1.0)[:, None], 0.0)
-    return P, normals, faces
+    return P, _unit_with_fallback(m, P, faces), faces
 
 
 def implicit(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -199,21 +213,9 @@ def implicit(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     g = np.column_stack([np.broadcast_to(evaluate(derivative(tree, k), env), (len(verts),)) for k in "xyz"])
     g = np.where(np.isfinite(g), g, 0.0)
     faces = np.asarray(faces, dtype=np.int64)
-    tri = verts[faces]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    if np.einsum("ij,ij->", fn, g[faces].sum(axis=1)) < 0:
-        faces = faces[:, ::-1]
-        fn = -fn
-    length = np.linalg.norm(g, axis=1)
-    flat_spots = length <= 1e-300
-    if flat_spots.any():
-        acc = np.zeros_like(verts)
-        for k in range(3):
-            np.add.at(acc, faces[:, k], fn)
-        g[flat_spots] = acc[flat_spots]
-        length = np.linalg.norm(g, axis=1)
-    normals = np.where(length[:, None] > 1e-300, g / np.where(length > 1e-300, length, 1.0)[:, None], 0.0)
-    return verts, normals, faces
+    if np.einsum("ij,ij->", face_normals(verts, faces), g[faces].sum(axis=1)) < 0:
+        faces = faces[:, ::-1]  # wind with ∇f
+    return verts, _unit_with_fallback(g, verts, faces), faces
 
 
 def subdivide(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray,
@@ -224,9 +226,7 @@ def subdivide(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray,
 
     for _ in range(rounds):
         vertices, faces, attrs = trimesh.remesh.subdivide(vertices, faces, vertex_attributes={"normal": normals})
-        n = attrs["normal"]
-        length = np.linalg.norm(n, axis=1, keepdims=True)
-        normals = np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+        normals = unit(attrs["normal"])
     return vertices, normals, faces
 
 
@@ -250,8 +250,7 @@ def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
         if np.linalg.det(m3) < 0:
             f = f[:, ::-1]
         if normals is not None:
-            normals = normals @ np.linalg.inv(m3)
-            normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+            normals = unit(normals @ np.linalg.inv(m3))  # M^-T n, as rows
         vertices.append(v)
         faces.append(f + offset)
         file_normals.append(normals)
@@ -309,11 +308,9 @@ def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return implicit(obj)
     mesh = load_mesh(obj.path)
     if obj.normals == "face":
-        tri = mesh.vertices[mesh.faces]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        n = unit(face_normals(mesh.vertices, mesh.faces))
         faces = np.arange(3 * len(mesh.faces)).reshape(-1, 3)
-        return tri.reshape(-1, 3), np.repeat(n, 3, axis=0), faces
+        return mesh.vertices[mesh.faces].reshape(-1, 3), np.repeat(n, 3, axis=0), faces
     normals = mesh.file_normals if obj.normals == "file" else mesh.smooth_normals
     return mesh.vertices, normals, mesh.faces
 
@@ -348,8 +345,7 @@ def object_mesh(obj: Object) -> Mesh:
     m = model_matrix(obj.translate, obj.rotate, obj.scale)
     world = vertices @ m[:3, :3].T + m[:3, 3]
     normal_matrix = np.linalg.inv(m[:3, :3]).T
-    n = normals @ normal_matrix.T
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    n = unit(normals @ normal_matrix.T)
     if np.linalg.det(m[:3, :3]) < 0:
         faces = faces[:, ::-1]
     return Mesh(
@@ -365,9 +361,7 @@ def flat_attributes(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     Computed in float64 from the float32 positions, then rounded once: the GPU
     lights these values and the reference lights the same ones.
     """
-    tri = mesh.positions.astype(np.float64)[mesh.faces]
-    centroid = tri.mean(axis=1)
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    n = np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+    positions = mesh.positions.astype(np.float64)
+    centroid = positions[mesh.faces].mean(axis=1)
+    n = unit(face_normals(positions, mesh.faces))
     return centroid.astype(np.float32), n.astype(np.float32)
