@@ -60,6 +60,9 @@ def test_derivative_of_abs_is_the_sign():
     ("u if v else 1", "not allowed"),
     ("u // 2", "not allowed"),
     ("(lambda: 1)()", "not an allowed function"),
+    ("+".join(["u"] * 400), "too deeply nested"),
+    ("(" * 300 + "u" + ")" * 300, "too deeply nested|syntax error"),
+    ("u" * 10_001, "longer than"),
 ])
 def test_rejects_malformed_and_unsafe(text, fault):
     with pytest.raises(ExprError, match=fault):

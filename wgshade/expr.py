@@ -16,6 +16,8 @@ from typing import Union
 
 import numpy as np
 
+MAX_LENGTH = 10_000  # characters
+MAX_DEPTH = 200  # tree levels: evaluation and differentiation recurse
 FUNCTIONS = ("sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "sqrt", "abs")
 CONSTANTS = {"pi": math.pi, "e": math.e}
 _NUMPY = {"sin": np.sin, "cos": np.cos, "tan": np.tan, "asin": np.arcsin, "acos": np.arccos,
@@ -70,10 +72,14 @@ def parse(text: str, variables: tuple[str, ...]) -> Node:
         raise ExprError(f"expected an expression string, got {type(text).__name__} {text!r}")
     if not text.strip():
         raise ExprError("empty expression")
+    if len(text) > MAX_LENGTH:
+        raise ExprError(f"longer than {MAX_LENGTH} characters")
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as e:
         raise ExprError(f"syntax error at column {e.offset or 0}: {e.msg}") from None
+    except (RecursionError, MemoryError):
+        raise ExprError("too deeply nested") from None
 
     def build(n: ast.AST) -> Node:
         where = f" at column {getattr(n, 'col_offset', 0) + 1}"
@@ -104,7 +110,22 @@ def parse(text: str, variables: tuple[str, ...]) -> Node:
             raise ExprError(f"attribute access is not allowed{where}")
         raise ExprError(f"{type(n).__name__} is not allowed in an expression{where}")
 
-    return build(tree.body)
+    try:
+        node = build(tree.body)
+        derivative(node, variables[0])  # deep trees fail here, not later in the renderer
+    except RecursionError:
+        raise ExprError(f"too deeply nested (more than about {MAX_DEPTH} levels)") from None
+    if _depth(node) > MAX_DEPTH:
+        raise ExprError(f"too deeply nested (more than {MAX_DEPTH} levels)")
+    return node
+
+
+def _depth(n: Node) -> int:
+    if isinstance(n, (Num, Var)):
+        return 1
+    if isinstance(n, Bin):
+        return 1 + max(_depth(n.a), _depth(n.b))
+    return 1 + _depth(n.a)
 
 
 def evaluate(node: Node, env: dict[str, np.ndarray]) -> np.ndarray:

@@ -16,7 +16,7 @@ from .errors import SceneError
 from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
 
 SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
-MAX_RESOLUTION = 512
+MAX_RESOLUTION = 256  # 256³ samples of f: about 130 MB a grid
 _SHAPE_KEYS = {"torus": ("major", "minor"), "parametric": ("x", "y", "z", "u", "v"),
                "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals")}
 MAX_SUBDIVIDE = 6  # each round multiplies the triangles by 4
