@@ -115,3 +115,29 @@ def test_shapes_example_renders_and_checks(renderer, tmp_path):
     r = run("check", example)
     assert r.returncode == 0 and "PASS" in r.stdout, r.stdout + r.stderr
     assert run("render", example, "-o", str(tmp_path / "s.png")).returncode == 0
+
+
+def test_shaders_export_and_use(renderer, tmp_path):
+    """`shaders --export DIR` writes the built-in WGSL; `--shaders DIR` renders with it; a break
+    in it is reported as PATH:LINE:COL: error: MESSAGE with the source line, exit 2."""
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    shaders = tmp_path / "wgsl"
+    r = run("shaders", "--export", str(shaders))
+    assert r.returncode == 0 and len(list(shaders.glob("*.wgsl"))) == 4
+    assert run("render", str(path), "-o", str(tmp_path / "a.npy")).returncode == 0
+    assert run("render", str(path), "-o", str(tmp_path / "b.npy"), "--shaders", str(shaders)).returncode == 0
+    assert np.array_equal(np.load(tmp_path / "a.npy"), np.load(tmp_path / "b.npy"))
+    lights = (shaders / "lights.wgsl").read_text().splitlines()
+    k = next(i for i, l in enumerate(lights) if "let l = safe_normalize(to_light);" in l)
+    lights[k] = lights[k].replace("safe_normalize", "safe_normalise")
+    (shaders / "lights.wgsl").write_text("\n".join(lights) + "\n")
+    out = tmp_path / "c.png"
+    r = run("render", str(path), "-o", str(out), "--shaders", str(shaders))
+    assert r.returncode == 2 and not out.exists() and "Traceback" not in r.stderr
+    first = r.stderr.splitlines()[0]
+    assert first.startswith(f"wgshade: {shaders / 'lights.wgsl'}:{k + 1}:") and ": error: " in first
+    assert "safe_normalise" in r.stderr  # the offending source line follows
+    (shaders / "fragment_lit.wgsl").unlink()
+    r = run("render", str(path), "-o", str(out), "--shaders", str(shaders))
+    assert r.returncode == 2 and "fragment_lit.wgsl" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -68,7 +68,7 @@ def test_shader_error_names_the_users_file_and_line(tmp_path):
     r = wgshade.Renderer(shader_dir=tmp_path)
     with pytest.raises(ShaderError) as e:
         r.render(scene([O()], [L(position=(1, 1, 1))]))
-    assert e.value.path == "lighting.wgsl"
+    assert e.value.path == str(tmp_path / "lighting.wgsl")
     assert e.value.line in (target + 1, target + 2)
-    assert str(e.value).startswith(f"lighting.wgsl:{e.value.line}:")
+    assert str(e.value).startswith(f"{tmp_path / 'lighting.wgsl'}:{e.value.line}:")
     assert "expected" in str(e.value).splitlines()[0]  # naga's diagnosis, not wgpu's "Validation Error"

@@ -7,8 +7,8 @@ import sys
 
 from .errors import SceneError, WgshadeError
 
-LATER = {"watch": "the shader hot-reload tool", "shaders": "shader export",
-         "sweep": "the error-against-time sweep", "stability": "the stability catalogue"}
+LATER = {"watch": "the shader hot-reload tool", "sweep": "the error-against-time sweep",
+         "stability": "the stability catalogue"}
 
 
 def _scene(path: str | None):
@@ -16,6 +16,19 @@ def _scene(path: str | None):
     from .validate import load_scene
 
     return demo_scene() if path is None else load_scene(path)
+
+
+def cmd_shaders(args) -> int:
+    from .compose import export_sources
+
+    if not args.export:
+        raise SceneError("shaders needs --export DIR", key="--export", file="wgshade shaders")
+    try:
+        for path in export_sources(args.export):
+            print(path)
+    except OSError as e:
+        raise SceneError(f"cannot write there: {e.strerror or e}", key="--export", file=args.export) from None
+    return 0
 
 
 def cmd_render(args) -> int:
@@ -27,7 +40,7 @@ def cmd_render(args) -> int:
     if args.output is not None:
         check_output_path(args.output)
     scene = _scene(args.scene)
-    renderer = Renderer()
+    renderer = Renderer(shader_dir=args.shaders)
     if args.print_wgsl:
         for key, code in renderer.wgsl(scene).items():
             print(f"// ===== pipeline: shading={key.shading}, interpolation={key.interpolation}, "
@@ -57,7 +70,7 @@ def cmd_check(args) -> int:
     from .gpu import Renderer
 
     scene = _scene(args.scene)
-    renderer = Renderer()
+    renderer = Renderer(shader_dir=args.shaders)
     print(f"adapter: {renderer.adapter_description}")
     result = check(scene, renderer)
     print(result.summary())
@@ -72,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
     r.add_argument("-o", "--output", help="OUT.npy (float32 linear RGBA) or OUT.png (sRGB 8-bit)")
     r.add_argument("--print-wgsl", action="store_true", help="print the WGSL each pipeline of the scene compiles")
+    r.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones (see shaders --export)")
     r.set_defaults(fn=cmd_render)
     f = sub.add_parser("reference", help="the float64 NumPy reference image")
     f.add_argument("scene")
@@ -80,7 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.set_defaults(fn=cmd_reference)
     c = sub.add_parser("check", help="GPU against the raster reference, within the derived error budget")
     c.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
+    c.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
     c.set_defaults(fn=cmd_check)
+    x = sub.add_parser("shaders", help="export the built-in WGSL sources, to edit and use with --shaders")
+    x.add_argument("--export", metavar="DIR", help="folder to write the .wgsl files into")
+    x.set_defaults(fn=cmd_shaders)
     for name, what in LATER.items():
         sub.add_parser(name, help=f"{what} (not in this version)", add_help=False).set_defaults(fn=None, later=what)
     return p

@@ -28,9 +28,43 @@ def builtin_shader_dir() -> Path:
 
 
 def read_sources(shader_dir: str | Path | None = None) -> dict[str, str]:
-    """File name -> WGSL text, from ``shader_dir`` or the built-in folder."""
+    """File name -> WGSL text, from ``shader_dir`` or the built-in folder.
+
+    Raises
+    ------
+    ShaderError
+        A file is missing, unreadable or not UTF-8.
+    """
     folder = Path(shader_dir) if shader_dir is not None else builtin_shader_dir()
-    return {name: (folder / name).read_text(encoding="utf-8") for name in SHADER_FILES}
+    out = {}
+    for name in SHADER_FILES:
+        path = folder / name
+        try:
+            out[name] = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            reason = getattr(e, "strerror", None) or str(e)
+            raise ShaderError(f"{path}: error: cannot read the shader: {reason}", path=str(path)) from None
+    return out
+
+
+def export_sources(folder: str | Path) -> list[Path]:
+    """Write the built-in WGSL files into ``folder`` (created if needed), each atomically."""
+    import os
+    import tempfile
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in read_sources().items():
+        fd, tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=".wgsl", dir=folder)
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, folder / name)
+        written.append(folder / name)
+    return written
 
 
 def _condition(expr: str, names: set[str], where: str) -> bool:

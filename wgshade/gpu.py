@@ -12,7 +12,7 @@ import numpy as np
 import wgpu
 
 from .camera import view_projection
-from .compose import Composed, compose, read_sources
+from .compose import Composed, builtin_shader_dir, compose, read_sources
 from .errors import DeviceError, SceneError, ShaderError
 from .geometry import flat_attributes, geometry_key, object_mesh
 from .scene import Object, Scene
@@ -52,8 +52,8 @@ def describe_adapter(adapter: wgpu.GPUAdapter) -> str:
 _WGSL_LOCATION = re.compile(r"wgsl:(\d+):(\d+)")
 
 
-def shader_error(composed: Composed, label: str, exc: Exception) -> ShaderError:
-    """Turn a wgpu validation error into ``FILE:LINE:COL: error: MESSAGE``."""
+def shader_error(composed: Composed, label: str, exc: Exception, folder: str | os.PathLike = "") -> ShaderError:
+    """Turn a wgpu validation error into ``FILE:LINE:COL: error: MESSAGE`` (the file in ``folder``)."""
     raw = str(getattr(exc, "message", None) or exc)
     # naga's own line ("Shader 'x' parsing error: ...") says what is wrong; wgpu's wrapper does not
     naga = re.search(r"Shader '[^']*' [\w ]*error:\s*(.+)", raw)
@@ -62,7 +62,8 @@ def shader_error(composed: Composed, label: str, exc: Exception) -> ShaderError:
     if not m:
         return ShaderError(f"{label}: error: {first}", path=label, raw=raw)
     line, col = int(m.group(1)), int(m.group(2))
-    path, src_line = composed.locate(line)
+    name, src_line = composed.locate(line)
+    path = os.path.join(folder, name) if folder and name.endswith(".wgsl") else name
     code = composed.code.splitlines()
     code_line = code[line - 1] if line <= len(code) else ""
     message = f"{path}:{src_line}:{col}: error: {first}\n    {code_line.strip()}"
@@ -104,7 +105,8 @@ class Renderer:
         self.adapter = request_adapter()
         self.device = self.adapter.request_device_sync(required_limits={})
         self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
-        self.sources = read_sources(shader_dir)
+        self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
+        self.sources = read_sources(self.shader_dir)
         self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0}
         self._pipelines: dict[PipelineKey, wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
@@ -156,7 +158,7 @@ class Renderer:
             try:
                 module = self.device.create_shader_module(label=label, code=composed.code)
             except wgpu.GPUError as e:
-                raise shader_error(composed, label, e) from None
+                raise shader_error(composed, label, e, self.shader_dir) from None
             self._modules[key.module_key()] = module
             self.stats["shader_modules"] += 1
         constants = {"SHININESS": key.shininess} if key.features.specular else {}
