@@ -133,7 +133,8 @@ def _unit_with_fallback(normals: np.ndarray, vertices: np.ndarray, faces: np.nda
     return unit(normals)
 
 
-def _finite(values: np.ndarray, key: str, where: str) -> np.ndarray:
+def _finite(values: np.ndarray, key: str, where) -> np.ndarray:
+    """``values`` if all finite; else a SceneError at ``key`` saying ``where(index)`` it is not."""
     bad = ~np.isfinite(values)
     if bad.any():
         raise SceneError(f"is not finite at {where(np.argmax(bad))}", key=key)
