@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .errors import SceneError, WgshadeError
 
-LATER = {"watch": "the shader hot-reload tool", "sweep": "the error-against-time sweep",
-         "stability": "the stability catalogue"}
+LATER = {"watch": "the shader hot-reload tool", "stability": "the stability catalogue"}
 
 
 def _scene(path: str | None):
@@ -16,6 +16,20 @@ def _scene(path: str | None):
     from .validate import load_scene
 
     return demo_scene() if path is None else load_scene(path)
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import run_sweep, sweep_scene, write_outputs
+
+    folder = os.path.abspath(args.output)
+    parent = os.path.dirname(folder)
+    if not os.path.isdir(parent):
+        raise SceneError(f"folder {parent} does not exist", key="-o", file=args.output)
+    cases = sweep_scene(args.scene)
+    rows = run_sweep(cases, repeat=args.repeat)
+    for path in write_outputs(rows, folder):
+        print(path)
+    return 0
 
 
 def cmd_shaders(args) -> int:
@@ -96,6 +110,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
     c.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
     c.set_defaults(fn=cmd_check)
+    w = sub.add_parser("sweep", help="error against run time: each mode over a ladder of tessellations")
+    w.add_argument("scene", nargs="?", help="TOML scene file (default: a sharp highlight on a sphere, and a torus)")
+    w.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for sweep.csv, sweep.md, sweep.png")
+    w.add_argument("--repeat", type=int, default=5, help="warm frames timed per row (median)")
+    w.set_defaults(fn=cmd_sweep)
     x = sub.add_parser("shaders", help="export the built-in WGSL sources, to edit and use with --shaders")
     x.add_argument("--export", metavar="DIR", help="folder to write the .wgsl files into")
     x.set_defaults(fn=cmd_shaders)

@@ -49,20 +49,14 @@ def read_sources(shader_dir: str | Path | None = None) -> dict[str, str]:
 
 def export_sources(folder: str | Path) -> list[Path]:
     """Write the built-in WGSL files into ``folder`` (created if needed), each atomically."""
-    import os
-    import tempfile
+    from .output import atomic_open
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     for name, text in read_sources().items():
-        fd, tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=".wgsl", dir=folder)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+        with atomic_open(str(folder / name), "w", encoding="utf-8") as f:
             f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, folder / name)
         written.append(folder / name)
     return written
 

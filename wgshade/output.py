@@ -32,6 +32,31 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.round(s * 255.0).astype(np.uint8)
 
 
+class atomic_open:
+    """``open()`` for writing that leaves either the old file or the complete new one:
+    the data goes to a temporary file in the same folder, renamed over ``path`` on success."""
+
+    def __init__(self, path: str, mode: str = "w", **kwargs):
+        self.path, self.mode, self.kwargs = path, mode, kwargs
+
+    def __enter__(self):
+        folder = os.path.dirname(os.path.abspath(self.path))
+        fd, self.tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=os.path.splitext(self.path)[1], dir=folder)
+        self.file = os.fdopen(fd, self.mode, **self.kwargs)
+        return self.file
+
+    def __exit__(self, kind, value, tb):
+        self.file.close()
+        if kind is None:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
+            os.replace(self.tmp, self.path)
+        elif os.path.exists(self.tmp):
+            os.unlink(self.tmp)
+        return False
+
+
 def write_image(path: str, image: np.ndarray, *, dtype=np.float32) -> None:
     """Write an (H, W, 4) linear RGBA image to ``path`` via a temporary file and a rename.
 
@@ -40,19 +65,8 @@ def write_image(path: str, image: np.ndarray, *, dtype=np.float32) -> None:
     import imageio.v3 as iio
 
     ext = check_output_path(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=ext, dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            if ext == ".npy":
-                np.save(f, np.ascontiguousarray(image, dtype=dtype))
-            else:
-                f.write(iio.imwrite("<bytes>", srgb_encode(image[..., :3]), extension=".png"))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "wb") as f:
+        if ext == ".npy":
+            np.save(f, np.ascontiguousarray(image, dtype=dtype))
+        else:
+            f.write(iio.imwrite("<bytes>", srgb_encode(image[..., :3]), extension=".png"))

@@ -1,0 +1,209 @@
+"""Error against run time: each shading mode over a ladder of tessellations, timed on the GPU
+and measured against the analytic reference (`wgshade sweep`)."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import os
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SceneError
+from .scene import Scene
+from .validate import validate_scene
+
+MODES = ("flat", "gouraud", "phong")
+LADDER = (8, 16, 32, 64, 128)  # segments around; a torus gets [n, n // 2]
+SUBDIVIDE = (1, 2)  # rounds, on the coarsest tessellation
+COLUMNS = ("case", "shading", "segments", "subdivide", "triangles", "time_ms", "rmse", "max_abs", "peak_error")
+
+
+@dataclass
+class Row:
+    case: str
+    shading: str
+    segments: int
+    subdivide: int
+    triangles: int
+    time_ms: float
+    rmse: float
+    max_abs: float
+    peak_error: float
+
+
+def default_cases() -> dict[str, Scene]:
+    """The lecture's case, a sharp highlight on a sphere, and a torus."""
+    from . import Camera, Light, Material, Object, RenderSettings
+
+    light = [Light(type="point", position=(1.5, 2.0, 4.0), specular=(1, 1, 1))]
+    shiny = dict(diffuse=(0.7, 0.3, 0.2), specular=(0.8, 0.8, 0.8), shininess=80.0)
+    size = RenderSettings(width=256, height=256)
+    return {
+        "sphere": Scene(render=size, lights=light, objects=[Object(shape="sphere", rotate=(90, 0, 0),
+                                                                  material=Material(**shiny))],
+                        source="<sweep sphere>"),
+        "torus": Scene(render=size, lights=light, camera=Camera(eye=(0, -2.5, 4)),
+                       objects=[Object(shape="torus", major=1.0, minor=0.4, rotate=(30, 0, 0),
+                                       material=Material(**shiny))], source="<sweep torus>"),
+    }
+
+
+def _tessellated(scene: Scene, shading: str, segments: int, subdivide: int) -> Scene:
+    s = copy.deepcopy(scene)
+    for o in s.objects:
+        o.shading = shading
+        o.subdivide = subdivide
+        if o.shape == "torus":
+            o.segments = [segments, max(segments // 2, 3)]
+        elif o.shape == "implicit":
+            o.resolution = segments
+        elif o.shape in ("sphere", "plane"):
+            o.segments = segments
+        elif o.shape == "parametric":
+            o.segments = [segments, segments]
+    return s
+
+
+def _progress(done: int, total: int, label: str) -> None:
+    if not sys.stderr.isatty() and done not in (0, total):
+        return
+    width = 30
+    filled = int(width * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
+              ladder=LADDER, subdivide=SUBDIVIDE, progress=_progress) -> list[Row]:
+    """Render every mode at every tessellation; time warm frames (median of ``repeat``) and
+    measure against the analytic reference of each case (computed once: it is exact)."""
+    from .gpu import Renderer
+    from .reference import reference
+
+    renderer = renderer or Renderer()
+    plan = [(name, mode, seg, 0) for name in cases for mode in MODES for seg in ladder]
+    plan += [(name, mode, ladder[0], k) for name in cases for mode in MODES for k in subdivide]
+    exact = {}
+    for name, scene in cases.items():
+        v = validate_scene(scene)
+        exact[name] = reference(v, mode="analytic")
+    rows = []
+    for i, (name, mode, seg, k) in enumerate(plan):
+        progress(i, len(plan), f"{name} {mode} {seg}" + (f" +{k}" if k else ""))
+        s = validate_scene(_tessellated(cases[name], mode, seg, k))
+        from .geometry import object_meshes
+
+        triangles = sum(m.triangles for m in object_meshes(s))
+        renderer.render(s)  # warm: pipeline and geometry
+        times = []
+        for _ in range(repeat):
+            t = time.perf_counter()
+            img = renderer.render(s)
+            times.append(time.perf_counter() - t)
+        ref = exact[name]
+        both = (img[..., 3] == 1) & (ref[..., 3] == 1)
+        err = np.abs(img[..., :3].astype(np.float64) - ref[..., :3])[both]
+        peak = np.unravel_index(np.argmax(np.where(both, ref[..., :3].sum(-1), -np.inf)), both.shape)
+        rows.append(Row(name, mode, seg, k, triangles, 1e3 * statistics.median(times),
+                        float(np.sqrt(np.mean(err ** 2))) if err.size else 0.0,
+                        float(err.max()) if err.size else 0.0,
+                        float(np.abs(img[peak][:3].astype(np.float64) - ref[peak][:3]).max())))
+    progress(len(plan), len(plan), "done")
+    return rows
+
+
+def pareto(rows: list[Row]) -> set[int]:
+    """Indices of rows no other row beats in both time and RMSE (per case)."""
+    front = set()
+    for i, r in enumerate(rows):
+        if not any(o.case == r.case and o.time_ms <= r.time_ms and o.rmse <= r.rmse
+                   and (o.time_ms < r.time_ms or o.rmse < r.rmse) for o in rows):
+            front.add(i)
+    return front
+
+
+def write_outputs(rows: list[Row], folder: str) -> list[str]:
+    """DIR/sweep.csv, DIR/sweep.md and (with matplotlib) DIR/sweep.png; each written atomically."""
+    from .output import atomic_open
+
+    os.makedirs(folder, exist_ok=True)
+    front = pareto(rows)
+    paths = []
+    csv_path = os.path.join(folder, "sweep.csv")
+    with atomic_open(csv_path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([r.case, r.shading, r.segments, r.subdivide, r.triangles, f"{r.time_ms:.3f}",
+                        f"{r.rmse:.6g}", f"{r.max_abs:.6g}", f"{r.peak_error:.6g}"])
+    paths.append(csv_path)
+    md_path = os.path.join(folder, "sweep.md")
+    with atomic_open(md_path, "w") as f:
+        f.write("| case | shading | segments | subdivide | triangles | time (ms) | RMSE | max abs | peak error | Pareto |\n")
+        f.write("|---|---|---|---|---|---|---|---|---|---|\n")
+        for i, r in enumerate(rows):
+            f.write(f"| {r.case} | {r.shading} | {r.segments} | {r.subdivide} | {r.triangles} | {r.time_ms:.2f} | "
+                    f"{r.rmse:.2e} | {r.max_abs:.2e} | {r.peak_error:.2e} | {'●' if i in front else ''} |\n")
+    paths.append(md_path)
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("wgshade sweep: matplotlib is not installed (pip install 'wgshade[plot]'): no plot",
+              file=sys.stderr)
+        return paths
+    cases = list(dict.fromkeys(r.case for r in rows))
+    fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4.5), squeeze=False)
+    colours = {"flat": "#c0392b", "gouraud": "#2980b9", "phong": "#27ae60"}
+    for ax, case in zip(axes[0], cases):
+        for mode in MODES:
+            sel = [(i, r) for i, r in enumerate(rows) if r.case == case and r.shading == mode]
+            ladder = [(r.time_ms, r.rmse) for _, r in sel if r.subdivide == 0]
+            sub = [(r.time_ms, r.rmse) for _, r in sel if r.subdivide > 0]
+            ax.plot(*zip(*ladder), "o-", color=colours[mode], label=f"{mode} (segments)")
+            if sub:
+                ax.plot(*zip(*sub), "s--", color=colours[mode], mfc="none", label=f"{mode} (subdivide)")
+            for i, r in sel:
+                if r.subdivide == 0:
+                    ax.annotate(str(r.segments), (r.time_ms, r.rmse), fontsize=7, xytext=(3, 3),
+                                textcoords="offset points")
+        fr = sorted((rows[i].time_ms, rows[i].rmse) for i in front if rows[i].case == case)
+        ax.plot(*zip(*fr), "-", color="black", lw=4, alpha=0.15, label="Pareto front")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("warm frame time, render + readback (ms)")
+        ax.set_ylabel("RMSE against the analytic reference")
+        ax.set_title(case)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    png_path = os.path.join(folder, "sweep.png")
+    with atomic_open(png_path, "wb") as f:
+        fig.savefig(f, format="png", dpi=110)
+    plt.close(fig)
+    paths.append(png_path)
+    return paths
+
+
+def sweep_scene(path: str | None) -> dict[str, Scene]:
+    """The cases of ``wgshade sweep [SCENE]``."""
+    if path is None:
+        return default_cases()
+    from .validate import load_scene
+
+    s = load_scene(path)
+    for i, o in enumerate(s.objects):
+        if o.shape not in ("plane", "sphere", "torus", "implicit"):
+            raise SceneError(f"the sweep needs an analytic reference; shape {o.shape!r} has none",
+                             key=f"object[{i}].shape", file=path)
+    return {os.path.splitext(os.path.basename(path))[0]: s}
+
