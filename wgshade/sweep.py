@@ -84,6 +84,7 @@ def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
               ladder=LADDER, subdivide=SUBDIVIDE, progress=_progress) -> list[Row]:
     """Render every mode at every tessellation; time warm frames (median of ``repeat``) and
     measure against the analytic reference of each case (computed once: it is exact)."""
+    from .geometry import object_meshes
     from .gpu import Renderer
     from .reference import reference
 
@@ -98,8 +99,6 @@ def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
     for i, (name, mode, seg, k) in enumerate(plan):
         progress(i, len(plan), f"{name} {mode} {seg}" + (f" +{k}" if k else ""))
         s = validate_scene(_tessellated(cases[name], mode, seg, k))
-        from .geometry import object_meshes
-
         triangles = sum(m.triangles for m in object_meshes(s))
         renderer.render(s)  # warm: pipeline and geometry
         times = []
