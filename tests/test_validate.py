@@ -111,7 +111,7 @@ def _run(*args, cwd=None):
 
 
 @pytest.mark.parametrize("old,new,key", BAD_FILES, ids=[b[2] or "syntax" for b in BAD_FILES])
-def test_bad_scene_file_one_line_exit_2_nothing_written(tmp_path, old, new, key):
+def test_bad_scene_file_one_line_exit_2_nothing_written(tmp_path, capsys, old, new, key):
     text = GOOD.replace(old, new, 1)
     assert text != GOOD
     _cube_stl(tmp_path)
@@ -123,11 +123,16 @@ def test_bad_scene_file_one_line_exit_2_nothing_written(tmp_path, old, new, key)
     assert e.value.file == str(path)
     out = tmp_path / "out.png"
     out.write_bytes(b"previous")
-    r = _run("render", str(path), "-o", str(out))
-    assert r.returncode == 2
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
-    assert str(path) in lines[0] and key in lines[0] and "Traceback" not in r.stderr
+    # the command line in-process (same code as the console script, without an interpreter
+    # start per case; test_missing_and_unreadable_scene_files and others run real processes)
+    from wgshade.cli import main
+
+    assert main(["render", str(path), "-o", str(out)]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert str(path) in lines[0] and key in lines[0] and "Traceback" not in captured.err
+    assert captured.out == ""
     assert out.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["bad.toml", "out.png", "cube.stl", "garbage.obj"])
 
