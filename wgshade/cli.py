@@ -8,7 +8,7 @@ import sys
 
 from .errors import SceneError, WgshadeError
 
-LATER = {"watch": "the shader hot-reload tool", "stability": "the stability catalogue"}
+LATER = {"stability": "the stability catalogue"}
 
 
 def _scene(path: str | None):
@@ -29,6 +29,29 @@ def cmd_sweep(args) -> int:
     rows = run_sweep(cases, repeat=args.repeat)
     for path in write_outputs(rows, folder):
         print(path)
+    return 0
+
+
+def cmd_watch(args) -> int:
+    from .watch import Watcher, check_args
+
+    check_args(args.scene, args.output, args.shaders)
+    heat = os.path.splitext(args.output)[0] + ".diff.png" if args.heatmap else None
+    watcher = Watcher(args.scene, args.output, shader_dir=args.shaders, heatmap=heat, serve=args.serve)
+    try:
+        watcher.start()
+        print(f"adapter: {watcher._worker.adapter}", flush=True)
+        folders, files = watcher.watched()
+        if watcher.server is not None:
+            print(f"serving {watcher.server.url} (127.0.0.1 only)", flush=True)
+        print(f"watching {args.scene}" + (f" and the WGSL in {args.shaders}" if args.shaders else "")
+              + "; Ctrl-C stops", flush=True)
+        watcher.run()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        watcher.close()
+    print("stopped", flush=True)
     return 0
 
 
@@ -115,6 +138,14 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for sweep.csv, sweep.md, sweep.png")
     w.add_argument("--repeat", type=int, default=5, help="warm frames timed per row (median)")
     w.set_defaults(fn=cmd_sweep)
+    v = sub.add_parser("watch", help="re-render on every save of the scene, its files or the WGSL; "
+                                     "print the error against the reference")
+    v.add_argument("scene")
+    v.add_argument("-o", "--output", required=True, help="OUT.png (or .npy), replaced atomically")
+    v.add_argument("--shaders", metavar="DIR", help="WGSL files to use and watch (see shaders --export)")
+    v.add_argument("--serve", type=int, metavar="PORT", help="show the live image on http://127.0.0.1:PORT/")
+    v.add_argument("--heatmap", action="store_true", help="also write OUT.diff.png: error / budget per pixel")
+    v.set_defaults(fn=cmd_watch)
     x = sub.add_parser("shaders", help="export the built-in WGSL sources, to edit and use with --shaders")
     x.add_argument("--export", metavar="DIR", help="folder to write the .wgsl files into")
     x.set_defaults(fn=cmd_shaders)

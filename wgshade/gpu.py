@@ -131,6 +131,47 @@ class Renderer:
         s = validate_scene(scene)
         return {k: compose(k, self.sources).code for k in dict.fromkeys(k.module_key() for k in pipeline_keys(s))}
 
+    def set_sources(self, sources: dict[str, str], *, folder: str | os.PathLike | None = None,
+                    scene: Scene | None = None) -> bool:
+        """Switch to other WGSL sources (file name -> text), e.g. after an edit.
+
+        ``folder`` is where they come from, for error messages.
+
+        With ``scene``, its pipelines are compiled from the new sources first: if one
+        fails, the renderer keeps the sources and pipelines it had and the error is
+        raised. The pipelines of the old sources are released.
+
+        Returns
+        -------
+        changed : bool
+            False when ``sources`` equal the current ones (nothing is recompiled).
+
+        Raises
+        ------
+        ShaderError
+            A pipeline of ``scene`` failed to compile from the new sources.
+        """
+        folder = os.fspath(folder) if folder is not None else self.shader_dir
+        if sources == self.sources:
+            self.shader_dir = folder
+            return False
+        saved = self.sources, self.shader_dir, self._modules, self._pipelines
+        self.sources, self.shader_dir, self._modules, self._pipelines = dict(sources), folder, {}, {}
+        if scene is not None:
+            try:
+                self.prepare(scene)
+            except ShaderError:
+                self.sources, self.shader_dir, self._modules, self._pipelines = saved
+                raise
+        return True
+
+    def prepare(self, scene: Scene) -> int:
+        """Compile the pipelines ``scene`` needs that are not cached yet; returns how many."""
+        before = self.stats["pipelines"]
+        for key in pipeline_keys(validate_scene(scene)):
+            self._pipeline(key)
+        return self.stats["pipelines"] - before
+
     def _bind_layouts(self, f: Features):
         if f not in self._layouts:
             vis = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
@@ -164,7 +205,19 @@ class Renderer:
         constants = {"SHININESS": key.shininess} if key.features.specular else {}
         attrs = [{"format": wgpu.VertexFormat.float32x3, "offset": 12 * i, "shader_location": i}
                  for i in range(3 if key.shading == "flat" else 2)]
-        pipeline = self.device.create_render_pipeline(
+        try:
+            pipeline = self._create_render_pipeline(key, module, constants, attrs)
+        except wgpu.GPUError as e:  # e.g. an edited shader lost an entry point or changed a binding
+            raw = str(getattr(e, "message", None) or e).strip()
+            first = next((l.strip() for l in raw.splitlines() if l.strip()), raw)
+            raise ShaderError(f"{os.path.join(self.shader_dir, key.stage_file)}: error: {first}",
+                              path=key.stage_file, raw=raw) from None
+        self.stats["pipelines"] += 1
+        self._pipelines[key] = pipeline
+        return pipeline
+
+    def _create_render_pipeline(self, key: PipelineKey, module, constants: dict, attrs: list) -> wgpu.GPURenderPipeline:
+        return self.device.create_render_pipeline(
             layout=self._bind_layouts(key.features)[2],
             vertex={"module": module, "entry_point": "vs_main", "constants": constants,
                     "buffers": [{"array_stride": 12 * len(attrs), "attributes": attrs}]},
@@ -176,9 +229,6 @@ class Renderer:
             fragment={"module": module, "entry_point": "fs_main", "constants": constants,
                       "targets": [{"format": COLOUR_FORMAT}]},
         )
-        self.stats["pipelines"] += 1
-        self._pipelines[key] = pipeline
-        return pipeline
 
     # --- data ---------------------------------------------------------------------------
 

@@ -367,11 +367,27 @@ def load_scene(path: str | os.PathLike) -> Scene:
     path = os.fspath(path)
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            data = f.read()
     except OSError as e:
         raise SceneError(f"cannot read the scene file: {e.strerror or e}", file=path) from None
+    return loads_scene(data, path=path)
+
+
+def loads_scene(data: bytes | str, *, path: str | os.PathLike) -> Scene:
+    """Validate the text of a scene file that lives at ``path`` (relative mesh paths resolve
+    against its folder), e.g. a snapshot the watcher took.
+
+    Raises
+    ------
+    SceneError
+        For a TOML syntax error or any invalid value.
+    """
+    path = os.fspath(path)
+    try:
+        text = data.decode("utf-8") if isinstance(data, bytes) else data
+        table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(f"TOML syntax error: {e}", file=path) from None
     except UnicodeDecodeError as e:
         raise SceneError(f"not UTF-8 text: {e.reason}", file=path) from None
-    return scene_from_dict(data, source=path, base_dir=os.path.dirname(os.path.abspath(path)))
+    return scene_from_dict(table, source=path, base_dir=os.path.dirname(os.path.abspath(path)))

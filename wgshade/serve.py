@@ -1,0 +1,175 @@
+"""The watcher's live page: the latest image, status, error overlay and heatmap, on 127.0.0.1.
+
+The page holds one server-sent-events stream (``/events``); each event carries the
+state's sequence number, and the page swaps the images' ``src`` to ``?seq=N`` URLs,
+so it never reloads itself.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+from .errors import SceneError
+
+PAGE = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>wgshade watch</title>
+<style>
+ body { font: 14px/1.4 monospace; background: #222; color: #ddd; margin: 1em; }
+ #view { position: relative; display: inline-block; }
+ #view img { image-rendering: pixelated; min-width: 256px; background: #000; }
+ #error { display: none; position: absolute; inset: 0; background: rgba(90, 0, 0, 0.88); color: #fff;
+          white-space: pre-wrap; padding: 1em; overflow: auto; }
+ #error.shown { display: block; }
+ #status { white-space: pre-wrap; }
+ figure { display: inline-block; margin: 0 1em 0 0; vertical-align: top; }
+</style></head>
+<body>
+<figure><div id="view"><img id="image" alt="latest render"><div id="error"></div></div>
+<figcaption>latest good render</figcaption></figure>
+<figure><img id="heatmap" alt="error / budget"><figcaption>error / budget: black exact,
+blue&rarr;white within budget (log 1e-4..1), red over</figcaption></figure>
+<p id="status">waiting for the first render&hellip;</p>
+<script>
+const es = new EventSource("/events");
+es.onmessage = (ev) => {
+  const s = JSON.parse(ev.data);
+  document.body.dataset.seq = s.seq;
+  document.getElementById("status").textContent = s.status;
+  const err = document.getElementById("error");
+  err.textContent = s.error;
+  err.classList.toggle("shown", s.error !== "");
+  if (s.image_seq > 0) {
+    const img = document.getElementById("image");
+    if (img.dataset.seq !== String(s.image_seq)) {
+      img.dataset.seq = s.image_seq;
+      img.src = "/image.png?seq=" + s.image_seq;
+      document.getElementById("heatmap").src = "/heatmap.png?seq=" + s.image_seq;
+    }
+  }
+};
+</script>
+</body></html>
+"""
+
+
+class LiveState:
+    """What the page shows; updated by the watcher, read by the server threads."""
+
+    def __init__(self):
+        self._cond = threading.Condition()
+        self.seq = 0  # bumps on every update
+        self.image_seq = 0  # bumps when the image changes
+        self.png = b""
+        self.heatmap = b""
+        self.status = ""
+        self.error = ""
+        self.closed = False
+
+    def update(self, *, status: str | None = None, error: str | None = None, png: bytes | None = None,
+               heatmap: bytes | None = None) -> None:
+        with self._cond:
+            if png:
+                self.png, self.heatmap, self.image_seq = png, heatmap or b"", self.image_seq + 1
+            if status is not None:
+                self.status = status
+            if error is not None:
+                self.error = error
+            self.seq += 1
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        with self._cond:
+            self.closed = True
+            self._cond.notify_all()
+
+    def snapshot(self) -> dict:
+        return {"seq": self.seq, "image_seq": self.image_seq, "status": self.status, "error": self.error}
+
+    def wait_newer(self, seq: int, timeout: float) -> dict | None:
+        """The state once its seq passes ``seq`` (None on timeout or close)."""
+        with self._cond:
+            self._cond.wait_for(lambda: self.seq > seq or self.closed, timeout)
+            return None if self.closed or self.seq <= seq else self.snapshot()
+
+
+class _Handler(BaseHTTPRequestHandler):
+    state: LiveState  # set on the subclass per server
+
+    def log_message(self, *args):  # the terminal is the watcher's status lines
+        pass
+
+    def _send(self, body: bytes, ctype: str) -> None:
+        self.send_response(HTTPStatus.OK)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        self.wfile.write(body)
+
+    def do_GET(self):
+        path = self.path.split("?", 1)[0]
+        if path == "/":
+            self._send(PAGE.encode("utf-8"), "text/html; charset=utf-8")
+        elif path in ("/image.png", "/heatmap.png"):
+            body = self.state.png if path == "/image.png" else self.state.heatmap
+            if not body:
+                self.send_error(HTTPStatus.NOT_FOUND, "no image yet")
+            else:
+                self._send(body, "image/png")
+        elif path == "/events":
+            self._events()
+        else:
+            self.send_error(HTTPStatus.NOT_FOUND)
+
+    def _events(self):
+        self.send_response(HTTPStatus.OK)
+        self.send_header("Content-Type", "text/event-stream")
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        seq = -1
+        try:
+            while not self.state.closed:
+                snap = self.state.wait_newer(seq, timeout=10.0)
+                if snap is None:
+                    self.wfile.write(b": keep-alive\n\n")  # also notices a closed page
+                else:
+                    seq = snap["seq"]
+                    self.wfile.write(f"data: {json.dumps(snap)}\n\n".encode("utf-8"))
+                self.wfile.flush()
+        except (BrokenPipeError, ConnectionResetError):
+            pass
+
+
+class LiveServer:
+    """An HTTP server on 127.0.0.1 only, in daemon threads.
+
+    Raises
+    ------
+    SceneError
+        The port cannot be bound (in use, or privileged).
+    """
+
+    def __init__(self, state: LiveState, port: int):
+        handler = type("Handler", (_Handler,), {"state": state})
+        try:
+            self.httpd = ThreadingHTTPServer(("127.0.0.1", port), handler)
+        except OSError as e:
+            raise SceneError(f"cannot listen on 127.0.0.1:{port}: {e.strerror or e}", key="--serve",
+                             file="wgshade watch") from None
+        self.httpd.daemon_threads = True
+        self.state = state
+        self.port = self.httpd.server_address[1]
+        self._thread = threading.Thread(target=self.httpd.serve_forever, name="wgshade-serve", daemon=True)
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}/"
+
+    def close(self) -> None:
+        self.state.close()
+        self.httpd.shutdown()
+        self.httpd.server_close()
