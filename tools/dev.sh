@@ -2,15 +2,18 @@
 # Set up what is missing, then run wgshade or the test suite.
 #   bash tools/dev.sh render -o demo.png     # any wgshade command line
 #   bash tools/dev.sh test [pytest args]     # the whole suite
-# Installs Debian's Vulkan loader and lavapipe (libvulkan1, mesa-vulkan-drivers) and a
-# virtual environment in .venv with the package and its test dependencies; when all of
-# that is in place it installs nothing.
+# Installs Debian's Vulkan loader and lavapipe (libvulkan1, mesa-vulkan-drivers), for
+# `test` also chromium and chromium-driver, and a virtual environment in .venv with the
+# package and its test dependencies; when all of that is in place it installs nothing.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$root/.venv"
 
+pkgs=(libvulkan1 mesa-vulkan-drivers)
+# the suite also drives the watcher's live page in a real headless browser
+[ "${1:-}" = "test" ] && pkgs+=(chromium chromium-driver)
 need_pkgs=()
-for pkg in libvulkan1 mesa-vulkan-drivers; do
+for pkg in "${pkgs[@]}"; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" || need_pkgs+=("$pkg")
 done
 # Debian's own python3 needs python3-venv (ensurepip) to make a virtual environment
@@ -20,7 +23,7 @@ fi
 if [ ${#need_pkgs[@]} -gt 0 ]; then
     sudo=""
     [ "$(id -u)" -eq 0 ] || sudo="sudo"
-    echo "installing ${need_pkgs[*]} (Vulkan loader and lavapipe)" >&2
+    echo "installing ${need_pkgs[*]}" >&2
     $sudo apt-get update -qq >&2
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${need_pkgs[@]}" >&2
 fi

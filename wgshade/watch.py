@@ -21,6 +21,7 @@ from .reload import Outcome, referenced_files, take_snapshot, what_changed, work
 
 DEBOUNCE_MS = 300  # the longest a burst of saves is gathered into one render
 STEP_MS = 30  # quiet time that ends a burst
+POLL_MS = 500  # with no event for this long, the inputs are checked anyway
 
 
 def _signal_name(code: int | None) -> str:
@@ -186,9 +187,12 @@ class Watcher:
         self.refresh()
         while stop is None or not stop.is_set():
             folders, files = self.watched()
-            for changes in watchfiles.watch(*folders, watch_filter=lambda _c, p: os.path.realpath(p) in files,
-                                            debounce=self.debounce_ms, step=self.step_ms, stop_event=stop,
-                                            rust_timeout=500, yield_on_timeout=False, raise_interrupt=True):
+            # yield_on_timeout: a quiet spell also refreshes (which costs a read and a hash when
+            # nothing changed), so a save between the first render and the watch's start, or
+            # one the OS failed to report, still shows within POLL_MS
+            for _changes in watchfiles.watch(*folders, watch_filter=lambda _c, p: os.path.realpath(p) in files,
+                                             debounce=self.debounce_ms, step=self.step_ms, stop_event=stop,
+                                             rust_timeout=POLL_MS, yield_on_timeout=True, raise_interrupt=True):
                 self.refresh()
                 if self.watched() != (folders, files):
                     break  # the scene now references files elsewhere: watch again

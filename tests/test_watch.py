@@ -1,0 +1,241 @@
+"""The watcher, driven programmatically in a temporary folder: real files, real saves,
+the real worker process."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from wgshade.compose import read_sources
+from wgshade.output import srgb_encode
+from wgshade.reload import worker_main
+from wgshade.validate import load_scene
+from wgshade.watch import Watcher
+
+from test_reload import SCENE, _edit
+
+TIMEOUT = 20.0  # seconds a render may take to show up (worker start included)
+
+
+class Lines:
+    """The watcher's echo, with waiting."""
+
+    def __init__(self):
+        self.items: list[tuple[str, bool]] = []
+        self._cond = threading.Condition()
+
+    def __call__(self, text: str, error: bool) -> None:
+        with self._cond:
+            self.items.append((text, error))
+            self._cond.notify_all()
+
+    def wait(self, n: int, timeout: float = TIMEOUT) -> list[tuple[str, bool]]:
+        """Wait until there are at least ``n`` lines after the mark; return those."""
+        with self._cond:
+            assert self._cond.wait_for(lambda: len(self.items) >= self.start + n, timeout), f"only {self.items}"
+            return list(self.items[self.start:])
+
+    def mark(self) -> "Lines":
+        """Count lines from here on."""
+        with self._cond:
+            self.start = len(self.items)
+        return self
+
+    start = 0
+
+
+def save(path, text: str) -> None:
+    """Save the way editors do: write a temporary file, rename it over the original."""
+    tmp = f"{path}.swp~"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _fill(folder):
+    (folder / "sh").mkdir(exist_ok=True)
+    for name, text in read_sources().items():
+        (folder / "sh" / name).write_text(text)
+    (folder / "s.toml").write_text(SCENE)
+    return folder
+
+
+class Running:
+    def __init__(self, folder, **kw):
+        self.folder = folder
+        self.lines = Lines()
+        self.watcher = Watcher(str(folder / "s.toml"), str(folder / "out.png"), shader_dir=str(folder / "sh"),
+                               echo=self.lines, **kw)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self.watcher.run, args=(self.stop,), daemon=True)
+
+    def __enter__(self):
+        self.thread.start()
+        self.lines.wait(1)
+        return self
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.thread.join(10)
+        self.watcher.close()
+        assert not self.thread.is_alive()
+
+
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory):
+    """One watcher for the tests below (a worker start costs seconds); each test leaves
+    the folder as it found it: SCENE and the built-in shaders."""
+    folder = _fill(tmp_path_factory.mktemp("watch"))
+    with Running(folder) as run:
+        yield run
+
+
+def _pristine(folder) -> bool:
+    try:
+        return (folder / "s.toml").read_text() == SCENE and \
+            all((folder / "sh" / n).read_text() == t for n, t in read_sources().items())
+    except OSError:
+        return False
+
+
+@pytest.fixture
+def run(shared):
+    shared.lines.mark()
+    yield shared
+    if not _pristine(shared.folder):
+        shared.lines.mark()
+        _fill(shared.folder)
+        shared.lines.wait(1)
+
+
+def _png_of(renderer, scene_path) -> np.ndarray:
+    return srgb_encode(renderer.render(load_scene(scene_path))[..., :3])
+
+
+def test_the_first_render(shared, renderer):
+    text, err = shared.lines.items[0]
+    assert not err and text.startswith("start:") and "(ok)" in text
+    assert np.array_equal(iio.imread(shared.folder / "out.png"), _png_of(renderer, shared.folder / "s.toml"))
+
+
+def test_edits_breaks_and_fixes(run, renderer):
+    folder, lines = run.folder, run.lines
+    # a scene edit, saved by rename
+    save(folder / "s.toml", SCENE.replace("diffuse = [0.8, 0.3, 0.2]", "diffuse = [0.2, 0.3, 0.8]"))
+    text, err = lines.wait(1)[0]
+    assert not err and text.startswith("s.toml:") and "(ok)" in text
+    assert np.array_equal(iio.imread(folder / "out.png"), _png_of(renderer, folder / "s.toml"))
+    good = (folder / "out.png").read_bytes()
+
+    # a broken shader: the error names the file and line, shows the line; the image stays
+    lighting = folder / "sh" / "lighting.wgsl"
+    fixed = lighting.read_text()
+    save(lighting, fixed.replace("return max(dot(n, l), 0.0);", "return max(dot(n, l), 0.0)"))
+    text, err = lines.wait(2)[1]
+    first, code = text.splitlines()
+    assert err and first.startswith(f"{lighting}:") and ": error: " in first
+    assert code.strip()
+    assert (folder / "out.png").read_bytes() == good
+
+    # the fix, by atomic rename
+    save(lighting, fixed)
+    text, err = lines.wait(3)[2]
+    assert not err and text.startswith("lighting.wgsl:")
+
+    # saving the same text again is not a change
+    save(folder / "s.toml", (folder / "s.toml").read_text())
+    time.sleep(0.8)
+    assert len(lines.wait(3)) == 3
+
+    # a deleted scene is an error that keeps the watcher alive; recreating it renders
+    os.unlink(folder / "s.toml")
+    text, err = lines.wait(4)[3]
+    assert err and "cannot read the scene file" in text
+    (folder / "s.toml").write_text(SCENE)
+    text, err = lines.wait(5)[4]
+    assert not err and "(ok)" in text
+    assert np.array_equal(iio.imread(folder / "out.png"), _png_of(renderer, folder / "s.toml"))
+    assert run.watcher.restarts == 0
+
+
+def test_a_burst_of_saves_renders_once_or_twice_and_ends_at_the_last(run, renderer):
+    for i in range(20):
+        save(run.folder / "s.toml", SCENE.replace("position = [2, 2, 3]", f"position = [2, {2 + i / 10}, 3]"))
+        time.sleep(0.005)
+    time.sleep(1.5)
+    renders = run.lines.wait(1)
+    assert 1 <= len(renders) <= 3, renders
+    assert all(not err for _, err in renders)
+    assert np.array_equal(iio.imread(run.folder / "out.png"), _png_of(renderer, run.folder / "s.toml"))
+
+
+def test_an_empty_file_mid_save_is_not_compiled(run):
+    lighting = run.folder / "sh" / "lighting.wgsl"
+    text = lighting.read_text()
+    with open(lighting, "w") as f:  # an editor that truncates, then writes
+        f.flush()
+        os.fsync(f.fileno())
+        time.sleep(0.05)
+        f.write(text.replace("fn diffuse_term", "// saved\nfn diffuse_term"))
+    text2, err = run.lines.wait(1)[0]
+    assert not err and text2.startswith("lighting.wgsl:"), text2
+    time.sleep(0.6)
+    assert len(run.lines.wait(1)) == 1
+
+
+def test_a_referenced_mesh_is_watched(run, renderer):
+    import trimesh
+
+    folder = run.folder
+    (folder / "m").mkdir(exist_ok=True)
+    trimesh.creation.icosphere(subdivisions=1).export(folder / "m" / "ball.obj")
+    mesh_scene = SCENE.replace('shape = "sphere"', 'shape = "mesh"\npath = "m/ball.obj"\nnormals = "smooth"') \
+        .replace("segments = 12\n", "")
+    save(folder / "s.toml", mesh_scene)
+    text, err = run.lines.wait(1)[0]
+    assert not err, text
+    trimesh.creation.icosphere(subdivisions=2).export(folder / "m" / "tmp.obj")
+    os.replace(folder / "m" / "tmp.obj", folder / "m" / "ball.obj")
+    text, err = run.lines.wait(2)[1]
+    assert not err and text.startswith("ball.obj:")
+    assert np.array_equal(iio.imread(folder / "out.png"), _png_of(renderer, folder / "s.toml"))
+
+
+def crashing_worker(conn, out, heatmap):
+    """The real worker, except that a shader containing CRASH kills it as a native fault would."""
+    import wgshade.reload as reload
+
+    cycle = reload.ReloadSession.cycle
+
+    def crash_on_marker(self, snap, changed):
+        if snap.shaders and any("CRASH" in t for t in snap.shaders.values()):
+            os.kill(os.getpid(), signal.SIGSEGV)
+        return cycle(self, snap, changed)
+
+    reload.ReloadSession.cycle = crash_on_marker
+    worker_main(conn, out, heatmap)
+
+
+def test_a_crashing_render_worker_is_restarted(tmp_path):
+    folder = _fill(tmp_path)
+    lighting = folder / "sh" / "lighting.wgsl"
+    text = lighting.read_text()
+    with Running(folder, worker=crashing_worker) as run:
+        assert not run.lines.wait(1)[0][1]
+        good = (folder / "out.png").read_bytes()
+        save(lighting, text + "\n// CRASH\n")
+        lines = run.lines.wait(4)
+        assert [e for _, e in lines[1:4]] == [True, True, True]
+        assert "SIGSEGV" in lines[1][0] and "restarting" in lines[1][0]
+        assert "crashed twice on this input" in lines[3][0]
+        assert (folder / "out.png").read_bytes() == good
+        save(lighting, text.replace("fn diffuse_term", "// fixed\nfn diffuse_term"))
+        text2, err = run.lines.wait(5)[4]
+        assert not err and "(ok)" in text2
+        assert run.watcher.restarts == 2
