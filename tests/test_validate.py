@@ -157,7 +157,7 @@ def test_bad_output_paths(tmp_path):
 
 
 def test_later_commands_say_so():
-    r = _run("watch", "x.toml")
+    r = _run("stability")
     assert r.returncode == 2 and "not available" in r.stderr
 
 

@@ -239,3 +239,82 @@ def test_a_crashing_render_worker_is_restarted(tmp_path):
         text2, err = run.lines.wait(5)[4]
         assert not err and "(ok)" in text2
         assert run.watcher.restarts == 2
+
+
+# --- the command line -------------------------------------------------------------------------
+
+def _main(*args) -> int:
+    from wgshade.cli import main
+
+    return main(list(args))
+
+
+@pytest.mark.parametrize("case, fault", [
+    ("no scene", "no such scene file"),
+    ("bad out", "must end in .npy or .png"),
+    ("no shader folder", "is not a folder"),
+    ("shader file missing", "missing lighting.wgsl"),
+    ("port in use", "cannot listen on 127.0.0.1:"),
+])
+def test_watch_usage_faults_exit_2_with_one_line(tmp_path, capsys, case, fault):
+    import socket
+
+    folder = _fill(tmp_path)
+    args = [str(folder / "s.toml"), "-o", str(folder / "out.png")]
+    if case == "no scene":
+        args[0] = str(folder / "none.toml")
+    elif case == "bad out":
+        args[2] = str(folder / "out.jpg")
+    elif case == "no shader folder":
+        args += ["--shaders", str(folder / "nope")]
+    elif case == "shader file missing":
+        os.unlink(folder / "sh" / "lighting.wgsl")
+        args += ["--shaders", str(folder / "sh")]
+    blocker = socket.socket()
+    blocker.bind(("127.0.0.1", 0))
+    blocker.listen()
+    if case == "port in use":
+        args += ["--serve", str(blocker.getsockname()[1])]
+    try:
+        assert _main("watch", *args) == 2
+    finally:
+        blocker.close()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fault in err[0], err
+    assert not (folder / "out.png").exists() and not (folder / "out.jpg").exists()
+
+
+def test_ctrl_c_stops_the_watcher_and_its_worker_cleanly(tmp_path):
+    import subprocess
+    import sys
+
+    folder = _fill(tmp_path)
+    p = subprocess.Popen([sys.executable, "-m", "wgshade", "watch", str(folder / "s.toml"), "-o",
+                          str(folder / "out.png"), "--shaders", str(folder / "sh"), "--heatmap"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = []
+    deadline = time.monotonic() + TIMEOUT
+    while time.monotonic() < deadline:
+        line = p.stdout.readline()
+        seen.append(line)
+        if "start:" in line:
+            break
+    assert "start:" in seen[-1], seen
+    children = [pid for pid in os.listdir("/proc") if pid.isdigit() and _parent(pid) == p.pid]
+    assert children, "the render worker runs in its own process"
+    p.send_signal(signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
+    for pid in children:
+        os.kill(int(pid), signal.SIGINT)
+    out, err = p.communicate(timeout=15)
+    assert p.returncode == 0, err
+    assert out.strip().endswith("stopped") and "Traceback" not in err + out, err
+    assert not any(os.path.exists(f"/proc/{pid}") and _parent(pid) == p.pid for pid in children)
+    assert sorted(x.name for x in folder.iterdir()) == ["out.diff.png", "out.png", "s.toml", "sh"]  # no temp files
+
+
+def _parent(pid) -> int:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return int(f.read().rsplit(")", 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return -1

@@ -24,7 +24,7 @@ PAGE = """<!doctype html>
           white-space: pre-wrap; padding: 1em; overflow: auto; }
  #error.shown { display: block; }
  #status { white-space: pre-wrap; }
- figure { display: inline-block; margin: 0 1em 0 0; vertical-align: top; }
+ figure { display: inline-block; margin: 0 1em 0 0; vertical-align: top; max-width: 320px; }
 </style></head>
 <body>
 <figure><div id="view"><img id="image" alt="latest render"><div id="error"></div></div>
