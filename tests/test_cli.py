@@ -1,15 +1,20 @@
-"""The command line: render, reference, check, the demo, --print-wgsl, python -m."""
+"""The command line: render, reference, check, the demo, --print-wgsl, shaders, python -m."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import subprocess
 import sys
+from dataclasses import dataclass
 
 import imageio.v3 as iio
 import numpy as np
+import pytest
 
 import wgshade
+import wgshade.gpu
 
 SCENE = """
 [render]
@@ -27,8 +32,52 @@ shininess = 20
 """
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "wgshade", *args], capture_output=True, text=True)
+@dataclass
+class Result:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture(autouse=True)
+def _shared_device(renderer, monkeypatch):
+    """The commands below run in-process (a new interpreter and device cost ~2 s each) and
+    get the session's renderer where they would create one without --shaders;
+    test_python_dash_m and test_demo_renders run the real entry points."""
+    real = wgshade.gpu.Renderer
+
+    def make(*, shader_dir=None):
+        return renderer if shader_dir is None else real(shader_dir=shader_dir)
+
+    monkeypatch.setattr(wgshade.gpu, "Renderer", make)
+
+
+def run(*args) -> Result:
+    """``wgshade ARGS`` through the same main() the console script calls."""
+    from wgshade.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as e:  # argparse's usage errors
+            code = e.code
+    return Result(code, out.getvalue(), err.getvalue())
+
+
+def test_python_dash_m(renderer, tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    r = subprocess.run([sys.executable, "-m", "wgshade", "render", str(path), "-o", str(tmp_path / "a.npy")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert np.array_equal(np.load(tmp_path / "a.npy"), renderer.render(wgshade.load_scene(path)))
+
+
+def test_console_script():
+    script = os.path.join(os.path.dirname(sys.executable), "wgshade")
+    r = subprocess.run([script, "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "render" in r.stdout and "watch" in r.stdout
 
 
 def test_render_npy_png_and_reference(renderer, tmp_path):
@@ -66,12 +115,9 @@ def test_check_passes_and_prints_figures(renderer, tmp_path):
     assert "adapter:" in r.stdout and "max abs" in r.stdout and "reference" in r.stdout and "PASS" in r.stdout
 
 
-def test_demo_renders(renderer, tmp_path):
-    script = os.path.join(os.path.dirname(sys.executable), "wgshade")  # the console script
-    r = subprocess.run([script, "render", "-o", str(tmp_path / "demo.png")], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    img = iio.imread(tmp_path / "demo.png")
-    assert img.shape == (256, 768, 3)
+def test_demo_renders(tmp_path):
+    assert run("render", "-o", str(tmp_path / "demo.png")).returncode == 0
+    assert iio.imread(tmp_path / "demo.png").shape == (256, 768, 3)
 
 
 def test_print_wgsl(renderer, tmp_path):

@@ -206,15 +206,20 @@ def test_second_render_creates_no_pipeline(renderer):
     assert renderer.stats["pipelines"] == before["pipelines"]
 
 
-def test_deterministic_across_thread_counts(tmp_path):
-    """LP_NUM_THREADS=0 (no rasterizer threads) and the default give bit-identical images."""
+def test_deterministic_across_thread_counts(renderer, tmp_path):
+    """LP_NUM_THREADS=0 (no rasterizer threads) and the default give bit-identical images.
+
+    The default is this process's renderer when LP_NUM_THREADS is unset here (a new
+    process costs seconds), else a second process."""
     scene_file = tmp_path / "s.toml"
     scene_file.write_text(
         '[render]\nwidth = 128\nheight = 96\n[[light]]\ntype = "point"\nposition = [1, 2, 3]\n'
         '[[object]]\nshape = "sphere"\nsegments = 24\n[object.material]\nspecular = [1, 1, 1]\nshininess = 30\n'
         '[[object]]\nshape = "plane"\nshading = "gouraud"\nscale = 2\ntranslate = [0, 0, -1]\n')
     outs = []
-    for threads in (None, "0"):
+    if not os.environ.get("LP_NUM_THREADS"):
+        outs.append(renderer.render(wgshade.load_scene(scene_file)))
+    for threads in ((None, "0") if not outs else ("0",)):
         env = dict(os.environ)
         env.pop("LP_NUM_THREADS", None)
         if threads is not None:
