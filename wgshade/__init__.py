@@ -6,9 +6,10 @@ from .validate import load_scene, scene_from_dict, validate_scene
 from .gpu import Renderer
 from .reference import reference
 from .compare import Comparison, check
+from .watch import Watcher
 
 __all__ = [
     "Camera", "DeviceError", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
     "SceneError", "ShaderError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
-    "Renderer", "reference", "Comparison", "check",
+    "Renderer", "reference", "Comparison", "check", "Watcher",
 ]
