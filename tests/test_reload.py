@@ -196,7 +196,17 @@ def test_a_broken_shader_keeps_the_last_good_image_and_pipeline(session, rendere
 def test_a_shader_without_its_entry_point_is_an_error_not_a_crash(session, tmp_path):
     _edit(tmp_path / "sh" / "fragment_lit.wgsl", "fn fs_main(", "fn fs_other(")
     o = session.cycle(_snap(tmp_path), ["fragment_lit.wgsl"])
-    assert not o.ok and "fragment_lit.wgsl" in o.line and "error" in o.line
+    assert not o.ok
+    # no location in wgpu's text: the raw chain, its innermost cause first
+    assert o.line.startswith(f"{tmp_path / 'sh' / 'fragment_lit.wgsl'}: error: Unable to find entry point 'fs_main'")
+    assert "wgpuDeviceCreateRenderPipeline" in o.line and "\n" not in o.line
+
+
+def test_wgpu_cause_reads_the_chain():
+    from wgshade.gpu import wgpu_cause
+
+    assert wgpu_cause("Validation Error\n\nCaused by:\n  In f\n    inner") == "inner (Validation Error; In f)"
+    assert wgpu_cause("just this") == "just this"
 
 
 def test_a_wrong_shader_edit_shows_as_over_budget(session, tmp_path):

@@ -60,7 +60,8 @@ def shader_error(composed: Composed, label: str, exc: Exception, folder: str | o
     first = naga.group(1).strip() if naga else next((l.strip() for l in raw.splitlines() if l.strip()), raw.strip())
     m = _WGSL_LOCATION.search(raw)
     if not m:
-        return ShaderError(f"{label}: error: {first}", path=label, raw=raw)
+        path = os.path.join(folder, label) if folder else label
+        return ShaderError(f"{path}: error: {wgpu_cause(raw) if not naga else first}", path=path, raw=raw)
     line, col = int(m.group(1)), int(m.group(2))
     name, src_line = composed.locate(line)
     path = os.path.join(folder, name) if folder and name.endswith(".wgsl") else name
@@ -68,6 +69,15 @@ def shader_error(composed: Composed, label: str, exc: Exception, folder: str | o
     code_line = code[line - 1] if line <= len(code) else ""
     message = f"{path}:{src_line}:{col}: error: {first}\n    {code_line.strip()}"
     return ShaderError(message, path=path, line=src_line, col=col, raw=raw)
+
+
+def wgpu_cause(raw: str) -> str:
+    """The innermost cause of a wgpu error chain ("Validation Error / Caused by: / In X / ...")
+    first, then the rest of the chain: the raw text, on one line."""
+    lines = [l.strip() for l in raw.splitlines() if l.strip() and l.strip() not in ("Caused by:",)]
+    if len(lines) <= 1:
+        return lines[0] if lines else raw.strip()
+    return f"{lines[-1]} ({'; '.join(lines[:-1])})"
 
 
 @dataclass
@@ -209,9 +219,8 @@ class Renderer:
             pipeline = self._create_render_pipeline(key, module, constants, attrs)
         except wgpu.GPUError as e:  # e.g. an edited shader lost an entry point or changed a binding
             raw = str(getattr(e, "message", None) or e).strip()
-            first = next((l.strip() for l in raw.splitlines() if l.strip()), raw)
-            raise ShaderError(f"{os.path.join(self.shader_dir, key.stage_file)}: error: {first}",
-                              path=key.stage_file, raw=raw) from None
+            path = os.path.join(self.shader_dir, key.stage_file)
+            raise ShaderError(f"{path}: error: {wgpu_cause(raw)}", path=path, raw=raw) from None
         self.stats["pipelines"] += 1
         self._pipelines[key] = pipeline
         return pipeline
