@@ -383,3 +383,24 @@ def test_degenerate_triangles_and_cancelling_normals_stay_finite(renderer, tmp_p
     img = renderer.render(s)
     assert np.isfinite(img).all()
     assert_matches_reference(renderer, s, min_compared=0.2)
+
+
+@pytest.mark.parametrize("offset", [(1e6, 1e6, 1e6), (1e6, -3e5, 2e6), (300.0, 0.0, 0.0)])
+def test_scenes_far_from_the_origin_render_as_well_as_at_it(renderer, offset):
+    """Render space: a scene 10^6 out (camera, light and object moved together) gives the
+    image it gives at the origin. Drawn in world coordinates it was off by up to 0.8 and
+    over the budget at hundreds of pixels (float32 at 10^6 is good to 1/16)."""
+    def at(o):
+        o = np.asarray(o, dtype=np.float64)
+        return wgshade.Scene(render=wgshade.RenderSettings(width=64, height=64),
+                             camera=wgshade.Camera(eye=tuple(o + [0, 0, 4]), target=tuple(o)),
+                             lights=[L(type="point", position=tuple(o + [2, 2, 3]))],
+                             objects=[O(shape="sphere", shading="phong", segments=24, translate=tuple(o),
+                                        material=shiny(30))])
+
+    far, near = wgshade.validate_scene(at(offset)), wgshade.validate_scene(at((0, 0, 0)))
+    assert_matches_reference(renderer, far)
+    from wgshade.camera import render_origin, render_space
+    assert np.allclose(render_origin(far), offset) and render_space(render_space(far)) == render_space(far)
+    a, b = renderer.render(far), renderer.render(near)
+    assert np.abs(a - b).max() <= 1e-5 * (1 + np.abs(b).max())

@@ -53,3 +53,41 @@ def pixel_centres_ndc(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
     x = (2.0 * np.arange(width) + 1.0) / width - 1.0
     y = 1.0 - (2.0 * np.arange(height) + 1.0) / height
     return np.broadcast_to(x, (height, width)), np.broadcast_to(y[:, None], (height, width))
+
+
+ORIGIN_SHIFT_MIN = 256.0  # objects centred this far out are rendered about their centre
+
+
+def render_origin(scene) -> np.ndarray:
+    """Where the float32 coordinates of ``scene`` are measured from, (3,) float64.
+
+    The centre of the objects' translations, when that lies ORIGIN_SHIFT_MIN or more
+    from the origin, else the origin: at 10^6 a float32 coordinate is only good to
+    1/16, so a scene far out would have its triangles and light vectors rounded that
+    coarsely. Lighting depends on differences only (P − light, P − eye), so
+    translating everything by the same float64 vector changes no exact value.
+    """
+    if not scene.objects:
+        return np.zeros(3)
+    t = np.array([o.translate for o in scene.objects], dtype=np.float64)
+    centre = (t.min(axis=0) + t.max(axis=0)) / 2.0
+    return centre if np.abs(centre).max() >= ORIGIN_SHIFT_MIN else np.zeros(3)
+
+
+def render_space(scene):
+    """``scene`` translated by −render_origin(scene) in float64: the scene the GPU and the
+    raster reference draw (the same one, so their float32 triangles agree). Idempotent."""
+    import dataclasses
+
+    o = render_origin(scene)
+    if not o.any():
+        return scene
+
+    def shift(v):
+        return tuple(float(x) for x in np.asarray(v, dtype=np.float64) - o)
+
+    cam = dataclasses.replace(scene.camera, eye=shift(scene.camera.eye), target=shift(scene.camera.target))
+    lights = [dataclasses.replace(l, position=shift(l.position)) if l.type != "directional" else l
+              for l in scene.lights]
+    objects = [dataclasses.replace(ob, translate=shift(ob.translate)) for ob in scene.objects]
+    return dataclasses.replace(scene, camera=cam, lights=lights, objects=objects)

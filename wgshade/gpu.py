@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from .camera import view_projection
+from .camera import render_space, view_projection
 from .compose import Composed, builtin_shader_dir, compose, read_sources
 from .errors import DeviceError, SceneError, ShaderError
 from .geometry import flat_attributes, geometry_key, object_mesh
@@ -353,7 +353,7 @@ class Renderer:
         ShaderError
             The WGSL failed to compile.
         """
-        s = validate_scene(scene)
+        s = render_space(validate_scene(scene))
         w, h = s.render.width, s.render.height
         for key, value in (("width", w), ("height", h)):
             if value > self.max_texture:

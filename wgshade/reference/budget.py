@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..camera import render_space
 from ..geometry import flat_attributes, has_constant_normals
 from ..scene import Light, Material, Scene
 from .lighting import attenuation, dot, reflect_dir, safe_normalize, shade, spot_cos_cutoff
@@ -187,6 +188,7 @@ def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
 
 def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
     """(H, W, 3) error bound of the GPU against the raster reference."""
+    scene = render_space(scene)  # the coordinates the GPU rounds to float32
     h, w = frags.covered.shape
     out = np.zeros((h, w, 3))
     two_sided = scene.lighting.two_sided

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import view_projection
+from ..camera import render_space, view_projection
 from ..geometry import flat_attributes, object_meshes
 from ..scene import Scene
 from .lighting import safe_normalize, shade
@@ -204,7 +204,11 @@ class RasterResult:
 
 
 def raster_reference(scene: Scene) -> RasterResult:
-    """Float64 image (H, W, 4) of a validated scene, with its fragments and meshes."""
+    """Float64 image (H, W, 4) of a validated scene, with its fragments and meshes.
+
+    It draws the scene in render space (:func:`wgshade.camera.render_space`), as the GPU does.
+    """
+    scene = render_space(scene)
     w, h = scene.render.width, scene.render.height
     vp = view_projection(scene.camera, w, h)
     meshes = object_meshes(scene)
