@@ -156,11 +156,6 @@ def test_bad_output_paths(tmp_path):
         assert r.returncode == 2 and fault in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-def test_later_commands_say_so():
-    r = _run("stability")
-    assert r.returncode == 2 and "not available" in r.stderr
-
-
 @pytest.mark.parametrize("mutate,key", [
     (lambda s: setattr(s.lights[0], "position", (1, float("nan"), 1)), "light[0].position[1]"),
     (lambda s: setattr(s.lights[0], "position", None), "light[0].position"),

@@ -8,7 +8,7 @@ import sys
 
 from .errors import SceneError, WgshadeError
 
-LATER = {"stability": "the stability catalogue"}
+LATER: dict[str, str] = {}  # commands of the contract not in this version
 
 
 def _scene(path: str | None):
@@ -53,6 +53,29 @@ def cmd_watch(args) -> int:
         watcher.close()
     print("stopped", flush=True)
     return 0
+
+
+def cmd_stability(args) -> int:
+    from .gpu import Renderer
+    from .stability import HEADER, format_row, run_catalogue, write_outputs
+
+    folder = None
+    if args.output is not None:
+        folder = os.path.abspath(args.output)
+        if not os.path.isdir(os.path.dirname(folder)):
+            raise SceneError(f"folder {os.path.dirname(folder)} does not exist", key="-o", file=args.output)
+    if args.inputs < 1:
+        raise SceneError(f"must be at least 1, got {args.inputs}", key="--inputs", file="wgshade stability")
+    renderer = Renderer(shader_dir=args.shaders)
+    print(f"adapter: {renderer.adapter_description}")
+    print(HEADER, flush=True)
+    results = run_catalogue(renderer, inputs=args.inputs, progress=lambda r: print(format_row(r), flush=True))
+    failed = [r.name for r in results if not r.passed]
+    if folder is not None:
+        for path in write_outputs(results, folder):
+            print(path)
+    print(f"{len(results)} cases: " + (f"{len(failed)} FAILED: {', '.join(failed)}" if failed else "all PASS"))
+    return 1 if failed else 0
 
 
 def cmd_shaders(args) -> int:
@@ -146,6 +169,12 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--serve", type=int, metavar="PORT", help="show the live image on http://127.0.0.1:PORT/")
     v.add_argument("--heatmap", action="store_true", help="also write OUT.diff.png: error / budget per pixel")
     v.set_defaults(fn=cmd_watch)
+    t = sub.add_parser("stability", help="stiff and extreme cases against bounds from their conditioning; "
+                                         "exit 1 when one fails")
+    t.add_argument("-o", "--output", metavar="DIR", help="also write DIR/stability.csv and DIR/stability.md")
+    t.add_argument("--inputs", type=int, default=10 ** 6, help="values per function case of the compute harness")
+    t.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
+    t.set_defaults(fn=cmd_stability)
     x = sub.add_parser("shaders", help="export the built-in WGSL sources, to edit and use with --shaders")
     x.add_argument("--export", metavar="DIR", help="folder to write the .wgsl files into")
     x.set_defaults(fn=cmd_shaders)

@@ -1,0 +1,85 @@
+"""The stability catalogue: every stiff case passes within its bound, on the GPU, and a
+defect in a guard makes the catalogue fail."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import shutil
+
+import pytest
+
+from wgshade.compose import builtin_shader_dir
+from wgshade.stability import FUNCTION_CASES, RENDER_CASES, run_catalogue
+
+INPUTS = 20000  # per function case here; `wgshade stability` runs 10^6
+
+
+@pytest.fixture(scope="module")
+def results(renderer):
+    return {r.name: r for r in run_catalogue(renderer, inputs=INPUTS)}
+
+
+def test_the_catalogue_covers_the_issues_list():
+    assert len(RENDER_CASES) + len(FUNCTION_CASES) >= 16
+    names = " ".join(RENDER_CASES)
+    for needed in ("shininess 0", "shininess 10^5", "n·l = 0", "r·v", "spot exponent", "cone edge", "a0 = 0",
+                   "10^6", "scale 10^-4", "scale 10^4", "1000:1", "grazing", "behind", "back faces",
+                   "degenerate", "huge", "tiny", "subnormal"):
+        assert needed in names, needed
+
+
+@pytest.mark.parametrize("name", list(RENDER_CASES))
+def test_render_case(results, name):
+    r = results[name]
+    assert r.nan == 0 and r.inf == 0, r
+    assert r.compared > 0 and r.max_ratio <= 1.0, r
+    assert r.passed, r
+
+
+@pytest.mark.parametrize("name", [f.__name__ for f in FUNCTION_CASES])
+def test_function_case(results, name):
+    r = next(r for r in results.values() if r.kind == "function" and r.name.startswith(
+        {"fn_pow": "pow_guarded", "fn_normalize": "safe_normalize", "fn_attenuation": "attenuation",
+         "fn_spot": "spot_factor", "fn_lambert_reflect": "lambert"}[name]))
+    assert r.compared >= INPUTS and r.nan == 0 and r.inf == 0 and r.passed, r
+
+
+def _main(*args):
+    from wgshade.cli import main
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(list(args))
+    return code, out.getvalue()
+
+
+@pytest.mark.parametrize("old, new, fails", [
+    # pow(0, 0) is 0 on lavapipe: without the branch, 0^0 = 1 is lost where r·v <= 0
+    ("    if (f == 0.0) {\n        return 1.0;\n    }\n", "", ["shininess 0", "pow_guarded(x, f), f = 0 … 10^5"]),
+    # normalize(0) = 0/0; lavapipe's max() happens to swallow the NaN in a render, the harness sees it
+    ("inverseSqrt(max(dot(x, x), LEN2_MIN))", "inverseSqrt(dot(x, x))", ["safe_normalize(v), |v| = 0, 10^-18 … 10^18"]),
+])
+def test_a_missing_guard_fails_the_catalogue_from_the_command_line(tmp_path, old, new, fails):
+    shaders = tmp_path / "wgsl"
+    shutil.copytree(builtin_shader_dir(), shaders)
+    lighting = shaders / "lighting.wgsl"
+    text = lighting.read_text()
+    assert old in text
+    lighting.write_text(text.replace(old, new))
+    code, out = _main("stability", "--inputs", "2000", "--shaders", str(shaders), "-o", str(tmp_path / "out"))
+    assert code == 1
+    rows = {row["case"]: row for row in csv.DictReader(open(tmp_path / "out" / "stability.csv"))}
+    assert [name for name, row in rows.items() if row["verdict"] == "FAIL"] == fails
+    assert out.splitlines()[-1] == f"{len(rows)} cases: {len(fails)} FAILED: {', '.join(fails)}"
+    assert (tmp_path / "out" / "stability.md").read_text().count("| FAIL |") == len(fails)
+
+
+def test_bad_arguments_exit_2(tmp_path, capsys):
+    from wgshade.cli import main
+
+    assert main(["stability", "--inputs", "0"]) == 2
+    assert main(["stability", "-o", str(tmp_path / "no" / "such")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "--inputs" in err[0] and "-o" in err[1]
