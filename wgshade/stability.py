@@ -111,6 +111,9 @@ RENDER_CASES: dict[str, tuple[str, Callable[[str], Scene]]] = {
         [Object(shape="plane", shading="gouraud", segments=4, material=_shiny(16))],
         [Light(type="point", position=(0.2, 0.1, -1.0))], lighting=Lighting(two_sided=True),
         camera=Camera(eye=(0.0, 0.0, -5.0), projection="orthographic", height=2.0))),
+    "back faces, one-sided": ("seen from behind without two-sided lighting: lit with n as it is", lambda t: _scene(
+        [Object(shape="plane", shading="phong", material=_shiny(16))], [Light(type="point", position=(0.2, 0.1, -1.0))],
+        camera=Camera(eye=(0.0, 0.0, -5.0), projection="orthographic", height=2.0))),
     "spot exponent 10^4": ("(cos ψ)^p with p = 10^4: a spot a few pixels wide", lambda t: _scene(
         [Object(shape="plane", shading="phong", material=Material())],
         [Light(type="spot", position=(0.0, 0.0, 1.0), direction=(0, 0, -1), cutoff=90.0, exponent=1e4)])),
@@ -344,8 +347,12 @@ def run_catalogue(renderer, *, inputs: int = 10 ** 6, seed: int = 1, progress=No
 
 
 def format_row(r: Result) -> str:
-    return (f"| {r.name} | {r.kind} | {r.what} | {r.compared} | {r.max_abs:.3g} | {r.max_ratio:.3g} | "
-            f"{r.nan} | {r.inf} | {r.verdict} | {r.note} |")
+    """One Markdown table row (``|`` inside a cell escaped)."""
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")
+
+    return (f"| {cell(r.name)} | {r.kind} | {cell(r.what)} | {r.compared} | {r.max_abs:.3g} | {r.max_ratio:.3g} | "
+            f"{r.nan} | {r.inf} | {r.verdict} | {cell(r.note)} |")
 
 
 HEADER = ("| case | kind | what is stiff | values compared | max abs error | max error / bound | NaN | Inf | "
