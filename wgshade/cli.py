@@ -97,6 +97,8 @@ def cmd_render(args) -> int:
 
     if args.output is None and not args.print_wgsl:
         raise SceneError("render needs -o OUT (.npy or .png) or --print-wgsl", key="-o", file="wgshade render")
+    if args.frames is not None:
+        return _render_frames(args)
     if args.output is not None:
         check_output_path(args.output)
     scene = _scene(args.scene)
@@ -109,6 +111,34 @@ def cmd_render(args) -> int:
     if args.output is not None:
         image = renderer.render(scene)
         write_image(args.output, image)
+    return 0
+
+
+def _render_frames(args) -> int:
+    from .animation import frame_scenes
+    from .gpu import Renderer
+    from .output import check_sequence_path, progress_bar, write_sequence
+
+    if args.output is None:
+        raise SceneError("--frames needs -o OUT (.png, .gif, .mp4 or .npy)", key="-o", file="wgshade render")
+    check_sequence_path(args.output)
+    scene = _scene(args.scene)
+    frames = frame_scenes(scene, args.frames or None)  # every frame validated before any is drawn
+    renderer = Renderer(shader_dir=args.shaders)
+    pipelines = None
+    images = (renderer.render(f) for f in frames)
+
+    def counted():
+        nonlocal pipelines
+        for i, image in enumerate(images):
+            if i == 0:
+                pipelines = renderer.stats["pipelines"]
+            yield image
+
+    paths = write_sequence(args.output, counted(), len(frames), fps=scene.animation.fps, progress=progress_bar)
+    extra = renderer.stats["pipelines"] - pipelines
+    print(f"{len(frames)} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "")
+          + f" ({renderer.stats['pipelines']} pipelines, {extra} after the first frame)")
     return 0
 
 
@@ -146,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", help="OUT.npy (float32 linear RGBA) or OUT.png (sRGB 8-bit)")
     r.add_argument("--print-wgsl", action="store_true", help="print the WGSL each pipeline of the scene compiles")
     r.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones (see shaders --export)")
+    r.add_argument("--frames", type=int, nargs="?", const=0, metavar="N",
+                   help="render the scene's [animation] (N frames, default its own count) to OUT_0000.png …, "
+                        "OUT.gif, OUT.mp4 or OUT.npy (N, H, W, 4)")
     r.set_defaults(fn=cmd_render)
     f = sub.add_parser("reference", help="the float64 NumPy reference image")
     f.add_argument("scene")

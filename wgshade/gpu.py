@@ -405,6 +405,28 @@ class Renderer:
         return image
 
 
+    def render_frames(self, scene: Scene, frames: int | None = None):
+        """Render the frames of ``scene``'s ``[animation]``, one after another.
+
+        All frames are made and validated first (a bad frame raises before any is
+        rendered); after the first, a frame only rewrites uniforms and vertices.
+
+        Parameters
+        ----------
+        frames : int, optional
+            How many (default: the animation's own ``frames``).
+
+        Yields
+        ------
+        image : (H, W, 4) float32
+            As :meth:`render`, one per frame.
+        """
+        from .animation import frame_scenes
+
+        for s in frame_scenes(scene, frames):
+            yield self.render(s)
+
+
 def colour_row(m, light, f: Features) -> dict:
     """One object's colour products with one light, formed in float64 (rounded once on upload)."""
     row = {"diffuse": np.multiply(m.diffuse, light.diffuse)}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 
 import numpy as np
@@ -32,6 +33,13 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.round(s * 255.0).astype(np.uint8)
 
 
+def _usual_permissions(path: str) -> None:
+    """mkstemp makes 0600 files; give the ones open() would (0666 less the umask)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
 class atomic_open:
     """``open()`` for writing that leaves either the old file or the complete new one:
     the data goes to a temporary file in the same folder, renamed over ``path`` on success."""
@@ -48,9 +56,7 @@ class atomic_open:
     def __exit__(self, kind, value, tb):
         self.file.close()
         if kind is None:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
+            _usual_permissions(self.tmp)
             os.replace(self.tmp, self.path)
         elif os.path.exists(self.tmp):
             os.unlink(self.tmp)
@@ -70,3 +76,84 @@ def write_image(path: str, image: np.ndarray, *, dtype=np.float32) -> None:
             np.save(f, np.ascontiguousarray(image, dtype=dtype))
         else:
             f.write(iio.imwrite("<bytes>", srgb_encode(image[..., :3]), extension=".png"))
+
+
+def progress_bar(done: int, total: int, label: str = "") -> None:
+    """``[####......] 12/30 label`` on stderr, redrawn in place on a terminal (first and
+    last states only when stderr is a file or a pipe)."""
+    if not sys.stderr.isatty() and done not in (0, total):
+        return
+    width = 30
+    filled = int(width * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+SEQUENCE_FORMATS = (".png", ".gif", ".mp4", ".npy")
+
+
+def sequence_paths(path: str, count: int) -> list[str]:
+    """Where a sequence of ``count`` frames goes: OUT_0000.png … for PNG, else OUT itself."""
+    stem, ext = os.path.splitext(path)
+    if ext.lower() != ".png":
+        return [path]
+    digits = max(4, len(str(count - 1)))
+    return [f"{stem}_{i:0{digits}d}{ext}" for i in range(count)]
+
+
+def check_sequence_path(path: str) -> str:
+    """Fail early on an unusable output for ``render --frames`` (exit 2, nothing written)."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in SEQUENCE_FORMATS:
+        raise SceneError(f"a frame sequence goes to {', '.join(SEQUENCE_FORMATS)}, got {path!r}", key="-o", file=path)
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise SceneError(f"folder {folder} does not exist", key="-o", file=path)
+    if ext == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise SceneError("MP4 needs imageio-ffmpeg: pip install 'wgshade[video]'", key="-o", file=path) from None
+    return ext
+
+
+def write_sequence(path: str, frames, count: int, *, fps: float, progress=None) -> list[str]:
+    """Write ``count`` frames ((H, W, 4) float32 each, from the iterable ``frames``).
+
+    ``.png``: numbered 8-bit sRGB files, each renamed into place when complete;
+    ``.gif`` / ``.mp4``: one animation at ``fps``; ``.npy``: one (N, H, W, 4) float32
+    array. Single-file outputs appear only once every frame is in.
+    """
+    import imageio.v3 as iio
+
+    ext = check_sequence_path(path)
+    paths = sequence_paths(path, count)
+    keep = []
+    for i, image in enumerate(frames):
+        if ext == ".png":
+            write_image(paths[i], image)
+        else:
+            keep.append(image if ext == ".npy" else srgb_encode(image[..., :3]))
+        if progress:
+            progress(i + 1, count, os.path.basename(paths[min(i, len(paths) - 1)]))
+    if ext == ".npy":
+        with atomic_open(path, "wb") as f:
+            np.save(f, np.stack(keep).astype(np.float32))
+    elif ext == ".gif":
+        data = iio.imwrite("<bytes>", np.stack(keep), extension=".gif", duration=1000.0 / fps, loop=0)
+        with atomic_open(path, "wb") as f:
+            f.write(data)
+    elif ext == ".mp4":
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=".mp4", dir=folder)
+        os.close(fd)
+        try:
+            iio.imwrite(tmp, np.stack(keep), plugin="FFMPEG", fps=fps)
+            _usual_permissions(tmp)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return paths

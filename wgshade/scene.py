@@ -109,11 +109,39 @@ class Object:
 
 
 @dataclass
+class Path:
+    """How one vec3 key of the scene changes over a frame sequence.
+
+    ``key`` is a dotted key (``camera.eye``, ``light[0].position``, ``object[1].rotate``...).
+    Either ``start`` and ``end`` (TOML ``from`` and ``to``): a straight line, ``end`` at the
+    last frame; or ``orbit``: the key's own value turned about ``axis`` through ``centre`` by
+    that many degrees over the sequence (frame i at i/N of it, so 360 loops seamlessly).
+    """
+
+    key: str = ""
+    start: Optional[Vec3] = None
+    end: Optional[Vec3] = None
+    orbit: Optional[float] = None
+    axis: Vec3 = (0.0, 1.0, 0.0)
+    centre: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class Animation:
+    """A frame sequence: ``frames`` frames at ``fps``, each path applied to each frame."""
+
+    frames: int = 24
+    fps: float = 24.0
+    paths: list[Path] = field(default_factory=list)
+
+
+@dataclass
 class Scene:
     render: RenderSettings = field(default_factory=RenderSettings)
     camera: Camera = field(default_factory=Camera)
     lighting: Lighting = field(default_factory=Lighting)
     lights: list[Light] = field(default_factory=list)
     objects: list[Object] = field(default_factory=list)
+    animation: Optional[Animation] = None  # a frame sequence (render --frames)
     source: str = "<scene>"  # the file it came from, for error messages
     base_dir: Optional[str] = None  # folder that relative mesh paths start from

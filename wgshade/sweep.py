@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .output import progress_bar
 from .errors import SceneError
 from .scene import Scene
 from .validate import validate_scene
@@ -69,19 +70,9 @@ def _tessellated(scene: Scene, shading: str, segments: int, subdivide: int) -> S
     return s
 
 
-def _progress(done: int, total: int, label: str) -> None:
-    if not sys.stderr.isatty() and done not in (0, total):
-        return
-    width = 30
-    filled = int(width * done / max(total, 1))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
-
 
 def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
-              ladder=LADDER, subdivide=SUBDIVIDE, progress=_progress) -> list[Row]:
+              ladder=LADDER, subdivide=SUBDIVIDE, progress=progress_bar) -> list[Row]:
     """Render every mode at every tessellation; time warm frames (median of ``repeat``) and
     measure against the analytic reference of each case (computed once: it is exact)."""
     from .geometry import object_meshes

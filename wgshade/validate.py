@@ -13,7 +13,7 @@ import tomllib
 from typing import Any
 
 from .errors import SceneError
-from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
+from .scene import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
 
 SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
 MAX_RESOLUTION = 256  # 256³ samples of f: about 130 MB a grid
@@ -308,7 +308,7 @@ def validate_scene(scene: Scene) -> Scene:
         except SceneError as e:
             raise e.within(prefix, file) from None
 
-    return Scene(
+    out = Scene(
         render=section("render", _render, scene.render),
         camera=section("camera", _camera, scene.camera),
         lighting=section("lighting", _lighting, scene.lighting),
@@ -316,6 +316,11 @@ def validate_scene(scene: Scene) -> Scene:
         objects=[section(f"object[{i}]", _object, o, scene.base_dir) for i, o in enumerate(scene.objects)],
         source=file, base_dir=scene.base_dir,
     )
+    if scene.animation is not None:
+        from .animation import validate_animation
+
+        out.animation = section("animation", validate_animation, scene.animation, out)
+    return out
 
 
 # --- TOML
@@ -339,13 +344,41 @@ def _build(cls, table: Any, key: str):
     return cls(**kwargs)
 
 
+def _build_animation(table: Any) -> Animation:
+    """The [animation] table; a path's TOML ``from`` and ``to`` are Path.start and Path.end."""
+    if not isinstance(table, dict):
+        raise SceneError(f"expected a table, got {type(table).__name__}", key="animation")
+    kwargs = dict(table)
+    paths = kwargs.pop("path", [])
+    for k in kwargs:
+        if k not in ("frames", "fps"):
+            raise SceneError("unknown key (known: fps, frames, path)", key=f"animation.{k}")
+    if not isinstance(paths, list):
+        raise SceneError("expected an array of tables ([[animation.path]])", key="animation.path")
+    built = []
+    for i, p in enumerate(paths):
+        if not isinstance(p, dict):
+            raise SceneError(f"expected a table, got {type(p).__name__}", key=f"animation.path[{i}]")
+        p = dict(p)
+        for toml_key, field_name in (("from", "start"), ("to", "end")):
+            if toml_key in p:
+                p[field_name] = p.pop(toml_key)
+        for k in p:
+            if k not in ("key", "start", "end", "orbit", "axis", "centre"):
+                raise SceneError("unknown key (known: axis, centre, from, key, orbit, to)", key=f"animation.path[{i}].{k}")
+        built.append(Path(**p))
+    return Animation(**kwargs, paths=built)
+
+
 def scene_from_dict(data: dict, *, source: str = "<scene>", base_dir: str | None = None) -> Scene:
     """Build and validate a scene from a mapping shaped like the TOML file."""
     try:
         for k in data:
-            if k not in _TABLES and k not in _ARRAYS:
-                raise SceneError(f"unknown table (known: {', '.join([*_TABLES, *_ARRAYS])})", key=k)
+            if k not in _TABLES and k not in _ARRAYS and k != "animation":
+                raise SceneError(f"unknown table (known: {', '.join([*_TABLES, *_ARRAYS, 'animation'])})", key=k)
         parts: dict[str, Any] = {k: _build(cls, data[k], k) for k, cls in _TABLES.items() if k in data}
+        if "animation" in data:
+            parts["animation"] = _build_animation(data["animation"])
         for k, cls in _ARRAYS.items():
             items = data.get(k, [])
             if not isinstance(items, list):

@@ -1,0 +1,183 @@
+"""Frame sequences: the [animation] table, its frames, rendering them, and writing them."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+import wgshade
+from wgshade.animation import frame_scenes
+from wgshade.errors import SceneError
+from wgshade.validate import loads_scene
+
+from helpers import assert_matches_reference
+
+SCENE = """
+[render]
+width = 40
+height = 32
+[camera]
+eye = [0, 1, 4]
+[[light]]
+type = "point"
+position = [2, 2, 3]
+[[object]]
+shape = "sphere"
+segments = 16
+[object.material]
+specular = [1, 1, 1]
+shininess = 20
+[animation]
+frames = 6
+fps = 12
+[[animation.path]]
+key = "camera.eye"
+orbit = 360
+[[animation.path]]
+key = "light[0].position"
+from = [2, 2, 3]
+to = [-2, 2, 3]
+"""
+
+
+def _load(text=SCENE, path="/x/anim.toml"):
+    return loads_scene(text.encode(), path=path)
+
+
+def test_paths_move_their_keys():
+    frames = frame_scenes(_load())
+    assert len(frames) == 6
+    assert frames[0].lights[0].position == (2.0, 2.0, 3.0) and frames[-1].lights[0].position == (-2.0, 2.0, 3.0)
+    assert frames[3].lights[0].position == pytest.approx((-0.4, 2.0, 3.0))
+    for i, f in enumerate(frames):  # about +y through the origin, i/6 of a turn
+        a = math.radians(60.0 * i)
+        assert f.camera.eye == pytest.approx((4 * math.sin(a), 1.0, 4 * math.cos(a)), abs=1e-12)
+        assert f.animation is None and f.camera.target == (0.0, 0.0, 0.0)
+    assert len(frame_scenes(_load(), 3)) == 3
+
+
+def test_object_transforms_and_a_single_frame():
+    s = _load(SCENE.replace('key = "light[0].position"', 'key = "object[0].scale"').replace("from = [2, 2, 3]", "from = [1, 1, 1]")
+              .replace("to = [-2, 2, 3]", "to = [2, 1, 1]"))
+    frames = frame_scenes(s, 1)
+    assert frames[0].objects[0].scale == (1.0, 1.0, 1.0) and frames[0].camera.eye == pytest.approx((0.0, 1.0, 4.0))
+
+
+@pytest.mark.parametrize("old, new, key, fault", [
+    ('key = "camera.eye"', 'key = "camera.fov_y"', "animation.path[0].key", "camera paths move eye"),
+    ('key = "camera.eye"', 'key = "lamp.eye"', "animation.path[0].key", "got 'lamp.eye'"),
+    ('key = "light[0].position"', 'key = "light[3].position"', "animation.path[1].key", "has 1 light"),
+    ('key = "light[0].position"', 'key = "light[0].cutoff"', "animation.path[1].key", "light paths move"),
+    ("orbit = 360", "orbit = 360\nfrom = [1, 2, 3]", "animation.path[0]", "either from and to, or orbit"),
+    ("to = [-2, 2, 3]", "", "animation.path[1].to", "needs both"),
+    ("frames = 6", "frames = 0", "animation.frames", "must be"),
+    ("fps = 12", "fps = -1", "animation.fps", "must be"),
+    ("fps = 12", "speed = 2", "animation.speed", "unknown key"),
+    ("orbit = 360", "orbit = 360\naxis = [0, 0, 0]", "animation.path[0].axis", "zero vector"),
+    ("from = [2, 2, 3]", "from = [2, 2]", "animation.path[1].from", "3 numbers"),
+])
+def test_bad_animations_name_the_key(old, new, key, fault):
+    with pytest.raises(SceneError) as e:
+        _load(SCENE.replace(old, new))
+    assert e.value.key == key and fault in e.value.fault and e.value.file == "/x/anim.toml"
+
+
+def test_a_frame_that_is_not_a_valid_scene_is_named():
+    text = SCENE.replace('key = "light[0].position"', 'key = "camera.eye"\n').replace("from = [2, 2, 3]", "from = [0, 0, 4]") \
+        .replace("to = [-2, 2, 3]", "to = [0, 0, 0]")
+    text = text.replace('key = "camera.eye"\norbit = 360', 'key = "light[0].diffuse"\nfrom = [1, 1, 1]\nto = [0, 0, 0]')
+    with pytest.raises(SceneError) as e:
+        frame_scenes(_load(text))
+    assert e.value.key == "animation" and e.value.fault.startswith("frame 5: camera.target: ")
+    with pytest.raises(SceneError, match="no \\[animation\\]"):
+        frame_scenes(_load(SCENE[: SCENE.index("[animation]")]))
+    with pytest.raises(SceneError, match="--frames"):
+        frame_scenes(_load(), 0)
+
+
+def test_frames_reuse_the_first_frames_pipelines_and_match_the_reference(renderer):
+    s = _load()
+    images = renderer.render_frames(s)
+    first = next(images)
+    before = dict(renderer.stats)
+    rest = list(images)
+    assert len(rest) == 5 and renderer.stats["pipelines"] == before["pipelines"]
+    assert renderer.stats["shader_modules"] == before["shader_modules"]
+    frames = frame_scenes(s)
+    for f, image in zip(frames, [first, *rest]):
+        assert np.array_equal(image, renderer.render(f))
+    assert not np.array_equal(first, rest[2])
+    assert_matches_reference(renderer, frames[2])
+
+
+def _main(*args):
+    from wgshade.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(args))
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture
+def shared_device(renderer, monkeypatch):
+    monkeypatch.setattr(wgshade.gpu, "Renderer", lambda *, shader_dir=None: renderer)
+    return renderer
+
+
+def test_command_line_writes_npy_gif_and_numbered_pngs(shared_device, tmp_path):
+    path = tmp_path / "anim.toml"
+    path.write_text(SCENE)
+    expected = list(shared_device.render_frames(wgshade.load_scene(path)))
+    code, out, _ = _main("render", str(path), "--frames", "-o", str(tmp_path / "a.npy"))
+    assert code == 0 and "6 frames" in out and "0 after the first frame" in out
+    assert np.array_equal(np.load(tmp_path / "a.npy"), np.stack(expected))
+    assert _main("render", str(path), "--frames", "-o", str(tmp_path / "a.gif"))[0] == 0
+    gif = iio.imread(tmp_path / "a.gif", index=None)
+    assert gif.shape[0] == 6 and gif.shape[1:3] == (32, 40)
+    assert _main("render", str(path), "--frames", "3", "-o", str(tmp_path / "f.png"))[0] == 0
+    assert sorted(p.name for p in tmp_path.glob("f_*.png")) == ["f_0000.png", "f_0001.png", "f_0002.png"]
+    from wgshade.output import srgb_encode
+    assert np.array_equal(iio.imread(tmp_path / "f_0001.png"),
+                          srgb_encode(shared_device.render(frame_scenes(wgshade.load_scene(path), 3)[1])[..., :3]))
+    assert not list(tmp_path.glob(".wgshade-*"))
+
+
+@pytest.mark.parametrize("case, fault", [
+    ("jpg", "a frame sequence goes to"),
+    ("no animation", "no [animation]"),
+    ("bad frame", "frame 5: camera.target"),
+    ("mp4 without ffmpeg", "pip install 'wgshade[video]'"),
+])
+def test_command_line_faults_exit_2_and_write_nothing(shared_device, tmp_path, monkeypatch, case, fault):
+    import sys
+
+    text, out = SCENE, tmp_path / "a.gif"
+    if case == "jpg":
+        out = tmp_path / "a.jpg"
+    elif case == "no animation":
+        text = SCENE[: SCENE.index("[animation]")]
+    elif case == "bad frame":
+        text = SCENE.replace('key = "camera.eye"\norbit = 360', 'key = "camera.eye"\nfrom = [0, 0, 4]\nto = [0, 0, 0]')
+        out = tmp_path / "f.png"
+    else:
+        monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # as if not installed
+        out = tmp_path / "a.mp4"
+    (tmp_path / "anim.toml").write_text(text)
+    code, _, err = _main("render", str(tmp_path / "anim.toml"), "--frames", "-o", str(out))
+    assert code == 2 and fault in err and len(err.strip().splitlines()) == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["anim.toml"]
+
+
+def test_mp4_when_imageio_ffmpeg_is_installed(shared_device, tmp_path):
+    pytest.importorskip("imageio_ffmpeg", reason="the optional [video] extra")
+    (tmp_path / "anim.toml").write_text(SCENE)
+    assert _main("render", str(tmp_path / "anim.toml"), "--frames", "-o", str(tmp_path / "a.mp4"))[0] == 0
+    assert iio.imread(tmp_path / "a.mp4", plugin="FFMPEG", index=None).shape[:1] == (6,)
+    assert os.stat(tmp_path / "a.mp4").st_mode & 0o777 != 0o600
