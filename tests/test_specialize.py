@@ -87,3 +87,28 @@ def test_changing_features_compiles_a_new_pipeline(renderer):
     s.lights.append(L(type="spot", position=(0, 0, 3)))
     renderer.render(s)
     assert renderer.stats["pipelines"] == n + 1
+
+
+def test_the_debug_switch_compiles_every_feature_and_changes_no_pixel(renderer):
+    """Renderer(specialize=False), for measuring what specialization saves: every term and
+    light kind in every pipeline, and bit-identical images (each extra term is +0.0 or ×1.0)."""
+    import numpy as np
+
+    from wgshade.demo import demo_scene
+
+    generic = wgshade.Renderer(specialize=False)
+    L, O, M = wgshade.Light, wgshade.Object, wgshade.Material
+    small = wgshade.RenderSettings(width=48, height=48)
+    scenes = [
+        demo_scene(),
+        wgshade.Scene(render=small, lights=[L(position=(1, 1, 3))], objects=[O(shading="gouraud", segments=12)]),
+        wgshade.Scene(render=small, lighting=wgshade.Lighting(two_sided=True, model="blinn", viewer="infinite"),
+                      lights=[L(type="spot", position=(0, 0, 3), direction=(0, 0, -1), cutoff=30, exponent=4)],
+                      objects=[O(shape="plane", material=M(specular=(1, 1, 1), shininess=10))]),
+    ]
+    for s in scenes:
+        assert np.array_equal(generic.render(s), renderer.render(s))
+    plain = scenes[1]
+    lean, full = "\n".join(renderer.wgsl(plain).values()), "\n".join(generic.wgsl(plain).values())
+    for name in ("fn spot_factor", "fn directional_light", "fn attenuation", "fn specular_term", "fn ambient_term"):
+        assert name in full and name not in lean, name

@@ -73,6 +73,99 @@ def make_frame(size: int):
     return frame
 
 
+MESH_CODE = """
+struct Light { position: vec3<f32>, diffuse: vec3<f32>, specular: vec3<f32> };
+struct U { vp: mat4x4<f32>, eye: vec3<f32>, base: vec3<f32> };
+@group(0) @binding(0) var<uniform> u: U;
+@group(0) @binding(1) var<uniform> lights: array<Light, {n}>;
+struct V { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32>, @location(1) n: vec3<f32> };
+@vertex fn vs(@location(0) p: vec3<f32>, @location(1) n: vec3<f32>) -> V {
+    return V(u.vp * vec4<f32>(p, 1.0), p, n);
+}
+@fragment fn fs(in: V) -> @location(0) vec4<f32> {
+    let n = normalize(in.n);
+    let v = normalize(u.eye - in.p);
+    var c = u.base;
+    for (var i = 0u; i < {n}u; i++) {
+        let l = normalize(lights[i].position - in.p);
+        let nl = dot(n, l);
+        c += lights[i].diffuse * max(nl, 0.0);
+        if (nl > 0.0) { c += lights[i].specular * pow(max(dot(2.0 * nl * n - l, v), 0.0), {f:.1f}); }
+    }
+    return vec4<f32>(c, 1.0);
+}"""
+
+
+def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights, shininess: float,
+                    depth: bool = True, device=None):
+    """The same per-pixel Phong work for any triangles and N point lights (no attenuation):
+    ``lights`` is [(position, ρd·Id, ρs·Is), ...] with the colour products formed by the caller,
+    as wgshade does. Returns ``(frame, set_light)``: ``frame()`` renders and reads back,
+    ``set_light(i, position)`` rewrites one light's position (for frame sequences)."""
+    dev = device or wgpu.gpu.request_adapter_sync(power_preference="high-performance").request_device_sync()
+    mod = dev.create_shader_module(code=MESH_CODE.replace("{n}", str(len(lights))).replace(
+        "{f:.1f}", f"{float(shininess):.1f}"))
+    pipe = dev.create_render_pipeline(
+        layout="auto",
+        vertex={"module": mod, "entry_point": "vs", "buffers": [
+            {"array_stride": 24, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0},
+                                                {"format": "float32x3", "offset": 12, "shader_location": 1}]}]},
+        primitive={"topology": "triangle-list"},
+        depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"} if depth else None,
+        fragment={"module": mod, "entry_point": "fs", "targets": [{"format": "rgba32float"}]})
+    ub = np.zeros(24, np.float32)
+    ub[:16], ub[16:19], ub[20:23] = np.asarray(vp, np.float32).T.ravel(), eye, base
+    ubuf = dev.create_buffer_with_data(data=ub, usage=wgpu.BufferUsage.UNIFORM)
+    lb = np.zeros((len(lights), 12), np.float32)
+    for i, (pos, dif, spe) in enumerate(lights):
+        lb[i, 0:3], lb[i, 4:7], lb[i, 8:11] = pos, dif, spe
+    lbuf = dev.create_buffer_with_data(data=lb, usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
+    verts = np.concatenate([positions, normals], axis=1).astype(np.float32)
+    vbuf = dev.create_buffer_with_data(data=verts, usage=wgpu.BufferUsage.VERTEX)
+    ibuf = dev.create_buffer_with_data(data=np.asarray(faces, np.uint32).ravel(), usage=wgpu.BufferUsage.INDEX)
+    count = int(np.asarray(faces).size)
+    bg = dev.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[
+        {"binding": 0, "resource": {"buffer": ubuf}}, {"binding": 1, "resource": {"buffer": lbuf}}])
+    tex = dev.create_texture(size=(size, size, 1), format="rgba32float",
+                             usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+    view = tex.create_view()
+    dview = dev.create_texture(size=(size, size, 1), format="depth32float",
+                               usage=wgpu.TextureUsage.RENDER_ATTACHMENT).create_view() if depth else None
+    row = -(-16 * size // 256) * 256
+    rb = dev.create_buffer(size=row * size, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+    sync = dev.create_buffer(size=16, usage=wgpu.BufferUsage.COPY_SRC)
+
+    def frame(readback: bool = True):
+        enc = dev.create_command_encoder()
+        rp = enc.begin_render_pass(
+            color_attachments=[{"view": view, "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}],
+            depth_stencil_attachment={"view": dview, "depth_load_op": "clear", "depth_store_op": "discard",
+                                      "depth_clear_value": 1.0} if depth else None)
+        rp.set_pipeline(pipe)
+        rp.set_bind_group(0, bg)
+        rp.set_vertex_buffer(0, vbuf)
+        rp.set_index_buffer(ibuf, "uint32")
+        rp.draw_indexed(count)
+        rp.end()
+        if not readback:  # wait for the GPU through a 16-byte read (on_submitted_work_done fails in 0.32)
+            dev.queue.submit([enc.finish()])
+            dev.queue.read_buffer(sync)
+            return None
+        enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
+                                   (size, size, 1))
+        dev.queue.submit([enc.finish()])
+        rb.map_sync(wgpu.MapMode.READ)
+        img = np.frombuffer(rb.read_mapped(copy=False), np.float32).reshape(size, row // 4)[:, :4 * size]
+        img = img.reshape(size, size, 4).copy()
+        rb.unmap()
+        return img
+
+    def set_light(i: int, position) -> None:
+        dev.queue.write_buffer(lbuf, 48 * i, np.asarray(position, np.float32).tobytes())
+
+    return frame, set_light
+
+
 if __name__ == "__main__":
     import imageio.v3 as iio
 

@@ -1,14 +1,21 @@
 """Benchmarks against a bare wgpu-py baseline measured in the same run (medians of warm frames).
 
-    python tools/bench.py [--size 1024] [--repeat 15]
+    python tools/bench.py [--repeat 10] [--rounds 6] [--cold-repeat 5] [--sizes 256,512,1024,2048]
 
-1. Warm frame: a full-view plane with one point light, render + readback to NumPy, wgshade
-   against a bare wgpu-py pipeline that evaluates the same per-pixel lighting.
-2. Cold start: `wgshade render` of a 512×512 PNG in a new process, against a bare wgpu-py
+Each case runs wgshade and a hand-written wgpu-py pipeline (tools/bare.py) doing the same
+per-pixel work, checked to give the same image, alternating in blocks in one process.
+
+1. Warm frames, render + readback to NumPy: a full-view plane with one point light at 256²,
+   512², 1024² and 2048²; a 64-segment sphere with three point lights at 1024²; a plane
+   with 16 point lights at 1024².
+2. A frame sequence (Renderer.render_frames, a light on a path) against the bare pipeline
+   rewriting its light uniform each frame: time per frame.
+3. Cold start: `wgshade render` of a 512×512 PNG in a new process, against a bare wgpu-py
    process that creates the device, compiles one pipeline, renders and writes the PNG.
-3. The NumPy reference: raster and analytic modes of a 64-segment sphere at 256², and the
-   derived error budget (what a CI check costs beyond the render).
-4. Geometry: a 128×64 parametric sphere and a resolution-96 implicit sphere, from the scene
+4. The readback's share of a 2048² frame (the bare pipeline with and without the copy).
+5. The NumPy reference: raster (with and without the derived budget) and analytic modes of
+   a 64-segment sphere at 256² and 512²: what a CI check costs beyond the render.
+6. Geometry: a 128×64 parametric sphere and a resolution-96 implicit sphere, from the scene
    to float32 triangles ready to upload.
 """
 
@@ -50,27 +57,175 @@ shininess = 32
 """
 
 
+def alternate(fns: dict, repeat: int, rounds: int) -> dict[str, list[float]]:
+    """Time each callable in blocks of ``repeat`` calls, ``rounds`` times, alternating, so
+    that machine noise falls on all alike; one untimed call starts each block."""
+    out: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            fn()
+            for _ in range(repeat):
+                t = time.perf_counter()
+                fn()
+                out[name].append(time.perf_counter() - t)
+    return out
+
+
+def _same(a: np.ndarray, b: np.ndarray, what: str) -> None:
+    err = float(np.abs(a - b).max())
+    assert err <= 1e-5 * (1 + float(np.abs(b).max())), f"{what}: the baseline must compute the same image ({err})"
+
+
 def warm(size: int, repeat: int, rounds: int) -> tuple[list[float], list[float]]:
-    """Warm frame times of wgshade and of the bare pipeline, in one process, alternating
-    ``rounds`` blocks of ``repeat`` frames so that machine noise falls on both alike."""
+    """Warm frames of the full-view plane: wgshade and the bare pipeline, alternating."""
     import tomllib
 
     import wgshade
 
     s = wgshade.scene_from_dict(tomllib.loads(PLANE.format(size=size)))
-    renderer = wgshade.Renderer()
+    renderer = _renderer()
     bare_frame = bare.make_frame(size)
-    a, b = renderer.render(s), bare_frame()
-    assert np.abs(a - b).max() < 1e-4, "the baseline must compute the same image"
-    ws, bs = [], []
+    _same(renderer.render(s), bare_frame(), f"plane {size}")
+    t = alternate({"wgshade": lambda: renderer.render(s), "bare": bare_frame}, repeat, rounds)
+    return t["wgshade"], t["bare"]
+
+
+_RENDERER = []
+
+
+def _renderer():
+    import wgshade
+
+    if not _RENDERER:
+        _RENDERER.append(wgshade.Renderer())
+    return _RENDERER[0]
+
+
+def bare_for(scene, device=None):
+    """The bare mesh pipeline for a wgshade scene of point lights without attenuation: the
+    same float32 triangles, matrices and colour products, hand-written WGSL."""
+    from wgshade.camera import view_projection
+    from wgshade.geometry import object_mesh
+    from wgshade.validate import validate_scene
+
+    s = validate_scene(scene)
+    (obj,) = s.objects
+    mesh = object_mesh(obj)
+    m = obj.material
+    base = np.add(m.emission, np.multiply(m.ambient, s.lighting.global_ambient))
+    lights = [(l.position, np.multiply(m.diffuse, l.diffuse), np.multiply(m.specular, l.specular)) for l in s.lights]
+    vp = view_projection(s.camera, s.render.width, s.render.height)
+    return bare.make_mesh_frame(s.render.width, mesh.positions, mesh.normals, mesh.faces, vp, s.camera.eye, base,
+                                lights, m.shininess, depth=obj.shape != "plane", device=device)
+
+
+def mesh_case(text: str, repeat: int, rounds: int) -> dict[str, list[float]]:
+    import tomllib
+
+    import wgshade
+
+    s = wgshade.scene_from_dict(tomllib.loads(text))
+    renderer = _renderer()
+    frame, _ = bare_for(s)
+    _same(renderer.render(s), frame(), text.split("\n")[1])
+    return alternate({"wgshade": lambda: renderer.render(s), "bare": frame}, repeat, rounds)
+
+
+def sequence_case(frames: int, rounds: int) -> dict[str, list[float]]:
+    """Frame sequences: wgshade's render_frames (a light on a path) against the bare
+    pipeline rewriting its light uniform each frame; seconds per frame."""
+    import tomllib
+
+    import wgshade
+    from wgshade.animation import frame_scenes
+
+    s = wgshade.scene_from_dict(tomllib.loads(SEQUENCE))
+    renderer = _renderer()
+    frame, set_light = bare_for(frame_scenes(s, frames)[0])
+    path = [f.lights[0].position for f in frame_scenes(s, frames)]
+    out: dict[str, list[float]] = {"wgshade": [], "bare": []}
+    list(renderer.render_frames(s, 2))  # warm
     for _ in range(rounds):
-        for fn, out in ((lambda: renderer.render(s), ws), (bare_frame, bs)):
-            fn()
-            for _ in range(repeat):
-                t = time.perf_counter()
-                fn()
-                out.append(time.perf_counter() - t)
-    return ws, bs
+        t = time.perf_counter()
+        for _image in renderer.render_frames(s, frames):
+            pass
+        out["wgshade"].append((time.perf_counter() - t) / frames)
+        t = time.perf_counter()
+        for p in path:
+            set_light(0, p)
+            frame()
+        out["bare"].append((time.perf_counter() - t) / frames)
+    return out
+
+
+def specialization_case(text: str, repeat: int, rounds: int, compiles: int = 3) -> dict[str, list[float]]:
+    """The scene's specialized pipelines against every feature compiled in (the debug switch
+    Renderer(specialize=False)): warm frame times, alternating, and compile times (a fresh
+    renderer's prepare() plus the first draw, where lavapipe compiles, less a warm frame, at 16²)."""
+    import tomllib
+
+    import wgshade
+
+    s = wgshade.scene_from_dict(tomllib.loads(text))
+    tiny = wgshade.scene_from_dict(tomllib.loads(text.replace("width = 1024", "width = 16").replace(
+        "height = 1024", "height = 16")))  # compiling does not depend on the size; a 16² frame costs ~nothing
+    out: dict[str, list[float]] = {"compile specialized": [], "compile every feature": []}
+    for _ in range(compiles):
+        for name, spec in (("compile specialized", True), ("compile every feature", False)):
+            r = wgshade.Renderer(specialize=spec)
+            t = time.perf_counter()
+            r.prepare(tiny)
+            r.render(tiny)
+            first = time.perf_counter() - t
+            t = time.perf_counter()
+            r.render(tiny)
+            out[name].append(first - (time.perf_counter() - t))
+    a, b = _renderer(), wgshade.Renderer(specialize=False)
+    _same(a.render(s), b.render(s), "every feature")
+    out.update(alternate({"specialized": lambda: a.render(s), "every feature": lambda: b.render(s)}, repeat, rounds))
+    return out
+
+
+def pygfx_case(repeat: int) -> dict[str, list[float]] | None:
+    """The peer: the same sphere and lights in pygfx's offscreen renderer, at its default
+    settings (which supersample) and at one sample per pixel without anti-aliasing."""
+    try:
+        import pygfx as gfx
+        from rendercanvas.offscreen import RenderCanvas
+    except ImportError:
+        return None
+    out = {}
+    for name, kw in (("pygfx, defaults", {}),
+                     ("pygfx, 1 sample per pixel", dict(pixel_scale=1, pixel_filter="nearest", ppaa="none"))):
+        canvas = RenderCanvas(size=(1024, 1024), pixel_ratio=1)
+        renderer = gfx.renderers.WgpuRenderer(canvas, **kw)
+        scene = gfx.Scene()
+        scene.add(gfx.Mesh(gfx.sphere_geometry(1, 64, 32), gfx.MeshPhongMaterial(color=(0.8, 0.8, 0.8), shininess=32)))
+        for pos in ((2, 2, 3), (-3, 1, 2), (0, -3, 2)):
+            light = gfx.PointLight()
+            light.local.position = pos
+            scene.add(light)
+        camera = gfx.PerspectiveCamera(45, 1)
+        camera.local.position = (0, 0, 5)
+        canvas.request_draw(lambda: renderer.render(scene, camera))
+        np.asarray(canvas.draw())
+        out[name] = []
+        for _ in range(repeat):
+            t = time.perf_counter()
+            np.asarray(canvas.draw())
+            out[name].append(time.perf_counter() - t)
+    return out
+
+
+def readback_share(size: int, repeat: int, rounds: int) -> dict[str, list[float]]:
+    """The bare pipeline with and without the copy to NumPy: what the readback costs."""
+    import tomllib
+
+    import wgshade
+
+    s = wgshade.scene_from_dict(tomllib.loads(PLANE.format(size=size)))
+    frame, _ = bare_for(s)
+    return alternate({"with readback": frame, "render only": lambda: frame(readback=False)}, repeat, rounds)
 
 
 def cold(cmd: list[str], repeat: int) -> list[float]:
@@ -98,14 +253,53 @@ shininess = 32
 """
 
 
-def reference_times(repeat: int) -> dict[str, list[float]]:
+SPHERE3 = """
+[render]
+width = {size}
+height = {size}
+[[light]]
+type = "point"
+position = [2, 2, 3]
+[[light]]
+type = "point"
+position = [-3, 1, 2]
+diffuse = [0.3, 0.3, 0.6]
+[[light]]
+type = "point"
+position = [0, -3, 2]
+diffuse = [0.5, 0.2, 0.2]
+specular = [0.5, 0.5, 0.5]
+[[object]]
+shape = "sphere"
+segments = 64
+[object.material]
+specular = [1, 1, 1]
+shininess = 32
+"""
+
+LIGHTS16 = PLANE.split("[[light]]")[0] + "".join(
+    f"[[light]]\ntype = \"point\"\nposition = [{0.8 * np.cos(a):.4f}, {0.8 * np.sin(a):.4f}, 1.0]\n"
+    f"diffuse = [0.06, 0.06, 0.06]\nspecular = [0.1, 0.1, 0.1]\n"
+    for a in np.linspace(0, 2 * np.pi, 16, endpoint=False)) + "[[object]]" + PLANE.split("[[object]]")[1]
+
+SEQUENCE = SPHERE3.format(size=512) + """
+[animation]
+frames = 30
+[[animation.path]]
+key = "light[0].position"
+orbit = 360
+axis = [0, 0, 1]
+"""
+
+
+def reference_times(repeat: int, size: int = 256) -> dict[str, list[float]]:
     import tomllib
 
     import wgshade
     from wgshade.reference.budget import raster_budget
     from wgshade.reference.raster import raster_reference
 
-    s = wgshade.scene_from_dict(tomllib.loads(SPHERE))
+    s = wgshade.scene_from_dict(tomllib.loads(SPHERE.replace("256", str(size))))
     out: dict[str, list[float]] = {"raster": [], "raster + budget": [], "analytic": []}
     for _ in range(repeat):
         t = time.perf_counter()
@@ -144,21 +338,37 @@ def geometry_times(repeat: int) -> dict[str, list[float]]:
 
 
 def fmt(ts: list[float]) -> str:
-    return f"median {1e3 * statistics.median(ts):7.1f} ms (min {1e3 * min(ts):.1f}, max {1e3 * max(ts):.1f})"
+    return f"{1e3 * statistics.median(ts):.1f} ms ({1e3 * min(ts):.1f}–{1e3 * max(ts):.1f})"
+
+
+def row(case: str, t: dict[str, list[float]], goal: str = "") -> str:
+    ratio = statistics.median(t["wgshade"]) / statistics.median(t["bare"])
+    return f"| {case} | {fmt(t['bare'])} | {fmt(t['wgshade'])} | {ratio:.2f} | {goal} |"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--size", type=int, default=1024)
-    ap.add_argument("--repeat", type=int, default=15)
-    ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument("--repeat", type=int, default=10, help="timed frames per block")
+    ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
+    ap.add_argument("--sizes", default="256,512,1024,2048")
     args = ap.parse_args()
-    ws, bs = warm(args.size, args.repeat, args.rounds)
-    print(f"warm {args.size}² plane, 1 point light, render + readback")
-    print(f"  bare wgpu-py : {fmt(bs)}")
-    print(f"  wgshade      : {fmt(ws)}")
-    print(f"  ratio        : {statistics.median(ws) / statistics.median(bs):.2f}")
+    os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    rows = ["| case | bare wgpu-py | wgshade | ratio | goal |", "|---|---|---|---|---|"]
+    goals = {256: "1.5", 1024: "1.3"}
+    for size in (int(x) for x in args.sizes.split(",")):
+        ws, bs = warm(size, args.repeat if size < 2048 else max(3, args.repeat // 3), args.rounds)
+        rows.append(row(f"plane, 1 point light, {size}², render + readback", {"wgshade": ws, "bare": bs},
+                        goals.get(size, "")))
+        print(rows[-1], flush=True)
+    rows.append(row("64-segment sphere, 3 point lights, 1024²", mesh_case(SPHERE3.format(size=1024), args.repeat,
+                                                                             args.rounds)))
+    print(rows[-1], flush=True)
+    rows.append(row("plane, 16 point lights, 1024²", mesh_case(LIGHTS16.format(size=1024), args.repeat, args.rounds)))
+    print(rows[-1], flush=True)
+    rows.append(row("frame sequence (render_frames), sphere, 3 lights, 512², per frame",
+                    sequence_case(30, max(3, args.rounds)), "1.3"))
+    print(rows[-1], flush=True)
     with tempfile.TemporaryDirectory() as d:
         scene = os.path.join(d, "plane.toml")
         with open(scene, "w") as f:
@@ -169,16 +379,37 @@ def main() -> None:
         for _ in range(args.cold_repeat):
             cw += cold(wg, 1)
             cb += cold(bare_cmd, 1)
-    print("cold start, new process rendering a 512² PNG")
-    print(f"  bare wgpu-py : {fmt(cb)}")
-    print(f"  wgshade      : {fmt(cw)}")
-    print(f"  ratio        : {statistics.median(cw) / statistics.median(cb):.2f}")
-    print("reference, 64-segment sphere (7 680 triangles) at 256²")
-    for name, ts in reference_times(5).items():
-        print(f"  {name:15s}: {fmt(ts)}")
-    print("geometry, scene to float32 triangles")
+    rows.append(row("cold start: new process, one 512² PNG", {"wgshade": cw, "bare": cb}, "1.3"))
+    print(rows[-1], flush=True)
+    print("\n".join(rows))
+    print("\n| specialization pays, 1024² | frame: specialized | frame: every feature | compile: specialized "
+          "| compile: every feature |\n|---|---|---|---|---|")
+    for case, text in (("plane, 1 point light", PLANE.format(size=1024)),
+                       ("sphere, 3 point lights", SPHERE3.format(size=1024)),
+                       ("plane, 16 point lights", LIGHTS16.format(size=1024))):
+        t = specialization_case(text, max(3, args.repeat // 2), max(2, args.rounds // 2))
+        print(f"| {case} | {fmt(t['specialized'])} | {fmt(t['every feature'])} | {fmt(t['compile specialized'])} "
+              f"| {fmt(t['compile every feature'])} |", flush=True)
+    peer = pygfx_case(max(3, args.repeat // 2))
+    if peer is None:
+        print("\npygfx is not installed (pip install 'wgshade[bench]'): no peer figures")
+    else:
+        ours = mesh_case(SPHERE3.format(size=1024), max(3, args.repeat // 2), 2)["wgshade"]
+        print("\n| peer, 64-segment sphere, 3 point lights, 1024² | frame | wgshade is faster by |\n|---|---|---|")
+        print(f"| wgshade (float32 RGBA to NumPy) | {fmt(ours)} | |")
+        for name, ts in peer.items():
+            print(f"| {name} (8-bit RGBA to NumPy) | {fmt(ts)} | {statistics.median(ts) / statistics.median(ours):.1f}× |")
+    rb = readback_share(2048, max(3, args.repeat // 3), args.rounds)
+    full, render = statistics.median(rb["with readback"]), statistics.median(rb["render only"])
+    print(f"\nreadback at 2048² (bare pipeline): frame {1e3 * full:.1f} ms, without the copy to NumPy "
+          f"{1e3 * render:.1f} ms: the readback is {100 * (full - render) / full:.0f} % of the frame")
+    print("\n| reference, 64-segment sphere (7 680 triangles) | 256² | 512² |\n|---|---|---|")
+    small, large = reference_times(5, 256), reference_times(3, 512)
+    for name in small:
+        print(f"| {name} | {fmt(small[name])} | {fmt(large[name])} |")
+    print("\n| geometry, scene to float32 triangles | time |\n|---|---|")
     for name, ts in geometry_times(5).items():
-        print(f"  {name:38s}: {fmt(ts)}")
+        print(f"| {name} | {fmt(ts)} |")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from .errors import DeviceError, SceneError, ShaderError
 from .geometry import flat_attributes, geometry_key, object_mesh
 from .scene import Object, Scene
 from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
-                         material_struct, pipeline_keys, scene_features)
+                         every_feature, material_struct, pipeline_keys, scene_features)
 from .validate import validate_scene
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
@@ -109,9 +109,13 @@ class Renderer:
     ----------
     shader_dir : str, optional
         Folder with replacement WGSL files (default: the built-in ones).
+    specialize : bool, optional
+        False compiles every feature into every pipeline (a debug switch that shows what
+        specialization saves; the images stay the same, see :func:`specialize.every_feature`).
     """
 
-    def __init__(self, *, shader_dir: str | os.PathLike | None = None):
+    def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True):
+        self.specialize = specialize
         self.adapter = request_adapter()
         self.device = self.adapter.request_device_sync(required_limits={})
         self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
@@ -138,8 +142,14 @@ class Renderer:
 
         Pipelines that differ only in the ``SHININESS`` override share a module.
         """
-        s = validate_scene(scene)
-        return {k: compose(k, self.sources).code for k in dict.fromkeys(k.module_key() for k in pipeline_keys(s))}
+        s, f = self._plan(validate_scene(scene))
+        return {k: compose(k, self.sources).code for k in dict.fromkeys(k.module_key() for k in pipeline_keys(s, f))}
+
+    def _plan(self, s: Scene) -> tuple[Scene, Features]:
+        """The scene as drawn and its features: specialized, or every feature (debug)."""
+        if self.specialize:
+            return s, scene_features(s)
+        return every_feature(s)
 
     def set_sources(self, sources: dict[str, str], *, folder: str | os.PathLike | None = None,
                     scene: Scene | None = None) -> bool:
@@ -178,7 +188,8 @@ class Renderer:
     def prepare(self, scene: Scene) -> int:
         """Compile the pipelines ``scene`` needs that are not cached yet; returns how many."""
         before = self.stats["pipelines"]
-        for key in pipeline_keys(validate_scene(scene)):
+        s, f = self._plan(validate_scene(scene))
+        for key in pipeline_keys(s, f):
             self._pipeline(key)
         return self.stats["pipelines"] - before
 
@@ -359,7 +370,7 @@ class Renderer:
             if value > self.max_texture:
                 raise SceneError(f"{value} exceeds this device's largest texture, {self.max_texture}",
                                  key=f"render.{key}", file=s.source)
-        f = scene_features(s)
+        s, f = self._plan(s)
         keys = pipeline_keys(s, f)
         pipelines = [self._pipeline(k) for k in keys]
         frame_group = self._frame_bind_group(s, f)

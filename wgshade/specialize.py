@@ -230,3 +230,33 @@ def prologue(f: Features) -> str:
     if colours is not None:
         decls.append(colours.wgsl())
     return "\n\n".join(parts) + "\n\n" + "\n".join(decls) + "\n"
+
+
+# --- the debug switch: every feature ------------------------------------------------------
+
+def every_feature(scene: Scene) -> tuple[Scene, Features]:
+    """The scene and features of an unspecialized pipeline, for measuring what
+    specialization saves (``Renderer(specialize=False)``).
+
+    Every term is compiled (ambient, specular, attenuation) and every kind of light: a kind
+    the scene lacks gets one light whose colours are all 0. Each added term adds an exact
+    +0.0 or multiplies by an exact 1.0 (attenuation [1, 0, 0]), so the image does not change.
+    Light counts stay compile-time constants, and the specular model, the viewer and
+    two-sided lighting stay the scene's: they choose between formulas, not whether to
+    evaluate one.
+    """
+    from .scene import Light
+
+    dark = dict(ambient=(0.0, 0.0, 0.0), diffuse=(0.0, 0.0, 0.0), specular=(0.0, 0.0, 0.0))
+    extra = []
+    kinds = {l.type for l in scene.lights}
+    if "point" not in kinds:
+        extra.append(Light(type="point", position=(0.0, 0.0, 1.0), **dark))
+    if "directional" not in kinds:
+        extra.append(Light(type="directional", direction=(0.0, 0.0, -1.0), **dark))
+    if "spot" not in kinds:
+        extra.append(Light(type="spot", position=(0.0, 0.0, 1.0), direction=(0.0, 0.0, -1.0), cutoff=90.0, **dark))
+    s = dataclasses.replace(scene, lights=[*scene.lights, *extra])
+    f = dataclasses.replace(scene_features(s), ambient=True, attenuation=True, specular=True,
+                            model=scene.lighting.model, viewer=scene.lighting.viewer)
+    return s, f
