@@ -1,15 +1,16 @@
 """wgshade: headless WGSL shading on lavapipe, proved against a float64 NumPy reference."""
 
 from .errors import DeviceError, SceneError, ShaderError, WgshadeError
-from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
+from .scene import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
 from .validate import load_scene, scene_from_dict, validate_scene
 from .gpu import Renderer
 from .reference import reference
 from .compare import Comparison, check
 from .watch import Watcher
+from .animation import frame_scenes
 
 __all__ = [
-    "Camera", "DeviceError", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
+    "Animation", "Camera", "DeviceError", "Path", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
     "SceneError", "ShaderError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
-    "Renderer", "reference", "Comparison", "check", "Watcher",
+    "Renderer", "reference", "Comparison", "check", "Watcher", "frame_scenes",
 ]
