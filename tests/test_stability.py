@@ -55,25 +55,39 @@ def _main(*args):
     return code, out.getvalue()
 
 
-@pytest.mark.parametrize("old, new, fails", [
-    # pow(0, 0) is 0 on lavapipe: without the branch, 0^0 = 1 is lost where r·v <= 0
-    ("    if (f == 0.0) {\n        return 1.0;\n    }\n", "", ["shininess 0", "pow_guarded(x, f), f = 0 … 10^5"]),
-    # normalize(0) = 0/0; lavapipe's max() happens to swallow the NaN in a render, the harness sees it
-    ("inverseSqrt(max(dot(x, x), LEN2_MIN))", "inverseSqrt(dot(x, x))", ["safe_normalize(v), |v| = 0, 10^-18 … 10^18"]),
-])
-def test_a_missing_guard_fails_the_catalogue_from_the_command_line(tmp_path, old, new, fails):
+def _broken(renderer, old: str, new: str):
+    sources = dict(renderer.sources)
+    assert old in sources["lighting.wgsl"]
+    sources["lighting.wgsl"] = sources["lighting.wgsl"].replace(old, new)
+    return sources
+
+
+def test_a_missing_pow_guard_fails_the_catalogue_from_the_command_line(tmp_path):
+    """pow(0, 0) is 0 on lavapipe: without the f = 0 branch, 0^0 = 1 is lost where r·v <= 0."""
     shaders = tmp_path / "wgsl"
     shutil.copytree(builtin_shader_dir(), shaders)
     lighting = shaders / "lighting.wgsl"
-    text = lighting.read_text()
-    assert old in text
-    lighting.write_text(text.replace(old, new))
+    old = "    if (f == 0.0) {\n        return 1.0;\n    }\n"
+    assert old in lighting.read_text()
+    lighting.write_text(lighting.read_text().replace(old, ""))
     code, out = _main("stability", "--inputs", "2000", "--shaders", str(shaders), "-o", str(tmp_path / "out"))
     assert code == 1
     rows = {row["case"]: row for row in csv.DictReader(open(tmp_path / "out" / "stability.csv"))}
+    fails = ["shininess 0", "pow_guarded(x, f), f = 0 … 10^5"]
     assert [name for name, row in rows.items() if row["verdict"] == "FAIL"] == fails
     assert out.splitlines()[-1] == f"{len(rows)} cases: {len(fails)} FAILED: {', '.join(fails)}"
     assert (tmp_path / "out" / "stability.md").read_text().count("| FAIL |") == len(fails)
+
+
+def test_a_missing_normalize_clamp_fails_the_catalogue(renderer):
+    """normalize(0) = 0/0; lavapipe's max() happens to swallow the NaN in a render, the harness sees it."""
+    builtin = dict(renderer.sources)
+    renderer.set_sources(_broken(renderer, "inverseSqrt(max(dot(x, x), LEN2_MIN))", "inverseSqrt(dot(x, x))"))
+    try:
+        failed = [r.name for r in run_catalogue(renderer, inputs=2000) if not r.passed]
+    finally:
+        renderer.set_sources(builtin)
+    assert failed == ["safe_normalize(v), |v| = 0, 10^-18 … 10^18"]
 
 
 def test_bad_arguments_exit_2(tmp_path, capsys):

@@ -192,7 +192,7 @@ def test_good_scene_loads_with_contract_defaults(tmp_path):
 
 
 @pytest.mark.parametrize("new,key,fault", GEOMETRY_FAULTS, ids=[g[1] + " " + g[2] for g in GEOMETRY_FAULTS])
-def test_geometry_faults(renderer, tmp_path, new, key, fault):
+def test_geometry_faults(renderer, tmp_path, capsys, new, key, fault):
     path = tmp_path / "bad.toml"
     path.write_text(GOOD.replace(SPHERE, new, 1))
     s = wgshade.load_scene(path)
@@ -202,6 +202,8 @@ def test_geometry_faults(renderer, tmp_path, new, key, fault):
     with pytest.raises(wgshade.SceneError):
         wgshade.reference(s, mode="raster")
     out = tmp_path / "out.npy"
-    r = _run("render", str(path), "-o", str(out))
-    assert r.returncode == 2 and key in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    from wgshade.cli import main
+    assert main(["render", str(path), "-o", str(out)]) == 2  # in-process: the same main() as the command
+    err = capsys.readouterr().err
+    assert key in err and len(err.strip().splitlines()) == 1
     assert not out.exists()

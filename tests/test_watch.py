@@ -125,7 +125,7 @@ def test_the_first_render(shared, renderer):
 
 
 def test_edits_breaks_and_fixes(run, renderer):
-    folder, lines = run.folder, run.lines
+    folder, lines, restarts = run.folder, run.lines, run.watcher.restarts
     # a scene edit, saved by rename
     save(folder / "s.toml", SCENE.replace("diffuse = [0.8, 0.3, 0.2]", "diffuse = [0.2, 0.3, 0.8]"))
     text, err = lines.wait(1)[0]
@@ -161,7 +161,7 @@ def test_edits_breaks_and_fixes(run, renderer):
     text, err = lines.wait(5)[4]
     assert not err and "(ok)" in text
     assert np.array_equal(iio.imread(folder / "out.png"), _png_of(renderer, folder / "s.toml"))
-    assert run.watcher.restarts == 0
+    assert run.watcher.restarts == restarts  # none of this needed a new worker
 
 
 def test_a_burst_of_saves_renders_once_or_twice_and_ends_at_the_last(run, renderer):
@@ -207,38 +207,40 @@ def test_a_referenced_mesh_is_watched(run, renderer):
     assert np.array_equal(iio.imread(folder / "out.png"), _png_of(renderer, folder / "s.toml"))
 
 
-def crashing_worker(conn, out, heatmap):
-    """The real worker, except that a shader containing CRASH kills it as a native fault would."""
-    import wgshade.reload as reload
-
-    cycle = reload.ReloadSession.cycle
-
-    def crash_on_marker(self, snap, changed):
-        if snap.shaders and any("CRASH" in t for t in snap.shaders.values()):
-            os.kill(os.getpid(), signal.SIGSEGV)
-        return cycle(self, snap, changed)
-
-    reload.ReloadSession.cycle = crash_on_marker
-    worker_main(conn, out, heatmap)
+def always_crashing_worker(conn, out, heatmap):
+    """A worker with no device that dies on every job: the watcher gives up on the job."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    conn.send(("ready", "no device (test)"))
+    conn.recv()
+    os.kill(os.getpid(), signal.SIGSEGV)
 
 
-def test_a_crashing_render_worker_is_restarted(tmp_path):
+def test_a_worker_killed_by_a_fault_is_restarted_and_the_job_retried(run):
+    """SIGSEGV, as a crash in the native layer would send: the next save finds the worker
+    dead, starts a new one (a new device) and renders there."""
+    worker = run.watcher._worker.process
+    restarts = run.watcher.restarts
+    os.kill(worker.pid, signal.SIGSEGV)
+    worker.join(10)
+    save(run.folder / "s.toml", SCENE.replace("shininess = 30", "shininess = 33"))
+    lines = run.lines.wait(2)
+    assert lines[0][1] and "SIGSEGV" in lines[0][0] and "restarting" in lines[0][0]
+    assert not lines[1][1] and lines[1][0].startswith("s.toml:") and "(ok)" in lines[1][0]
+    assert run.watcher.restarts == restarts + 1 and run.watcher._worker.process.pid != worker.pid
+
+
+def test_a_job_that_crashes_the_worker_twice_is_given_up(tmp_path):
     folder = _fill(tmp_path)
-    lighting = folder / "sh" / "lighting.wgsl"
-    text = lighting.read_text()
-    with Running(folder, worker=crashing_worker) as run:
-        assert not run.lines.wait(1)[0][1]
-        good = (folder / "out.png").read_bytes()
-        save(lighting, text + "\n// CRASH\n")
-        lines = run.lines.wait(4)
-        assert [e for _, e in lines[1:4]] == [True, True, True]
-        assert "SIGSEGV" in lines[1][0] and "restarting" in lines[1][0]
-        assert "crashed twice on this input" in lines[3][0]
-        assert (folder / "out.png").read_bytes() == good
-        save(lighting, text.replace("fn diffuse_term", "// fixed\nfn diffuse_term"))
-        text2, err = run.lines.wait(5)[4]
-        assert not err and "(ok)" in text2
-        assert run.watcher.restarts == 2
+    lines = Lines()
+    watcher = Watcher(str(folder / "s.toml"), str(folder / "out.png"), echo=lines, worker=always_crashing_worker)
+    try:
+        assert watcher.refresh() is not None
+        got = lines.wait(3)
+        assert [e for _, e in got] == [True, True, True]
+        assert "crashed twice on this input (SIGSEGV)" in got[2][0] and "last good image stays" in got[2][0]
+        assert not (folder / "out.png").exists() and watcher.restarts == 2
+    finally:
+        watcher.close()
 
 
 # --- the command line -------------------------------------------------------------------------

@@ -34,7 +34,6 @@ want="$(sha256sum "$root/pyproject.toml" | cut -d' ' -f1)"
 if [ ! -x "$venv/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
     echo "setting up $venv" >&2
     python3 -m venv "$venv"
-    "$venv/bin/python" -m pip install -q --upgrade pip >&2
     "$venv/bin/python" -m pip install -q -e "$root[test]" >&2
     echo "$want" > "$stamp"
 fi
