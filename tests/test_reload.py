@@ -213,6 +213,8 @@ def test_a_wrong_shader_edit_shows_as_over_budget(session, tmp_path):
     _edit(tmp_path / "sh" / "lighting.wgsl", "return c.diffuse * lambert(n, l);", "return 0.9 * c.diffuse * lambert(n, l);")
     o = session.cycle(_snap(tmp_path), ["lighting.wgsl"])
     assert o.ok and o.figures["over_budget"] > 0 and "OVER BUDGET" in o.line
+    f = o.figures  # a share of pixels: between the channel share and 3 times it
+    assert f["over_budget"] / (3 * f["compared"]) <= f["over_budget_share"] <= min(1.0, f["over_budget"] / f["compared"])
 
 
 def test_a_shader_edit_reuses_the_scenes_reference(session, tmp_path):

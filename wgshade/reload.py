@@ -322,7 +322,7 @@ class ReloadSession:
         frags = result.fragments
         c = compare_images(image, result.image, budget, frags.dont_care, frags.area)
         out = {"max_abs": c.max_abs, "rmse": c.rmse, "over_budget": c.over_budget,
-               "over_budget_share": c.over_budget / max(3 * c.compared, 1),
+               "over_budget_share": _pixels_over(image, result.image, budget, frags.dont_care) / max(c.compared, 1),
                "coverage_mismatches": c.coverage_mismatches, "compared": c.compared,
                "_heatmap": heatmap(image, result.image, budget, frags.dont_care)}
         if exact is not None:
@@ -334,6 +334,15 @@ class ReloadSession:
         return out
 
 
+def _pixels_over(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray) -> int:
+    """Compared pixels with a channel over the budget, a coverage mismatch or a non-finite value."""
+    care = ~dont_care
+    both = care & (ref[..., 3] == 1.0) & (gpu[..., 3] == 1.0)
+    err = np.abs(gpu[..., :3].astype(np.float64) - ref[..., :3])
+    over = both & ((err > budget) | ~np.isfinite(err)).any(axis=2)
+    return int((over | (care & (gpu[..., 3] != ref[..., 3]))).sum())
+
+
 def status_line(changed: list[str], f: dict, out: str) -> str:
     """One line: what changed, compile and render times, the error against the reference."""
     parts = [f"{', '.join(changed) or 'nothing'}:",
@@ -342,7 +351,7 @@ def status_line(changed: list[str], f: dict, out: str) -> str:
     if "max_abs" in f:
         verdict = "ok" if f["over_budget"] == 0 and f["coverage_mismatches"] == 0 else "OVER BUDGET"
         parts.append(f"vs raster reference: max abs {f['max_abs']:.2e}, rmse {f['rmse']:.2e}, "
-                     f"over budget {100 * f['over_budget_share']:.3f}% ({verdict})")
+                     f"pixels over budget {100 * f['over_budget_share']:.3f}% ({verdict})")
         if f["coverage_mismatches"]:
             parts[-1] += f", coverage mismatches {f['coverage_mismatches']}"
         if "exact_max_abs" in f:
