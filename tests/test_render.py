@@ -404,3 +404,38 @@ def test_scenes_far_from_the_origin_render_as_well_as_at_it(renderer, offset):
     assert np.allclose(render_origin(far), offset) and render_space(render_space(far)) == render_space(far)
     a, b = renderer.render(far), renderer.render(near)
     assert np.abs(a - b).max() <= 1e-5 * (1 + np.abs(b).max())
+
+
+def test_an_equal_scene_reuses_the_last_frames_work_and_a_changed_one_does_not(renderer, tmp_path, monkeypatch):
+    """The fast path: rendering a scene equal (in values and types) to the last one skips
+    validation, packing and uploads; any change, an in-place one included, goes the full way."""
+    import wgshade.gpu as gpu
+
+    s = scene([O(shape="sphere", segments=12, material=shiny(16))], [L(position=(1.0, 1.0, 3.0))])
+    v = wgshade.validate_scene(s)
+    first = renderer.render(v)
+    calls = []
+    real = gpu.validate_scene
+    monkeypatch.setattr(gpu, "validate_scene", lambda x: calls.append(1) or real(x))
+    assert np.array_equal(renderer.render(v), first) and not calls
+    v.lights[0].position = (-1.0, 1.0, 3.0)  # in place
+    moved = renderer.render(v)
+    assert calls and not np.array_equal(moved, first)
+    assert_matches_reference(renderer, v)
+    v.objects[0].subdivide = False  # equal to 0, but not an integer: validation must see it
+    with pytest.raises(wgshade.SceneError, match="subdivide"):
+        renderer.render(v)
+
+
+def test_an_edited_mesh_file_is_new_geometry_in_an_equal_scene(renderer, tmp_path):
+    import trimesh
+
+    path = tmp_path / "m.obj"
+    trimesh.creation.icosphere(subdivisions=1).export(path)
+    s = wgshade.validate_scene(scene([O(shape="mesh", path=str(path), normals="smooth")], [POINT]))
+    a = renderer.render(s)
+    trimesh.creation.box().export(path)
+    os.utime(path, ns=(os.stat(path).st_atime_ns, os.stat(path).st_mtime_ns + 10 ** 9))
+    b = renderer.render(s)
+    assert not np.array_equal(a, b)
+    assert_matches_reference(renderer, s)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
 from collections import OrderedDict
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import wgpu
@@ -91,6 +93,50 @@ class _Target:
     row_bytes: int
 
 
+def same_values(a, b) -> bool:
+    """Equal values of equal types, all the way down (so True is not 1 and [1] is not (1,)):
+    a scene that is the same as a validated one in this sense would validate to it."""
+    if type(a) is not type(b):
+        return False
+    if dataclasses.is_dataclass(a):
+        return all(same_values(getattr(a, name), getattr(b, name)) for name in _field_names(type(a)))
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(same_values(x, y) for x, y in zip(a, b))
+    return a == b  # NaN is never equal: such a scene goes through validation, which rejects it
+
+
+@lru_cache(maxsize=None)
+def _field_names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _mesh_mtimes(scene: Scene) -> tuple:
+    """(path, mtime) of every mesh file: an edited file is new geometry even in an equal scene."""
+    return tuple((o.path, os.stat(o.path).st_mtime_ns) for o in scene.objects if o.path)
+
+
+@dataclass
+class _FramePlan:
+    """What drawing one validated scene needs, kept so that rendering an equal scene again
+    skips validation, packing and uploads (each costs host time on every frame)."""
+
+    scene: Scene  # validated
+    mtimes: tuple
+    target: "_Target"
+    depth: bool
+    frame_group: wgpu.GPUBindGroup
+    draws: list
+    background: tuple
+
+    def still_valid(self, scene: Scene) -> bool:
+        if not same_values(scene, self.scene):
+            return False
+        try:
+            return _mesh_mtimes(self.scene) == self.mtimes
+        except OSError:  # a mesh file went away: the full path reports it
+            return False
+
+
 @dataclass
 class _GeometryBuffers:
     vertices: wgpu.GPUBuffer
@@ -130,6 +176,7 @@ class Renderer:
         self._uploaded: dict[tuple, bytes] = {}  # what each slot holds
         self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
         self._target: _Target | None = None
+        self._last_frame: _FramePlan | None = None  # the last scene's draws: an equal scene reuses them
 
     @property
     def adapter_description(self) -> str:
@@ -177,6 +224,7 @@ class Renderer:
             return False
         saved = self.sources, self.shader_dir, self._modules, self._pipelines
         self.sources, self.shader_dir, self._modules, self._pipelines = dict(sources), folder, {}, {}
+        self._last_frame = None
         if scene is not None:
             try:
                 self.prepare(scene)
@@ -364,7 +412,16 @@ class Renderer:
         ShaderError
             The WGSL failed to compile.
         """
-        s = render_space(validate_scene(scene))
+        plan = self._last_frame
+        if plan is None or not plan.still_valid(scene):
+            self._last_frame = None  # a failing scene leaves no plan behind
+            plan = self._last_frame = self._frame_plan(scene)
+        return self._draw(plan)
+
+    def _frame_plan(self, scene: Scene) -> "_FramePlan":
+        """Validate, compile what is missing, upload what changed, and list the draws."""
+        v = validate_scene(scene)
+        s = render_space(v)
         w, h = s.render.width, s.render.height
         for key, value in (("width", w), ("height", h)):
             if value > self.max_texture:
@@ -374,26 +431,33 @@ class Renderer:
         keys = pipeline_keys(s, f)
         pipelines = [self._pipeline(k) for k in keys]
         frame_group = self._frame_bind_group(s, f)
-        target = self._target_for(w, h)
-        encoder = self.device.create_command_encoder()
-        bg = s.render.background
-        depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
-                 "depth_store_op": wgpu.StoreOp.discard, "depth_clear_value": 1.0}
-        rp = encoder.begin_render_pass(
-            color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear,
-                                "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],
-            depth_stencil_attachment=depth if keys and keys[0].depth else None,
-        )
-        rp.set_bind_group(0, frame_group)
+        draws = []
         for i, (obj, pipeline) in enumerate(zip(s.objects, pipelines)):
             try:
                 gb = self._geometry_buffers(obj)
             except SceneError as e:
                 raise e.within(f"object[{i}]", s.source) from None
-            if gb.count == 0:
-                continue
+            if gb.count:
+                draws.append((pipeline, self._material_group(i, obj, s, f), gb))
+        return _FramePlan(v, _mesh_mtimes(v), self._target_for(w, h), bool(keys and keys[0].depth),
+                          frame_group, draws, tuple(s.render.background))
+
+    def _draw(self, plan: "_FramePlan") -> np.ndarray:
+        """Encode the plan's draws, submit, and read the image back (one copy)."""
+        target, (w, h) = plan.target, (plan.target.width, plan.target.height)
+        encoder = self.device.create_command_encoder()
+        bg = plan.background
+        depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
+                 "depth_store_op": wgpu.StoreOp.discard, "depth_clear_value": 1.0}
+        rp = encoder.begin_render_pass(
+            color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear,
+                                "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],
+            depth_stencil_attachment=depth if plan.depth else None,
+        )
+        rp.set_bind_group(0, plan.frame_group)
+        for pipeline, group, gb in plan.draws:
             rp.set_pipeline(pipeline)
-            rp.set_bind_group(1, self._material_group(i, obj, s, f))
+            rp.set_bind_group(1, group)
             rp.set_vertex_buffer(0, gb.vertices)
             if gb.indices is not None:
                 rp.set_index_buffer(gb.indices, wgpu.IndexFormat.uint32)
