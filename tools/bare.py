@@ -27,6 +27,18 @@ struct V { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32> };
 }"""
 
 
+def submit_and_read(dev, enc, tex, rb, size: int, row: int) -> np.ndarray:
+    """Copy the target into the mapped buffer, submit, and take one copy out to NumPy."""
+    enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
+                               (size, size, 1))
+    dev.queue.submit([enc.finish()])
+    rb.map_sync(wgpu.MapMode.READ)
+    img = np.frombuffer(rb.read_mapped(copy=False), np.float32).reshape(size, row // 4)[:, :4 * size]
+    img = img.reshape(size, size, 4).copy()
+    rb.unmap()
+    return img
+
+
 def make_frame(size: int):
     """A device and a pipeline; returns ``frame()`` -> (size, size, 4) float32 image."""
     dev = wgpu.gpu.request_adapter_sync(power_preference="high-performance").request_device_sync()
@@ -61,14 +73,7 @@ def make_frame(size: int):
         rp.set_vertex_buffer(0, vbuf)
         rp.draw(6)
         rp.end()
-        enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
-                                   (size, size, 1))
-        dev.queue.submit([enc.finish()])
-        rb.map_sync(wgpu.MapMode.READ)
-        img = np.frombuffer(rb.read_mapped(copy=False), np.float32).reshape(size, row // 4)[:, :4 * size]
-        img = img.reshape(size, size, 4).copy()
-        rb.unmap()
-        return img
+        return submit_and_read(dev, enc, tex, rb, size, row)
 
     return frame
 
@@ -151,14 +156,7 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
             dev.queue.submit([enc.finish()])
             dev.queue.read_buffer(sync)
             return None
-        enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
-                                   (size, size, 1))
-        dev.queue.submit([enc.finish()])
-        rb.map_sync(wgpu.MapMode.READ)
-        img = np.frombuffer(rb.read_mapped(copy=False), np.float32).reshape(size, row // 4)[:, :4 * size]
-        img = img.reshape(size, size, 4).copy()
-        rb.unmap()
-        return img
+        return submit_and_read(dev, enc, tex, rb, size, row)
 
     def set_light(i: int, position) -> None:
         dev.queue.write_buffer(lbuf, 48 * i, np.asarray(position, np.float32).tobytes())
