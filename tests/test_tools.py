@@ -1,0 +1,42 @@
+"""The benchmark's baselines must compute what wgshade computes, or its ratios mean nothing:
+tools/bench.py checks each case's image against wgshade's before timing; here every case runs
+once, tiny, so a baseline that drifts fails the suite (nothing here is timed)."""
+
+from __future__ import annotations
+
+import importlib
+import pathlib
+import sys
+
+import pytest
+
+TOOLS = pathlib.Path(__file__).resolve().parent.parent / "tools"
+
+
+@pytest.fixture(scope="module")
+def bench(renderer):
+    sys.path.insert(0, str(TOOLS))
+    try:
+        mod = importlib.import_module("bench")
+        mod._RENDERER[:] = [renderer]  # the session's device for wgshade's side
+        yield mod
+    finally:
+        sys.path.remove(str(TOOLS))
+
+
+def test_every_baseline_gives_wgshades_image(bench):
+    ws, bs = bench.warm(32, 1, 1)  # plane, one light
+    assert len(ws) == len(bs) == 1
+    for text in (bench.SPHERE3.format(size=32), bench.LIGHTS16.format(size=32)):
+        t = bench.mesh_case(text, 1, 1)  # raises if the images differ
+        assert len(t["bare"]) == 1
+    t = bench.sequence_case(3, 1)
+    assert len(t["wgshade"]) == len(t["bare"]) == 1
+    assert set(bench.readback_share(32, 1, 1)) == {"with readback", "render only"}
+
+
+def test_the_baseline_check_can_fail(bench):
+    import numpy as np
+
+    with pytest.raises(AssertionError, match="same image"):
+        bench._same(np.zeros((2, 2, 4)), np.full((2, 2, 4), 1e-3), "x")
