@@ -95,6 +95,10 @@ def test_a_frame_that_is_not_a_valid_scene_is_named():
     with pytest.raises(SceneError) as e:
         frame_scenes(_load(text))
     assert e.value.key == "animation" and e.value.fault.startswith("frame 5: camera.target: ")
+    with pytest.raises(SceneError) as e:  # a point light has no direction to move
+        frame_scenes(_load(SCENE.replace('key = "light[0].position"', 'key = "light[0].direction"')))
+    assert e.value.key == "animation" and e.value.file == "/x/anim.toml"
+    assert e.value.fault == "frame 0: light[0].direction: the light has no direction to move"
     with pytest.raises(SceneError, match="no \\[animation\\]"):
         frame_scenes(_load(SCENE[: SCENE.index("[animation]")]))
     with pytest.raises(SceneError, match="--frames"):

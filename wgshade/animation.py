@@ -133,9 +133,9 @@ def frame_scenes(scene: Scene, frames: int | None = None) -> list[Scene]:
     out = []
     for i in range(n):
         f = s
-        for p in s.animation.paths:
-            f = _apply(f, p, i, n)
         try:
+            for p in s.animation.paths:
+                f = _apply(f, p, i, n)
             out.append(validate_scene(dataclasses.replace(f, animation=None)))
         except SceneError as e:
             raise SceneError(f"frame {i}: {e.key}: {e.fault}", key="animation", file=s.source) from None
