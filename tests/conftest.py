@@ -41,3 +41,18 @@ def renderer():
             pytest.fail(f"CI=true but no WebGPU adapter: {_probe['error']}", pytrace=False)
         pytest.skip(f"no WebGPU adapter: {_probe['error']}")
     return r
+
+
+@pytest.fixture
+def shared_device(renderer, monkeypatch):
+    """Commands run in-process get the session's renderer where they would create one
+    without --shaders (a new device costs about a second)."""
+    import wgshade.gpu
+
+    real = wgshade.gpu.Renderer
+
+    def make(*, shader_dir=None):
+        return renderer if shader_dir is None else real(shader_dir=shader_dir)
+
+    monkeypatch.setattr(wgshade.gpu, "Renderer", make)
+    return renderer

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+from dataclasses import dataclass
+
 import numpy as np
 
 import wgshade
@@ -45,3 +49,23 @@ def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=True) -> Com
         assert c.over_attainable_goal == 0, c.summary()
         assert c.over_goal_off_slivers == 0, c.summary()
     return c
+
+
+@dataclass
+class Result:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def run_cli(*args) -> Result:
+    """``wgshade ARGS`` in-process, through the same main() the console script calls."""
+    from wgshade.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as e:  # argparse's usage errors
+            code = e.code
+    return Result(code, out.getvalue(), err.getvalue())

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 import os
 
@@ -16,7 +14,7 @@ from wgshade.animation import frame_scenes
 from wgshade.errors import SceneError
 from wgshade.validate import loads_scene
 
-from helpers import assert_matches_reference
+from helpers import assert_matches_reference, run_cli
 
 SCENE = """
 [render]
@@ -120,32 +118,17 @@ def test_frames_reuse_the_first_frames_pipelines_and_match_the_reference(rendere
     assert_matches_reference(renderer, frames[2])
 
 
-def _main(*args):
-    from wgshade.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(list(args))
-    return code, out.getvalue(), err.getvalue()
-
-
-@pytest.fixture
-def shared_device(renderer, monkeypatch):
-    monkeypatch.setattr(wgshade.gpu, "Renderer", lambda *, shader_dir=None: renderer)
-    return renderer
-
-
 def test_command_line_writes_npy_gif_and_numbered_pngs(shared_device, tmp_path):
     path = tmp_path / "anim.toml"
     path.write_text(SCENE)
     expected = list(shared_device.render_frames(wgshade.load_scene(path)))
-    code, out, _ = _main("render", str(path), "--frames", "-o", str(tmp_path / "a.npy"))
-    assert code == 0 and "6 frames" in out and "0 after the first frame" in out
+    r = run_cli("render", str(path), "--frames", "-o", str(tmp_path / "a.npy"))
+    assert r.returncode == 0 and "6 frames" in r.stdout and "0 after the first frame" in r.stdout
     assert np.array_equal(np.load(tmp_path / "a.npy"), np.stack(expected))
-    assert _main("render", str(path), "--frames", "-o", str(tmp_path / "a.gif"))[0] == 0
+    assert run_cli("render", str(path), "--frames", "-o", str(tmp_path / "a.gif")).returncode == 0
     gif = iio.imread(tmp_path / "a.gif", index=None)
     assert gif.shape[0] == 6 and gif.shape[1:3] == (32, 40)
-    assert _main("render", str(path), "--frames", "3", "-o", str(tmp_path / "f.png"))[0] == 0
+    assert run_cli("render", str(path), "--frames", "3", "-o", str(tmp_path / "f.png")).returncode == 0
     assert sorted(p.name for p in tmp_path.glob("f_*.png")) == ["f_0000.png", "f_0001.png", "f_0002.png"]
     from wgshade.output import srgb_encode
     assert np.array_equal(iio.imread(tmp_path / "f_0001.png"),
@@ -174,14 +157,14 @@ def test_command_line_faults_exit_2_and_write_nothing(shared_device, tmp_path, m
         monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # as if not installed
         out = tmp_path / "a.mp4"
     (tmp_path / "anim.toml").write_text(text)
-    code, _, err = _main("render", str(tmp_path / "anim.toml"), "--frames", "-o", str(out))
-    assert code == 2 and fault in err and len(err.strip().splitlines()) == 1, err
+    r = run_cli("render", tmp_path / "anim.toml", "--frames", "-o", out)
+    assert r.returncode == 2 and fault in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["anim.toml"]
 
 
 def test_mp4_when_imageio_ffmpeg_is_installed(shared_device, tmp_path):
     pytest.importorskip("imageio_ffmpeg", reason="the optional [video] extra")
     (tmp_path / "anim.toml").write_text(SCENE)
-    assert _main("render", str(tmp_path / "anim.toml"), "--frames", "-o", str(tmp_path / "a.mp4"))[0] == 0
+    assert run_cli("render", str(tmp_path / "anim.toml"), "--frames", "-o", str(tmp_path / "a.mp4")).returncode == 0
     assert iio.imread(tmp_path / "a.mp4", plugin="FFMPEG", index=None).shape[:1] == (6,)
     assert os.stat(tmp_path / "a.mp4").st_mode & 0o777 != 0o600

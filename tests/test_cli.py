@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import subprocess
 import sys
-from dataclasses import dataclass
 
 import imageio.v3 as iio
 import numpy as np
 import pytest
 
 import wgshade
-import wgshade.gpu
+from helpers import run_cli
 
 SCENE = """
 [render]
@@ -32,37 +29,13 @@ shininess = 20
 """
 
 
-@dataclass
-class Result:
-    returncode: int
-    stdout: str
-    stderr: str
-
-
 @pytest.fixture(autouse=True)
-def _shared_device(renderer, monkeypatch):
-    """The commands below run in-process (a new interpreter and device cost ~2 s each) and
-    get the session's renderer where they would create one without --shaders;
-    test_python_dash_m and test_demo_renders run the real entry points."""
-    real = wgshade.gpu.Renderer
-
-    def make(*, shader_dir=None):
-        return renderer if shader_dir is None else real(shader_dir=shader_dir)
-
-    monkeypatch.setattr(wgshade.gpu, "Renderer", make)
+def _in_process(shared_device):
+    """The commands below run in-process on the session's device (a new interpreter and
+    device cost ~2 s each); test_python_dash_m and test_console_script run the real entry points."""
 
 
-def run(*args) -> Result:
-    """``wgshade ARGS`` through the same main() the console script calls."""
-    from wgshade.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(list(args))
-        except SystemExit as e:  # argparse's usage errors
-            code = e.code
-    return Result(code, out.getvalue(), err.getvalue())
+run = run_cli
 
 
 def test_python_dash_m(renderer, tmp_path):

@@ -215,6 +215,9 @@ def test_a_wrong_shader_edit_shows_as_over_budget(session, tmp_path):
     assert o.ok and o.figures["over_budget"] > 0 and "OVER BUDGET" in o.line
     f = o.figures  # a share of pixels: between the channel share and 3 times it
     assert f["over_budget"] / (3 * f["compared"]) <= f["over_budget_share"] <= min(1.0, f["over_budget"] / f["compared"])
+    import imageio.v3 as iio
+    red = (iio.imread(o.heatmap) == (255, 0, 0)).all(axis=2).sum()  # the heatmap paints exactly those pixels red
+    assert red == round(f["over_budget_share"] * f["compared"]) > 0
 
 
 def test_a_shader_edit_reuses_the_scenes_reference(session, tmp_path):

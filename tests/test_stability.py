@@ -3,15 +3,15 @@ defect in a guard makes the catalogue fail."""
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import io
 import shutil
 
 import pytest
 
 from wgshade.compose import builtin_shader_dir
 from wgshade.stability import FUNCTION_CASES, RENDER_CASES, run_catalogue
+
+from helpers import run_cli
 
 INPUTS = 20000  # per function case here; `wgshade stability` runs 10^6
 
@@ -46,15 +46,6 @@ def test_function_case(results, name):
     assert r.compared >= INPUTS and r.nan == 0 and r.inf == 0 and r.passed, r
 
 
-def _main(*args):
-    from wgshade.cli import main
-
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        code = main(list(args))
-    return code, out.getvalue()
-
-
 def _broken(renderer, old: str, new: str):
     sources = dict(renderer.sources)
     assert old in sources["lighting.wgsl"]
@@ -70,8 +61,9 @@ def test_a_missing_pow_guard_fails_the_catalogue_from_the_command_line(tmp_path)
     old = "    if (f == 0.0) {\n        return 1.0;\n    }\n"
     assert old in lighting.read_text()
     lighting.write_text(lighting.read_text().replace(old, ""))
-    code, out = _main("stability", "--inputs", "2000", "--shaders", str(shaders), "-o", str(tmp_path / "out"))
-    assert code == 1
+    r = run_cli("stability", "--inputs", "2000", "--shaders", shaders, "-o", tmp_path / "out")
+    out = r.stdout
+    assert r.returncode == 1
     rows = {row["case"]: row for row in csv.DictReader(open(tmp_path / "out" / "stability.csv"))}
     fails = ["shininess 0", "pow_guarded(x, f), f = 0 … 10^5"]
     assert [name for name, row in rows.items() if row["verdict"] == "FAIL"] == fails

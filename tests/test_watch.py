@@ -18,7 +18,8 @@ from wgshade.reload import worker_main
 from wgshade.validate import load_scene
 from wgshade.watch import Watcher
 
-from test_reload import SCENE, _edit
+from helpers import run_cli
+from test_reload import SCENE
 
 TIMEOUT = 20.0  # seconds a render may take to show up (worker start included)
 
@@ -245,12 +246,6 @@ def test_a_job_that_crashes_the_worker_twice_is_given_up(tmp_path):
 
 # --- the command line -------------------------------------------------------------------------
 
-def _main(*args) -> int:
-    from wgshade.cli import main
-
-    return main(list(args))
-
-
 @pytest.mark.parametrize("case, fault", [
     ("no scene", "no such scene file"),
     ("bad out", "must end in .npy or .png"),
@@ -258,7 +253,7 @@ def _main(*args) -> int:
     ("shader file missing", "missing lighting.wgsl"),
     ("port in use", "cannot listen on 127.0.0.1:"),
 ])
-def test_watch_usage_faults_exit_2_with_one_line(tmp_path, capsys, case, fault):
+def test_watch_usage_faults_exit_2_with_one_line(tmp_path, case, fault):
     import socket
 
     folder = _fill(tmp_path)
@@ -278,11 +273,11 @@ def test_watch_usage_faults_exit_2_with_one_line(tmp_path, capsys, case, fault):
     if case == "port in use":
         args += ["--serve", str(blocker.getsockname()[1])]
     try:
-        assert _main("watch", *args) == 2
+        r = run_cli("watch", *args)
     finally:
         blocker.close()
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and fault in err[0], err
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and fault in err[0], err
     assert not (folder / "out.png").exists() and not (folder / "out.jpg").exists()
 
 

@@ -108,6 +108,13 @@ def _apply(scene: Scene, p: Path, i: int, n: int) -> Scene:
     return dataclasses.replace(scene, **{"lights" if table == "light" else "objects": items})
 
 
+def animation_of(scene: Scene) -> Animation:
+    """The scene's animation; a SceneError when it has none."""
+    if scene.animation is None:
+        raise SceneError("the scene has no [animation] table to make frames from", key="animation", file=scene.source)
+    return scene.animation
+
+
 def frame_scenes(scene: Scene, frames: int | None = None) -> list[Scene]:
     """One validated scene per frame of ``scene``'s animation.
 
@@ -125,9 +132,7 @@ def frame_scenes(scene: Scene, frames: int | None = None) -> list[Scene]:
     from .validate import validate_scene
 
     s = validate_scene(scene)
-    if s.animation is None:
-        raise SceneError("the scene has no [animation] table to make frames from", key="animation", file=s.source)
-    n = s.animation.frames if frames is None else frames
+    n = animation_of(s).frames if frames is None else frames
     if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_FRAMES:
         raise SceneError(f"frames must be an integer in [1, {MAX_FRAMES}], got {n!r}", key="--frames", file=s.source)
     out = []

@@ -115,7 +115,7 @@ def cmd_render(args) -> int:
 
 
 def _render_frames(args) -> int:
-    from .animation import frame_scenes
+    from .animation import animation_of
     from .gpu import Renderer
     from .output import check_sequence_path, progress_bar, write_sequence
 
@@ -123,21 +123,20 @@ def _render_frames(args) -> int:
         raise SceneError("--frames needs -o OUT (.png, .gif, .mp4 or .npy)", key="-o", file="wgshade render")
     check_sequence_path(args.output)
     scene = _scene(args.scene)
-    frames = frame_scenes(scene, args.frames or None)  # every frame validated before any is drawn
+    animation = animation_of(scene)
+    count = args.frames or animation.frames
     renderer = Renderer(shader_dir=args.shaders)
-    pipelines = None
-    images = (renderer.render(f) for f in frames)
+    first = {}
 
-    def counted():
-        nonlocal pipelines
-        for i, image in enumerate(images):
+    def images():  # render_frames validates every frame before it yields the first: nothing is written before
+        for i, image in enumerate(renderer.render_frames(scene, args.frames or None)):
             if i == 0:
-                pipelines = renderer.stats["pipelines"]
+                first["pipelines"] = renderer.stats["pipelines"]
             yield image
 
-    paths = write_sequence(args.output, counted(), len(frames), fps=scene.animation.fps, progress=progress_bar)
-    extra = renderer.stats["pipelines"] - pipelines
-    print(f"{len(frames)} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "")
+    paths = write_sequence(args.output, images(), count, fps=animation.fps, progress=progress_bar)
+    extra = renderer.stats["pipelines"] - first["pipelines"]
+    print(f"{count} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "")
           + f" ({renderer.stats['pipelines']} pipelines, {extra} after the first frame)")
     return 0
 

@@ -106,12 +106,11 @@ def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_ca
                       off_slivers, **times)
 
 
-def heatmap(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray) -> np.ndarray:
-    """An (H, W, 3) uint8 picture of error / budget per pixel (worst channel).
-
-    Black: exact. Blue to white: the ratio on a log scale from 1e-4 to 1, i.e. within
-    budget. Red: over budget or a coverage mismatch. Dark grey: don't-care pixels.
-    """
+def pixel_verdicts(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray,
+                   dont_care: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel (H, W): the worst channel's error / budget (0 where not compared or not
+    covered by both), and whether the pixel fails: over its budget, a coverage mismatch, or
+    a value that is not finite."""
     care = ~dont_care
     ratio = np.zeros(dont_care.shape)
     both = care & (ref[..., 3] == 1.0) & (gpu[..., 3] == 1.0)
@@ -119,11 +118,20 @@ def heatmap(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.
     with np.errstate(divide="ignore", invalid="ignore"):
         per = np.where(budget > 0, err / budget, np.where(err > 0, np.inf, 0.0))
     ratio[both] = np.nan_to_num(per[both].max(axis=1), nan=np.inf, posinf=np.inf)
+    bad = care & ((ratio > 1.0) | (gpu[..., 3] != ref[..., 3]) | ~np.isfinite(gpu[..., :3]).all(axis=2))
+    return ratio, bad
+
+
+def heatmap(ratio: np.ndarray, bad: np.ndarray, dont_care: np.ndarray) -> np.ndarray:
+    """An (H, W, 3) uint8 picture of :func:`pixel_verdicts`.
+
+    Black: exact. Blue to white: error / budget on a log scale from 1e-4 to 1, i.e. within
+    budget. Red: a failing pixel. Dark grey: don't-care pixels.
+    """
     t = np.clip((np.log10(np.maximum(ratio, 1e-30)) + 4.0) / 4.0, 0.0, 1.0)  # 1e-4 -> 0, 1 -> 1
     out = np.zeros(dont_care.shape + (3,))
     out[..., 0] = out[..., 1] = t ** 2
     out[..., 2] = np.where(t > 0, 0.35 + 0.65 * t, 0.0)
-    bad = care & ((ratio > 1.0) | (gpu[..., 3] != ref[..., 3]) | ~np.isfinite(gpu[..., :3]).all(axis=2))
     out[bad] = (1.0, 0.0, 0.0)
     out[dont_care] = (0.15, 0.15, 0.15)
     return np.round(out * 255).astype(np.uint8)

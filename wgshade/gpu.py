@@ -414,13 +414,16 @@ class Renderer:
         """
         plan = self._last_frame
         if plan is None or not plan.still_valid(scene):
-            self._last_frame = None  # a failing scene leaves no plan behind
-            plan = self._last_frame = self._frame_plan(scene)
+            plan = self._new_plan(validate_scene(scene))
         return self._draw(plan)
 
-    def _frame_plan(self, scene: Scene) -> "_FramePlan":
-        """Validate, compile what is missing, upload what changed, and list the draws."""
-        v = validate_scene(scene)
+    def _new_plan(self, v: Scene) -> "_FramePlan":
+        self._last_frame = None  # a failing scene leaves no plan behind
+        self._last_frame = self._frame_plan(v)
+        return self._last_frame
+
+    def _frame_plan(self, v: Scene) -> "_FramePlan":
+        """For a validated scene: compile what is missing, upload what changed, list the draws."""
         s = render_space(v)
         w, h = s.render.width, s.render.height
         for key, value in (("width", w), ("height", h)):
@@ -498,8 +501,8 @@ class Renderer:
         """
         from .animation import frame_scenes
 
-        for s in frame_scenes(scene, frames):
-            yield self.render(s)
+        for v in frame_scenes(scene, frames):  # validated there: not again here
+            yield self._draw(self._new_plan(v))
 
 
 def colour_row(m, light, f: Features) -> dict:

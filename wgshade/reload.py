@@ -257,13 +257,12 @@ class ReloadSession:
         except SceneError as e:
             return Outcome(False, scene_fault(e, snap.scene))
         r = self.renderer
+        sources, folder = ((snap.shaders, snap.shader_dir) if snap.shaders is not None
+                           else (self._builtin, self._builtin_dir))
         try:
             t0, before = time.perf_counter(), r.stats["pipelines"]
-            if snap.shaders is not None:
-                r.set_sources(snap.shaders, folder=snap.shader_dir, scene=scene)
-            else:
-                r.set_sources(self._builtin, folder=self._builtin_dir, scene=scene)
-            r.prepare(scene)
+            if not r.set_sources(sources, folder=folder, scene=scene):  # new sources compile the scene's pipelines
+                r.prepare(scene)
             compiled = r.stats["pipelines"] - before
             t1 = time.perf_counter()
             image = r.render(scene)
@@ -279,30 +278,30 @@ class ReloadSession:
             return Outcome(False, str(e))
         from .output import atomic_open, srgb_encode, write_image
 
-        t2 = time.perf_counter()
         png = _png(srgb_encode(image[..., :3]))
         if self.out.lower().endswith(".png"):  # the bytes write_image would make: encode once
             with atomic_open(self.out, "wb") as f:
                 f.write(png)
         else:
             write_image(self.out, image)
-        t3 = time.perf_counter()
-        figures = {"compile_ms": 1e3 * compile_s, "render_ms": 1e3 * render_s, "write_ms": 1e3 * (t3 - t2),
+        figures = {"compile_ms": 1e3 * compile_s, "render_ms": 1e3 * render_s,
                    "pipelines_compiled": compiled, "width": scene.render.width, "height": scene.render.height}
+        heat_png = b""
         try:
-            figures.update(self._compare(scene, snap, image))
+            compared, heat = self._compare(scene, snap, image)
+            figures.update(compared)
+            heat_png = _png(heat)
         except WgshadeError as e:
             figures["reference_fault"] = str(e)
-        heat = figures.pop("_heatmap", None)
-        heat_png = _png(heat) if heat is not None else b""
         if self.heatmap_path and heat_png:
             with atomic_open(self.heatmap_path, "wb") as f:
                 f.write(heat_png)
         return Outcome(True, status_line(changed, figures, self.out), png, heat_png, figures)
 
-    def _compare(self, scene, snap: Snapshot, image: np.ndarray) -> dict:
-        """Error figures against the raster reference (with the budget) and the exact surfaces."""
-        from .compare import compare_images, heatmap
+    def _compare(self, scene, snap: Snapshot, image: np.ndarray) -> tuple[dict, np.ndarray]:
+        """Error figures against the raster reference (with the budget) and the exact surfaces,
+        and the error / budget heatmap (H, W, 3) uint8."""
+        from .compare import compare_images, heatmap, pixel_verdicts
         from .reference.budget import raster_budget
         from .reference.raster import raster_reference
 
@@ -321,26 +320,17 @@ class ReloadSession:
         result, budget, exact = self._reference
         frags = result.fragments
         c = compare_images(image, result.image, budget, frags.dont_care, frags.area)
+        ratio, bad = pixel_verdicts(image, result.image, budget, frags.dont_care)
         out = {"max_abs": c.max_abs, "rmse": c.rmse, "over_budget": c.over_budget,
-               "over_budget_share": _pixels_over(image, result.image, budget, frags.dont_care) / max(c.compared, 1),
-               "coverage_mismatches": c.coverage_mismatches, "compared": c.compared,
-               "_heatmap": heatmap(image, result.image, budget, frags.dont_care)}
+               "over_budget_share": int(bad.sum()) / max(c.compared, 1),
+               "coverage_mismatches": c.coverage_mismatches, "compared": c.compared}
         if exact is not None:
             both = (exact[..., 3] == 1.0) & (image[..., 3] == 1.0)
             e = np.abs(image[..., :3][both].astype(np.float64) - exact[..., :3][both])
             out["exact_max_abs"] = float(e.max()) if e.size else 0.0
             out["exact_rmse"] = float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0
         out["reference_ms"] = 1e3 * (time.perf_counter() - t0)
-        return out
-
-
-def _pixels_over(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray) -> int:
-    """Compared pixels with a channel over the budget, a coverage mismatch or a non-finite value."""
-    care = ~dont_care
-    both = care & (ref[..., 3] == 1.0) & (gpu[..., 3] == 1.0)
-    err = np.abs(gpu[..., :3].astype(np.float64) - ref[..., :3])
-    over = both & ((err > budget) | ~np.isfinite(err)).any(axis=2)
-    return int((over | (care & (gpu[..., 3] != ref[..., 3]))).sum())
+        return out, heatmap(ratio, bad, frags.dont_care)
 
 
 def status_line(changed: list[str], f: dict, out: str) -> str:

@@ -220,7 +220,7 @@ def fn_pow(renderer, n: int, rng) -> Result:
     k = n // 3
     x = _f32(np.concatenate([rng.uniform(0, 1, k), 1 - np.logspace(-7.5, -1, k), np.logspace(-38, 0, n - 2 * k - 5),
                              [0.0, 1.0, 0.5, -0.5, -1e-30]]))
-    errs, goods, bounds, wants = [], True, [], []
+    gots, bounds, wants = [], [], []
     for f in (0.0, 1.0, 128.0, 1e3, 1e4, 1e5):
         got = evaluate_wgsl(renderer, "pow_guarded", x, np.full_like(x, f)).astype(np.float64)
         want = ref.pow_guarded(x, f)
@@ -228,11 +228,11 @@ def fn_pow(renderer, n: int, rng) -> Result:
             bound = np.zeros_like(x)  # exactly 1, negative x and 0^0 included
         else:
             bound = np.where(x > 0, want * pow_rel_err(np.maximum(x, 1e-300), f) + 2.0 ** -126, 0.0)
-        errs.append(got)
+        gots.append(got)
         wants.append(want)
         bounds.append(bound)
     return _tally("pow_guarded(x, f), f = 0 … 10^5", "x^f near x = 1 and near 0, x ≤ 0; 6 shininesses",
-                  np.concatenate(errs), np.concatenate(wants), np.concatenate(bounds))
+                  np.concatenate(gots), np.concatenate(wants), np.concatenate(bounds))
 
 
 def fn_normalize(renderer, n: int, rng) -> Result:

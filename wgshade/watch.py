@@ -108,8 +108,6 @@ class Watcher:
         self._worker: _Worker | None = None
         self._digests: dict[str, str] | None = None
         self._files: list[str] = []
-        self.renders = 0  # good renders
-        self.errors = 0
         self.restarts = 0
         self.last: Outcome | None = None
         self.live = self.server = None
@@ -127,7 +125,7 @@ class Watcher:
             self._worker = _Worker(self._target, self.out, self.heatmap)
 
     def _run(self, job) -> Outcome:
-        for attempt in (1, 2):
+        for _attempt in (1, 2):
             self.start()
             outcome = self._worker.run(job)
             if outcome is not None:
@@ -158,10 +156,6 @@ class Watcher:
 
     def _report(self, outcome: Outcome) -> None:
         self.last = outcome
-        if outcome.ok:
-            self.renders += 1
-        else:
-            self.errors += 1
         self.echo(outcome.line, not outcome.ok)
         if self.live is not None:
             if outcome.ok:
