@@ -31,8 +31,7 @@ def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=True) -> Com
     ``min_compared``: the share of covered pixels that must be compared (not
     don't-care), so a test cannot pass by masking everything. ``goal``: also
     require the project goal |err| ≤ 1e-5·(1 + |ref|) on every compared pixel
-    except those of sliver triangles (under SLIVER_AREA px²), and wherever the
-    derived budget says float32 can meet it (see docs/error-budget.md).
+    channel (see docs/error-budget.md).
     """
     v = wgshade.validate_scene(s)
     gpu = renderer.render(v)
@@ -46,8 +45,7 @@ def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=True) -> Com
     assert np.isfinite(gpu).all()
     assert c.ok, c.summary()
     if goal:
-        assert c.over_attainable_goal == 0, c.summary()
-        assert c.over_goal_off_slivers == 0, c.summary()
+        assert c.over_goal == 0, c.summary()
     return c
 
 

@@ -24,7 +24,10 @@ DEFECTS = [
     ("lighting.wgsl", "return max(dot(n, l), 0.0);", "return max(dot(n, l), 0.0) * 1.0001;"),
     ("lighting.wgsl", "return 1.0 / max(a.x + a.y * d + a.z * d * d, ATT_MIN);",
      "return 1.0 / max(a.x + a.y * d + a.z * d * d + 1e-4, ATT_MIN);"),
-    ("fragment_lit.wgsl", "var n = safe_normalize(in.normal);", "var n = in.normal;"),
+    ("fragment_lit.wgsl", "var n = safe_normalize(mix3(b, in.n0, in.n1, in.n2));", "var n = mix3(b, in.n0, in.n1, in.n2);"),
+    ("interpolate.wgsl", "return plane.x + plane.y * d.x + plane.z * d.y;",
+     "return plane.x + plane.y * d.x * 1.001 + plane.z * d.y;"),
+    ("interpolate.wgsl", "let d = q - anchor;", "let d = q - anchor + vec2<f32>(0.001, 0.0);"),
     ("lights.wgsl", "var c = material.base;", "var c = material.base * 1.0001;"),
 ]
 
@@ -123,33 +126,36 @@ def test_shared_edges_no_gaps_no_double_coverage(renderer):
     assert (counts == 1).all(), np.argwhere(counts != 1)[:10]
 
 
-def test_lavapipe_interpolation_follows_the_budgets_model(renderer, tmp_path):
-    """The interpolated normal the fragment stage sees is within INTERP_ULPS·EPS of the
-    extrapolated magnitude max|aᵢ| + |∂a/∂x|·x + |∂a/∂y|·y, and the (x + y) term is needed:
-    lavapipe anchors its plane equations at the framebuffer origin. A driver that changes
-    this changes the budget's premise, and this test says so."""
+@pytest.mark.parametrize("interpolation", ["perspective", "screen"])
+def test_interpolation_follows_the_budgets_model(renderer, tmp_path, interpolation):
+    """The interpolated normal the fragment stage sees (wgsl/interpolate.wgsl with the host's
+    weight planes) is within interp_err of the exact barycentric mix, on a sphere with
+    slivers at its silhouette, at 160² and 512²; and the bound is not slack by orders of
+    magnitude, so the test would notice a model that stopped describing the shader."""
     from wgshade.reference.budget import interp_err
 
     for f in builtin_shader_dir().glob("*.wgsl"):
         shutil.copy(f, tmp_path)
     frag = (tmp_path / "fragment_lit.wgsl").read_text()
-    line = "return vec4<f32>(shade(in.world, n), 1.0);"
+    line = "return vec4<f32>(shade(P, n), 1.0);"
     assert line in frag
-    (tmp_path / "fragment_lit.wgsl").write_text(frag.replace(line, "return vec4<f32>(in.normal, 1.0);"))
+    (tmp_path / "fragment_lit.wgsl").write_text(
+        frag.replace(line, "return vec4<f32>(mix3(b, in.n0, in.n1, in.n2), 1.0);"))
     probe = wgshade.Renderer(shader_dir=tmp_path)
-    s = wgshade.validate_scene(scene([O(shape="sphere", segments=32)], [L(position=(1, 2, 3))], size=160))
-    gpu = probe.render(s)[..., :3].astype(np.float64)
-    res = raster_reference(s)
-    fr, mesh = res.fragments, res.meshes[0]
-    care = fr.covered & ~fr.dont_care
-    rows, cols = np.nonzero(care)
-    nv = mesh.normals.astype(np.float64)[mesh.faces[fr.tri[care]]]
-    exact = np.einsum("ni,nic->nc", fr.bary[care], nv)
-    err = np.abs(gpu[care] - exact)
-    xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-    frag = {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear")}
-    bound = interp_err(nv, frag, xy)
-    assert (err <= bound).all(), (err / bound).max()
-    # without the distance from the origin the observed error would exceed the model
-    near_origin_only = interp_err(nv, frag, np.zeros_like(xy))
-    assert (err > near_origin_only).any()
+    worst = 0.0
+    for size in (160, 512):
+        s = wgshade.validate_scene(scene([O(shape="sphere", segments=32, interpolation=interpolation)],
+                                         [L(position=(1, 2, 3))], size=size))
+        gpu = probe.render(s)[..., :3].astype(np.float64)
+        res = raster_reference(s)
+        fr, mesh = res.fragments, res.meshes[0]
+        care = fr.covered & ~fr.dont_care
+        rows, cols = np.nonzero(care)
+        nv = mesh.normals.astype(np.float64)[mesh.faces[fr.tri[care]]]
+        exact = np.einsum("ni,nic->nc", fr.bary[care], nv)
+        err = np.abs(gpu[care] - exact)
+        xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
+        bound = interp_err(nv, {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}, xy)
+        assert (err <= bound).all(), (err / bound).max()
+        worst = max(worst, float((err / bound).max()))
+    assert worst > 0.02, worst

@@ -143,7 +143,7 @@ def test_shaders_export_and_use(renderer, tmp_path):
     path.write_text(SCENE)
     shaders = tmp_path / "wgsl"
     r = run("shaders", "--export", str(shaders))
-    assert r.returncode == 0 and len(list(shaders.glob("*.wgsl"))) == 4
+    assert r.returncode == 0 and len(list(shaders.glob("*.wgsl"))) == 5
     assert run("render", str(path), "-o", str(tmp_path / "a.npy")).returncode == 0
     assert run("render", str(path), "-o", str(tmp_path / "b.npy"), "--shaders", str(shaders)).returncode == 0
     assert np.array_equal(np.load(tmp_path / "a.npy"), np.load(tmp_path / "b.npy"))

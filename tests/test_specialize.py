@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import wgshade
 from helpers import L, M, O, scene, shiny
-from wgshade.specialize import scene_features
+from wgshade.specialize import pipeline_keys, scene_features
 
 
 def wgsl_of(renderer, s) -> str:
@@ -19,7 +19,7 @@ def test_minimal_gouraud_scene_has_no_unused_code(renderer):
                    "back_colour", "view_vector"):
         assert absent not in code, absent
     assert "fn point_light" in code and "@vertex" in code
-    assert "fn fs_main" in code and "shade(in.world" not in code  # no per-fragment lighting
+    assert "fn fs_main" in code and "shade(P, n)" not in code  # no per-fragment lighting
     assert "front_facing" not in code
 
 
@@ -30,9 +30,9 @@ def test_phong_scene_lights_per_fragment_and_keeps_what_it_uses(renderer):
               lighting=wgshade.Lighting(model="blinn", viewer="infinite", two_sided=True))
     code = wgsl_of(renderer, s)
     for present in ("fn spot_factor", "fn attenuation", "fn directional_light", "fn ambient_term",
-                    "safe_normalize(l + v)", "frame.view_dir", "shade(in.world, n)", "if (!front)"):
+                    "safe_normalize(l + v)", "frame.view_dir", "shade(P, n)", "if (!front)"):
         assert present in code, present
-    for absent in ("fn point_light", "PointLight", "fn reflect_dir", "frame.eye", "out.colour = shade"):
+    for absent in ("fn point_light", "PointLight", "fn reflect_dir", "frame.eye", "out.colour = shade", "out.c0 = shade"):
         assert absent not in code, absent
 
 
@@ -40,8 +40,9 @@ def test_constant_normals_are_passed_flat(renderer):
     light = [L(type="point", position=(1, 1, 3))]
     plane = "\n".join(renderer.wgsl(scene([O(shape="plane", shading="phong")], light)).values())
     sphere = "\n".join(renderer.wgsl(scene([O(shape="sphere", shading="phong")], light)).values())
-    assert "@interpolate(flat) normal" in plane and "@interpolate(perspective) world" in plane
-    assert "@interpolate(perspective) normal" in sphere
+    assert "@interpolate(flat) normal" in plane and "mix3(b, in.p0, in.p1, in.p2)" in plane
+    assert "mix3(b, in.n0" not in plane and "n0" not in plane
+    assert "safe_normalize(mix3(b, in.n0, in.n1, in.n2))" in sphere
 
 
 def test_no_specular_when_no_material_has_it(renderer):
@@ -58,14 +59,17 @@ def test_unit_attenuation_is_left_out():
 
 
 def test_mixed_modes_get_one_pipeline_each(renderer):
+    """One module per shading mode; perspective-correct and screen-linear interpolation share
+    theirs, since the host's weight planes (wgshade.setup) carry the difference, and no
+    varying is left to the rasterizer's interpolation."""
     s = scene([O(shading="flat"), O(shading="gouraud"), O(shading="phong"), O(shading="phong", interpolation="screen"),
                O(shading="phong")], [L(position=(1, 1, 1))])
     modules = renderer.wgsl(s)
-    assert len(modules) == 4
-    interps = sorted(k.wgsl_interpolation for k in modules)
-    assert interps == ["flat", "linear", "perspective", "perspective"]
-    assert any("@interpolate(linear)" in c for c in modules.values())
-    assert any("@interpolate(flat)" in c for c in modules.values())
+    assert sorted(k.shading for k in modules) == ["flat", "gouraud", "phong"]
+    for key, code in modules.items():
+        assert "@interpolate(perspective)" not in code and "@interpolate(linear)" not in code
+        assert ("fn plane_weights" in code) == (key.shading != "flat")
+    assert len(set(pipeline_keys(wgshade.validate_scene(s)))) == 3
 
 
 def test_shininess_is_a_pipeline_constant(renderer):

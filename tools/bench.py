@@ -71,9 +71,16 @@ def alternate(fns: dict, repeat: int, rounds: int) -> dict[str, list[float]]:
     return out
 
 
-def _same(a: np.ndarray, b: np.ndarray, what: str) -> None:
+# The bare pipelines interpolate with lavapipe's plane equations, anchored at the framebuffer
+# origin, wgshade with its own float64 set-up; on a curved mesh's slivers the two differ by up
+# to ~7e-5 at 1024² (docs/error-budget.md). A baseline that skipped a light or a term would
+# differ by orders of magnitude more.
+MESH_TOL = 2e-4
+
+
+def _same(a: np.ndarray, b: np.ndarray, what: str, tol: float = 1e-5) -> None:
     err = float(np.abs(a - b).max())
-    assert err <= 1e-5 * (1 + float(np.abs(b).max())), f"{what}: the baseline must compute the same image ({err})"
+    assert err <= tol * (1 + float(np.abs(b).max())), f"{what}: the baseline must compute the same image ({err})"
 
 
 def warm(size: int, repeat: int, rounds: int) -> tuple[list[float], list[float]]:
@@ -127,7 +134,7 @@ def mesh_case(text: str, repeat: int, rounds: int) -> dict[str, list[float]]:
     s = wgshade.scene_from_dict(tomllib.loads(text))
     renderer = _renderer()
     frame, _ = bare_for(s)
-    _same(renderer.render(s), frame(), text.split("\n")[1])
+    _same(renderer.render(s), frame(), text.split("\n")[1], MESH_TOL if s.objects[0].shape != "plane" else 1e-5)
     return alternate({"wgshade": lambda: renderer.render(s), "bare": frame}, repeat, rounds)
 
 

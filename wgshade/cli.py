@@ -105,7 +105,7 @@ def cmd_render(args) -> int:
     renderer = Renderer(shader_dir=args.shaders)
     if args.print_wgsl:
         for key, code in renderer.wgsl(scene).items():
-            print(f"// ===== pipeline: shading={key.shading}, interpolation={key.interpolation}, "
+            print(f"// ===== pipeline: shading={key.shading}, "
                   f"features={sorted(key.features.names())}")
             print(code)
     if args.output is not None:

@@ -13,7 +13,7 @@ from pathlib import Path
 from .errors import ShaderError
 from .specialize import PipelineKey, prologue
 
-SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
+SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "interpolate.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
 _DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
 _PLACEHOLDER = re.compile(r"\{\{(\w+)\}\}")
 
@@ -130,12 +130,12 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed
     """The WGSL module of one pipeline key."""
     sources = sources if sources is not None else read_sources()
     names = key.names()
-    values = {"interpolation": key.wgsl_interpolation, "normal_interpolation": key.wgsl_normal_interpolation}
-    values |= {f"{kind}_count": str(n) for kind, n in zip(("point", "directional", "spot"), key.features.counts)}
+    values = {f"{kind}_count": str(n) for kind, n in zip(("point", "directional", "spot"), key.features.counts)}
     lines: list[tuple[str, tuple[str, int]]] = []
     for i, line in enumerate(prologue(key.features).splitlines(), start=1):
         lines.append((line, ("<generated prologue>", i)))
-    for name in ("lighting.wgsl", "lights.wgsl", key.stage_file):
+    files = ("lighting.wgsl", "lights.wgsl") + (("interpolate.wgsl",) if key.shading != "flat" else ()) + (key.stage_file,)
+    for name in files:
         lines.append(("", ("<generated>", 0)))
         lines.extend((text, (name, n)) for text, n in preprocess(sources[name], names, values, name))
     return Composed("\n".join(t for t, _ in lines) + "\n", tuple(loc for _, loc in lines))

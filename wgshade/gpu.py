@@ -18,6 +18,7 @@ from .compose import Composed, builtin_shader_dir, compose, read_sources
 from .errors import DeviceError, SceneError, ShaderError
 from .geometry import flat_attributes, geometry_key, object_mesh
 from .scene import Object, Scene
+from .setup import PLANE_FLOATS, weight_planes
 from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
                          every_feature, material_struct, pipeline_keys, scene_features)
 from .validate import validate_scene
@@ -139,9 +140,17 @@ class _FramePlan:
 
 @dataclass
 class _GeometryBuffers:
+    """One object's triangles as drawn: vertex records and, unless flat, an index buffer
+    whose first index of each triangle is that triangle's own record (see :func:`records`)."""
+
     vertices: wgpu.GPUBuffer
     indices: wgpu.GPUBuffer | None
-    count: int  # indices (indexed) or vertices (flat) to draw
+    count: int  # indices (or, flat, vertices) to draw
+    positions: np.ndarray  # (N, 3) float32 vertices and (F, 3) triangles, for the set-up
+    faces: np.ndarray
+    n_records: int = 0
+    planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
+    planes_for: tuple | None = None  # (view-projection bytes, width, height, linear) they were set up for
 
 
 class Renderer:
@@ -167,7 +176,7 @@ class Renderer:
         self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.sources = read_sources(self.shader_dir)
-        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0}
+        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0}
         self._pipelines: dict[PipelineKey, wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
@@ -272,10 +281,8 @@ class Renderer:
             self._modules[key.module_key()] = module
             self.stats["shader_modules"] += 1
         constants = {"SHININESS": key.shininess} if key.features.specular else {}
-        attrs = [{"format": wgpu.VertexFormat.float32x3, "offset": 12 * i, "shader_location": i}
-                 for i in range(3 if key.shading == "flat" else 2)]
         try:
-            pipeline = self._create_render_pipeline(key, module, constants, attrs)
+            pipeline = self._create_render_pipeline(key, module, constants, vertex_buffers(key))
         except wgpu.GPUError as e:  # e.g. an edited shader lost an entry point or changed a binding
             raw = str(getattr(e, "message", None) or e).strip()
             path = os.path.join(self.shader_dir, key.stage_file)
@@ -284,11 +291,10 @@ class Renderer:
         self._pipelines[key] = pipeline
         return pipeline
 
-    def _create_render_pipeline(self, key: PipelineKey, module, constants: dict, attrs: list) -> wgpu.GPURenderPipeline:
+    def _create_render_pipeline(self, key: PipelineKey, module, constants: dict, buffers: list) -> wgpu.GPURenderPipeline:
         return self.device.create_render_pipeline(
             layout=self._bind_layouts(key.features)[2],
-            vertex={"module": module, "entry_point": "vs_main", "constants": constants,
-                    "buffers": [{"array_stride": 12 * len(attrs), "attributes": attrs}]},
+            vertex={"module": module, "entry_point": "vs_main", "constants": constants, "buffers": buffers},
             primitive={"topology": wgpu.PrimitiveTopology.triangle_list,
                        "front_face": wgpu.FrontFace.ccw, "cull_mode": wgpu.CullMode.none},
             depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True,
@@ -320,30 +326,39 @@ class Renderer:
             self._uploaded[name] = content
         return buf
 
-    def _geometry_buffers(self, obj: Object) -> _GeometryBuffers:
-        key = (*geometry_key(obj), obj.shading == "flat")
+    def _geometry_buffers(self, obj: Object, constant_normals: bool) -> _GeometryBuffers:
+        key = (*geometry_key(obj), obj.shading, constant_normals, obj.interpolation)  # planes depend on the last
         if key in self._geometry:
             self._geometry.move_to_end(key)
             return self._geometry[key]
         mesh = object_mesh(obj)
         usage = wgpu.BufferUsage.VERTEX
         if obj.shading == "flat":
-            centroid, normal = flat_attributes(mesh)
-            per_vertex = np.concatenate(
-                [mesh.positions[mesh.faces], np.repeat(normal[:, None], 3, 1), np.repeat(centroid[:, None], 3, 1)],
-                axis=2).reshape(-1, 9)
-            gb = _GeometryBuffers(self.device.create_buffer_with_data(data=per_vertex.astype(np.float32), usage=usage),
-                                  None, len(per_vertex))
+            corners = flat_corners(mesh)
+            gb = _GeometryBuffers(self.device.create_buffer_with_data(data=corners, usage=usage), None,
+                                  len(corners), mesh.positions, mesh.faces)
         else:
-            interleaved = np.concatenate([mesh.positions, mesh.normals], axis=1).astype(np.float32)
-            gb = _GeometryBuffers(
-                self.device.create_buffer_with_data(data=interleaved, usage=usage),
-                self.device.create_buffer_with_data(data=mesh.faces.ravel(), usage=wgpu.BufferUsage.INDEX),
-                mesh.faces.size)
+            data, index = records(mesh, obj.shading == "phong" and constant_normals)
+            gb = _GeometryBuffers(self.device.create_buffer_with_data(data=data, usage=usage),
+                                  self.device.create_buffer_with_data(data=index, usage=wgpu.BufferUsage.INDEX),
+                                  index.size, mesh.positions, mesh.faces, len(data))
         self._geometry[key] = gb
         while len(self._geometry) > 64:
             self._geometry.popitem(last=False)
         return gb
+
+    def _planes(self, gb: _GeometryBuffers, vp: np.ndarray, w: int, h: int, linear: bool) -> wgpu.GPUBuffer:
+        """The geometry's weight planes for this camera: set up again only when it moved."""
+        key = (vp.tobytes(), w, h, linear)
+        if gb.planes_for != key:
+            data = record_planes(gb, vp, w, h, linear=linear)
+            if gb.planes is None or gb.planes.size != data.nbytes:
+                gb.planes = self.device.create_buffer(size=max(data.nbytes, 16),
+                                                      usage=wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.COPY_DST)
+            self.device.queue.write_buffer(gb.planes, 0, data)
+            gb.planes_for = key
+            self.stats["set_ups"] += 1
+        return gb.planes
 
     def _frame_bind_group(self, s: Scene, f: Features) -> wgpu.GPUBindGroup:
         st = frame_struct(f)
@@ -434,14 +449,17 @@ class Renderer:
         keys = pipeline_keys(s, f)
         pipelines = [self._pipeline(k) for k in keys]
         frame_group = self._frame_bind_group(s, f)
+        vp = view_projection(s.camera, w, h)
         draws = []
-        for i, (obj, pipeline) in enumerate(zip(s.objects, pipelines)):
+        for i, (obj, key, pipeline) in enumerate(zip(s.objects, keys, pipelines)):
             try:
-                gb = self._geometry_buffers(obj)
+                gb = self._geometry_buffers(obj, key.constant_normals)
             except SceneError as e:
                 raise e.within(f"object[{i}]", s.source) from None
-            if gb.count:
-                draws.append((pipeline, self._material_group(i, obj, s, f), gb))
+            if not gb.count:
+                continue
+            planes = self._planes(gb, vp, w, h, obj.interpolation == "screen") if obj.shading != "flat" else None
+            draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(w, h), bool(keys and keys[0].depth),
                           frame_group, draws, tuple(s.render.background))
 
@@ -458,10 +476,12 @@ class Renderer:
             depth_stencil_attachment=depth if plan.depth else None,
         )
         rp.set_bind_group(0, plan.frame_group)
-        for pipeline, group, gb in plan.draws:
+        for pipeline, group, gb, planes in plan.draws:
             rp.set_pipeline(pipeline)
             rp.set_bind_group(1, group)
             rp.set_vertex_buffer(0, gb.vertices)
+            if planes is not None:
+                rp.set_vertex_buffer(1, planes)
             if gb.indices is not None:
                 rp.set_index_buffer(gb.indices, wgpu.IndexFormat.uint32)
                 rp.draw_indexed(gb.count)
@@ -503,6 +523,75 @@ class Renderer:
 
         for v in frame_scenes(scene, frames):  # validated there: not again here
             yield self._draw(self._new_plan(v))
+
+
+def flat_corners(mesh) -> np.ndarray:
+    """(3F, 9) float32: per triangle corner, its position, the face normal and the centroid."""
+    centroid, normal = flat_attributes(mesh)
+    parts = [mesh.positions[mesh.faces], np.repeat(normal[:, None], 3, 1), np.repeat(centroid[:, None], 3, 1)]
+    return np.ascontiguousarray(np.concatenate(parts, axis=2).reshape(-1, 9), dtype=np.float32)
+
+
+def records(mesh, constant_normals: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex records and indices for Gouraud and Phong, whose fragments read everything
+    flat, i.e. from each triangle's first (provoking) vertex.
+
+    Record t (t < F) is triangle t's first corner and carries the triangle: its other two
+    positions and its three normals (or, with constant normals, the one). Its index list is
+    (t, r(b), r(c)), where r(v) is a record at vertex v: the first triangle whose first
+    corner is v, or an extra record for a vertex that is no triangle's first corner. The
+    winding is kept, and about F + V/2 vertices are shaded instead of 3F.
+
+    Returns
+    -------
+    data : (F + E, K) float32
+        Position (the triangle's first), then its other two positions and its normals
+        (zeros in the E extras).
+    indices : (F, 3) uint32
+    """
+    faces = mesh.faces.astype(np.int64)
+    n_faces, n_vertices = len(faces), len(mesh.positions)
+    owner = np.full(n_vertices, -1, np.int64)
+    owner[faces[::-1, 0]] = np.arange(n_faces)[::-1]  # the first triangle starting at each vertex
+    extra = np.flatnonzero(owner < 0)
+    owner[extra] = n_faces + np.arange(len(extra))
+    tri_p = mesh.positions[faces]  # (F, 3, 3)
+    normals = mesh.normals[faces[:, :1]] if constant_normals else mesh.normals[faces]
+    payload = np.concatenate([tri_p[:, 1:].reshape(n_faces, 6), normals.reshape(n_faces, -1)], axis=1)
+    data = np.zeros((n_faces + len(extra), 3 + payload.shape[1]), np.float32)
+    data[:n_faces, :3] = tri_p[:, 0]
+    data[:n_faces, 3:] = payload
+    data[n_faces:, :3] = mesh.positions[extra]
+    indices = np.stack([np.arange(n_faces), owner[faces[:, 1]], owner[faces[:, 2]]], axis=1).astype(np.uint32)
+    return data, indices
+
+
+def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int, *, linear: bool) -> np.ndarray:
+    """(F + E, 11) float32: each triangle's weight planes (:func:`setup.weight_planes`) in its
+    record, zeros in the extras. The set-up runs in float64 from the float32 vertices, as the
+    raster reference projects them."""
+    clip = np.c_[gb.positions.astype(np.float64), np.ones(len(gb.positions))] @ vp.T
+    out = np.zeros((gb.n_records, PLANE_FLOATS), np.float32)
+    out[: len(gb.faces)] = weight_planes(clip[gb.faces], width, height, linear=linear)
+    return out
+
+
+def vertex_buffers(key: PipelineKey) -> list[dict]:
+    """The vertex buffer layouts :func:`flat_corners` or :func:`records` and :func:`record_planes` fill."""
+    if key.shading == "flat":
+        locations = [0, 1, 2]
+    elif key.shading == "phong" and key.constant_normals:
+        locations = [0, 2, 3, 4]
+    else:
+        locations = [0, 2, 3, 4, 5, 6]
+    f3, f2 = wgpu.VertexFormat.float32x3, wgpu.VertexFormat.float32x2
+    out = [{"array_stride": 12 * len(locations),
+            "attributes": [{"format": f3, "offset": 12 * i, "shader_location": loc} for i, loc in enumerate(locations)]}]
+    if key.shading != "flat":
+        out.append({"array_stride": 4 * PLANE_FLOATS,
+                    "attributes": [{"format": f2, "offset": 0, "shader_location": 7}]
+                    + [{"format": f3, "offset": 8 + 12 * i, "shader_location": 8 + i} for i in range(3)]})
+    return out
 
 
 def colour_row(m, light, f: Features) -> dict:

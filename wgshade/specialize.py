@@ -1,12 +1,14 @@
 """Specialization: what a scene's shaders need, and nothing more.
 
 :func:`scene_features` reads a validated scene and returns the features its
-pipelines are compiled with; :func:`pipeline_key` adds the stage and the
-interpolation of one object. The number of lights of each kind is part of the
+pipelines are compiled with; :func:`pipeline_keys` adds each object's shading, depth test, normals and
+shininess. The number of lights of each kind is part of the
 specialization (constant loop bounds run much faster on lavapipe), and so is an
 object's shininess, as a pipeline constant (a new pipeline, not a new shader
 module); everything else (positions, colours, camera, transforms) is uniform
-data, so changing it reuses the cached pipelines.
+data, so changing it reuses the cached pipelines. So is an object's
+interpolation, perspective-correct or screen-linear: it lives in the host's
+triangle set-up (:mod:`wgshade.setup`), not in the shader.
 
 The uniform and storage structs are declared here once, as field lists that
 depend on the features, and turned into both WGSL and NumPy by
@@ -54,7 +56,6 @@ class Features:
 class PipelineKey:
     features: Features
     shading: str  # "flat" | "gouraud" | "phong"
-    interpolation: str  # "perspective" | "screen"
     depth: bool = True  # a depth test; a lone plane cannot occlude itself and needs none
     constant_normals: bool = False  # phong: every triangle's vertex normals are equal, passed flat
     shininess: float = 0.0  # the WGSL override SHININESS (with specular): one pipeline, not one module, per value
@@ -64,21 +65,12 @@ class PipelineKey:
         return dataclasses.replace(self, shininess=0.0)
 
     def names(self) -> set[str]:
-        return self.features.names() | {self.shading}
+        return self.features.names() | {self.shading} | ({"constant_normals"} if self.constant_normals else set())
 
     @property
     def stage_file(self) -> str:
         return "fragment_lit.wgsl" if self.shading == "phong" else "vertex_lit.wgsl"
 
-    @property
-    def wgsl_interpolation(self) -> str:
-        if self.shading == "flat":
-            return "flat"
-        return "perspective" if self.interpolation == "perspective" else "linear"
-
-    @property
-    def wgsl_normal_interpolation(self) -> str:
-        return "flat" if self.constant_normals else self.wgsl_interpolation
 
 
 def scene_features(scene: Scene) -> Features:
@@ -103,7 +95,7 @@ def pipeline_keys(scene: Scene, features: Features | None = None) -> list[Pipeli
     """One key per object, in object order (``features``: the scene's, if already known)."""
     features = features or scene_features(scene)
     depth = needs_depth(scene)
-    return [PipelineKey(features, o.shading, o.interpolation, depth,
+    return [PipelineKey(features, o.shading, depth,
                         o.shading == "phong" and has_constant_normals(o),
                         o.material.shininess if features.specular else 0.0) for o in scene.objects]
 

@@ -9,9 +9,10 @@ EPS = 2^-23 (one ULP at 1.0):
 - x/y is 2.5 ULP, inverseSqrt 2 ULP, so normalize() is within NORMALIZE_ERR;
 - pow(x, y) = exp2(y·log2 x): log2 is within 2^-21 absolute on [0.5, 2]
   (3 ULP elsewhere), exp2 within 3 + 2|y·log2 x| ULP;
-- lavapipe interpolates through plane equations p = p0 + px·x + py·y anchored at
-  the framebuffer origin (perspective-correct: A = Σ λ'_i·a_i and 1/w = Σ λ'_i,
-  then a division); each evaluates within INTERP_ULPS · EPS · (|p0| + |px·x| + |py·y|);
+- interpolation weights are plane equations set up in float64 on the host, rounded
+  to float32 and evaluated at dx, dy pixels from an anchor next to the triangle, each
+  within PLANE_ERR · (|p_anchor| + |px·dx| + |py·dy|), then normalized (a sum and a
+  division) and mixed (3 products, 2 sums);
 - lavapipe flushes subnormals: an absolute floor of 2^-126 per term.
 
 Where a discontinuity of the model (specular guard n·l = 0, spot cone edge)
@@ -31,7 +32,8 @@ EPS = 2.0 ** -23
 ROUND = EPS / 2  # one correctly rounded operation
 NORMALIZE_ERR = 4 * EPS  # dot (1.5 EPS) → inverseSqrt (2 ULP, halved by the sqrt: 0.75 + 2) → × (0.5)
 DOT_ERR = 1.5 * EPS  # dot of unit vectors: 3 products, 2 sums
-INTERP_ULPS = 4.0  # per plane equation: set-up (4 roundings) and evaluation (2 mul-adds), in EPS/2 each
+PLANE_ERR = 2 * EPS  # per weight plane: 3 coefficients rounded once (EPS/2), 2 products and 2 sums (1.5 EPS)
+MIX_ERR = 4.5 * EPS  # per mixed attribute: the weight (a reciprocal, 2.5 ULP, and a product), 3 products and 2 sums
 LOG2_ABS = 2.0 ** -21
 FLUSH = 2.0 ** -126
 
@@ -158,32 +160,32 @@ def shade_budget(P, n, m: Material, scene: Scene, dP, dn):
     return total, bound
 
 
-def _plane_magnitude(value: np.ndarray, slope: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """|p0| + |px·x| + |py·y| of a plane equation p = p0 + px·x + py·y evaluated at ``xy``
-    (N, 2), bounded through p0 = p − px·x − py·y. ``value`` (N, C), ``slope`` (N, C, 2)."""
-    return np.abs(value) + 2.0 * np.einsum("nck,nk->nc", np.abs(slope), xy)
-
-
 def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
     """Error bound of the GPU's interpolation of per-vertex ``values`` (N, 3 vertices, C).
 
     ``frag`` holds the pixels' ``plane`` (N, 3), ``plane_grad`` (N, 3, 2), ``clip_w``
-    (N, 3) and ``linear`` (N,) from the rasterizer; ``xy`` (N, 2) are the pixel centres.
-    Perspective-correct: lavapipe evaluates A = Σ lambda'_i·a_i and 1/w = Σ lambda'_i as
-    plane equations and divides; screen-linear: one plane equation in lambda'_i·w_i.
+    (N, 3), ``linear`` (N,) and ``anchor`` (N, 2) from the rasterizer; ``xy`` (N, 2) are
+    the pixel centres. The fragment evaluates each weight's plane l_i at xy − anchor
+    (exact), normalizes b_i = l_i / Σ l_j and mixes A = Σ b_i·a_i (wgsl/interpolate.wgsl).
+    To first order an error e_i of l_i moves A by e_i·(a_i − A)/Σ l_j, the rounding of the
+    sum moves all b_i by the same factor, and the reciprocal and the mix add MIX_ERR of
+    Σ |b_i·a_i|. The scale of the planes cancels, so the reference's lambda' serve.
     Returns (N, C).
     """
     lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
     weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
     wgrad = np.where(linear[:, None, None], grad * frag["clip_w"][..., None], grad)
-    num = np.einsum("nv,nvc->nc", weights, values)
-    num_err = INTERP_ULPS * EPS * _plane_magnitude(num, np.einsum("nvk,nvc->nck", wgrad, values), xy)
-    den = weights.sum(axis=1)
-    den_err = INTERP_ULPS * EPS * _plane_magnitude(den[:, None], wgrad.sum(axis=1)[:, None], xy)
+    d = xy - frag["anchor"]
+    slope = np.abs(wgrad * d[:, None, :])  # (N, 3, 2)
+    magnitude = np.abs(weights - (wgrad * d[:, None, :]).sum(axis=2)) + slope.sum(axis=2)  # (N, 3)
+    total = weights.sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        a = num / den[:, None]
-        persp = (num_err + np.abs(a) * den_err) / np.abs(den)[:, None] + 2.5 * EPS * np.abs(a)
-    return np.where(linear[:, None], num_err, np.nan_to_num(persp, nan=np.inf))
+        b = weights / total[:, None]
+        a = np.einsum("nv,nvc->nc", b, values)
+        planes = np.einsum("nv,nvc->nc", PLANE_ERR * magnitude, np.abs(values - a[:, None, :]))
+        sum_err = EPS * np.abs(weights).sum(axis=1)[:, None] * np.abs(a)
+        err = (planes + sum_err) / np.abs(total)[:, None] + MIX_ERR * np.einsum("nv,nvc->nc", np.abs(b), np.abs(values))
+    return np.nan_to_num(err, nan=np.inf)
 
 
 def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
@@ -199,7 +201,7 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
         tri, b = frags.tri[sel], frags.bary[sel]
         rows, cols = np.nonzero(sel)
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-        frag = {k: getattr(frags, k)[sel] for k in ("plane", "plane_grad", "clip_w", "linear")}
+        frag = {k: getattr(frags, k)[sel] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}
         flip = (~frags.front[sel] if two_sided else np.zeros(len(tri), bool))[:, None]
         m = obj.material
         if obj.shading == "flat":

@@ -16,6 +16,7 @@ import numpy as np
 from ..camera import render_space, view_projection
 from ..geometry import flat_attributes, object_meshes
 from ..scene import Scene
+from ..setup import anchors
 from .lighting import safe_normalize, shade
 
 # Pixel centres closer than this to a triangle edge are don't-care (in pixels).
@@ -54,7 +55,10 @@ class Fragments:
         The winner's vertex clip w.
     linear : (H, W) bool
         The winner is interpolated screen-linearly.
-    The last four feed the interpolation error of docs/error-budget.md.
+    anchor : (H, W, 2) float64
+        Where the GPU's triangle set-up anchors the winner's weight planes
+        (:func:`wgshade.setup.anchors`), in pixels.
+    The last five feed the interpolation error of docs/error-budget.md.
     area : (H, W) float64
         The winner's area on screen in px² (inf for a triangle crossing the eye plane).
     """
@@ -69,6 +73,7 @@ class Fragments:
     plane_grad: np.ndarray
     clip_w: np.ndarray
     linear: np.ndarray
+    anchor: np.ndarray
     area: np.ndarray
 
 
@@ -172,8 +177,8 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     tri_local[covered] = tri[wp] - first[obj_of[tri[wp]]]
     front = np.zeros(n_pix, bool)
     front[covered] = det[tri[wp]] > 0
-    # lavapipe evaluates plane equations anchored at the framebuffer origin (lp_setup_tri.c):
-    # the budget needs the winner's plane equations (lambda' and its gradient, vertex w)
+    # the budget needs the winner's plane equations (lambda' and its gradient, vertex w) and
+    # where the GPU's set-up anchors them
     t = tri[wp]
     plane = np.zeros((n_pix, 3))
     plane[covered] = lam[wp]
@@ -183,6 +188,8 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     clip_w[covered] = clip_tri[t][..., 3]
     linear = np.zeros(n_pix, bool)
     linear[covered] = linear_of[t]
+    anchor = np.zeros((n_pix, 2))
+    anchor[covered] = anchors(clip_tri, width, height)[t]
     with np.errstate(divide="ignore", invalid="ignore"):
         px = clip_tri[..., :2] / clip_tri[..., 3:4] * [width / 2.0, height / 2.0]
         e1, e2 = px[:, 1] - px[:, 0], px[:, 2] - px[:, 0]
@@ -193,7 +200,7 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     return Fragments(covered.reshape(shape), dont_care.reshape(shape), obj.reshape(shape),
                      tri_local.reshape(shape), bary.reshape(shape + (3,)), front.reshape(shape),
                      plane.reshape(shape + (3,)), plane_grad.reshape(shape + (3, 2)), clip_w.reshape(shape + (3,)),
-                     linear.reshape(shape), area.reshape(shape))
+                     linear.reshape(shape), anchor.reshape(shape + (2,)), area.reshape(shape))
 
 
 @dataclass

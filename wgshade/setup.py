@@ -1,0 +1,88 @@
+"""Triangle set-up on the host, in float64: the plane equations of the interpolation weights.
+
+The GPU rasterizes the float32 triangles (coverage and depth) but does not interpolate
+them: lavapipe's plane equations are anchored at the framebuffer origin and evaluated in
+float32, so they err by about EPS·|gradient|·(x + y), which on a sliver far from the
+origin exceeds 1e-5 (docs/error-budget.md). Instead, each triangle's interpolation
+weights are set up here, once per camera: for each vertex i the homogeneous barycentric
+lambda'_i, which is affine in the pixel position, as its value at an *anchor* next to the
+triangle and its gradient per pixel. The fragment stage (``wgsl/interpolate.wgsl``)
+evaluates the three planes at its pixel centre relative to the anchor, a small and exact
+difference, and normalizes them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# per triangle: anchor x, y, then for each vertex: value at the anchor, d/dx, d/dy
+PLANE_FLOATS = 11
+
+
+def anchors(clip: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(T, 2) anchor of each triangle: the pixel centre under its screen centroid, kept
+    inside the image; the image centre for a triangle with a vertex at or behind the eye.
+
+    Pixel centres and the anchor are multiples of 1/2 below 2^22, so the fragment's
+    q − anchor is exact in float32.
+
+    Parameters
+    ----------
+    clip : (T, 3, 4) float64
+        Clip-space vertices of each triangle.
+    """
+    w = clip[..., 3]
+    in_front = (w > 0).all(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = ((clip[..., 0] / w + 1.0) * (width / 2.0)).mean(axis=1)
+        y = ((1.0 - clip[..., 1] / w) * (height / 2.0)).mean(axis=1)
+    out = np.empty((len(clip), 2))
+    out[:, 0] = np.where(in_front, np.clip(np.floor(np.nan_to_num(x)) + 0.5, 0.5, width - 0.5), width / 2.0)
+    out[:, 1] = np.where(in_front, np.clip(np.floor(np.nan_to_num(y)) + 0.5, 0.5, height - 0.5), height / 2.0)
+    return out
+
+
+def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = False) -> np.ndarray:
+    """The interpolation weights of each triangle as plane equations anchored near it.
+
+    Row i of the adjugate of M = [x; y; w] (the vertices as columns) is c_j × c_k, so
+    e_i = (c_j × c_k)·(x_ndc, y_ndc, 1) is det(M)·lambda'_i, affine in the pixel position.
+    Perspective-correct weights are e_i / Σ e_j; screen-linear ones use e_i·w_i instead.
+    Each triangle's three planes are scaled so that their largest coefficient is 1 (the
+    fragment normalizes, so the scale cancels; float32 neither overflows nor flushes).
+
+    Parameters
+    ----------
+    clip : (T, 3, 4) float64
+        Clip-space vertices of each triangle.
+    linear : bool
+        Screen-linear instead of perspective-correct weights.
+
+    Returns
+    -------
+    planes : (T, 11) float64
+        Anchor x and y in pixels, then for each vertex: the plane's value at the anchor and
+        its derivatives along x and y (pixels; y down). A degenerate triangle gets equal
+        weights.
+    """
+    x, y, w = clip[..., 0], clip[..., 1], clip[..., 3]  # (T, 3) each
+    j, k = [1, 2, 0], [2, 0, 1]
+    ax = y[:, j] * w[:, k] - w[:, j] * y[:, k]  # row i of the adjugate: c_j × c_k
+    ay = w[:, j] * x[:, k] - x[:, j] * w[:, k]
+    aw = x[:, j] * y[:, k] - y[:, j] * x[:, k]
+    det = (x[:, 0] * ax[:, 0] + y[:, 0] * ay[:, 0] + w[:, 0] * aw[:, 0])
+    if linear:
+        ax, ay, aw = ax * w, ay * w, aw * w
+    anchor = anchors(clip, width, height)
+    nx = (2.0 * anchor[:, 0] / width - 1.0)[:, None]
+    ny = (1.0 - 2.0 * anchor[:, 1] / height)[:, None]
+    planes = np.empty((len(clip), 3, 3))
+    planes[:, :, 0] = ax * nx + ay * ny + aw
+    planes[:, :, 1] = ax * (2.0 / width)
+    planes[:, :, 2] = ay * (-2.0 / height)
+    flat = planes.reshape(len(clip), 9)
+    scale = np.abs(flat).max(axis=1)
+    ok = np.isfinite(scale) & (scale > 0) & (det != 0)
+    flat[ok] /= scale[ok, None]
+    flat[~ok] = [1.0, 0.0, 0.0] * 3
+    return np.concatenate([anchor, flat], axis=1)
