@@ -24,10 +24,12 @@ DEFECTS = [
     ("lighting.wgsl", "return max(dot(n, l), 0.0);", "return max(dot(n, l), 0.0) * 1.0001;"),
     ("lighting.wgsl", "return 1.0 / max(a.x + a.y * d + a.z * d * d, ATT_MIN);",
      "return 1.0 / max(a.x + a.y * d + a.z * d * d + 1e-4, ATT_MIN);"),
-    ("fragment_lit.wgsl", "var n = safe_normalize(mix3(b, in.n0, in.n1, in.n2));", "var n = mix3(b, in.n0, in.n1, in.n2);"),
+    ("fragment_lit.wgsl", "var n = safe_normalize(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d));",
+     "var n = plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r;"),
     ("interpolate.wgsl", "return plane.x + plane.y * d.x + plane.z * d.y;",
      "return plane.x + plane.y * d.x * 1.001 + plane.z * d.y;"),
-    ("interpolate.wgsl", "let d = q - anchor;", "let d = q - anchor + vec2<f32>(0.001, 0.0);"),
+    ("interpolate.wgsl", "return value + ddx * d.x + ddy * d.y;", "return value + ddx * d.x + ddy * d.y * 1.001;"),
+    ("fragment_lit.wgsl", "let d = in.clip.xy - in.anchor;", "let d = in.clip.xy - in.anchor + vec2<f32>(0.001, 0.0);"),
     ("lights.wgsl", "var c = material.base;", "var c = material.base * 1.0001;"),
 ]
 
@@ -126,25 +128,35 @@ def test_shared_edges_no_gaps_no_double_coverage(renderer):
     assert (counts == 1).all(), np.argwhere(counts != 1)[:10]
 
 
+PROBES = {  # the interpolated normal itself, in place of the colour
+    "phong": ("fragment_lit.wgsl", "return vec4<f32>(shade(P, n), 1.0);",
+              "return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r, 1.0);"),
+    "gouraud": ("vertex_lit.wgsl", "out.c0 = shade(in.position, n0);\n    out.c1 = shade(in.p1, n1);\n"
+                "    out.c2 = shade(in.p2, n2);", "out.c0 = in.n0;\n    out.c1 = in.n1;\n    out.c2 = in.n2;"),
+}
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud"])
 @pytest.mark.parametrize("interpolation", ["perspective", "screen"])
-def test_interpolation_follows_the_budgets_model(renderer, tmp_path, interpolation):
-    """The interpolated normal the fragment stage sees (wgsl/interpolate.wgsl with the host's
-    weight planes) is within interp_err of the exact barycentric mix, on a sphere with
-    slivers at its silhouette, at 160² and 512²; and the bound is not slack by orders of
-    magnitude, so the test would notice a model that stopped describing the shader."""
-    from wgshade.reference.budget import interp_err
+def test_interpolation_follows_the_budgets_model(renderer, tmp_path, shading, interpolation):
+    """The interpolated normal the fragment stage sees (the host's anchored planes: Phong's
+    attribute planes over the weights' sum, Gouraud's weights mixing vertex values) is within
+    the budget's bound of the exact barycentric mix, on a sphere with slivers at its
+    silhouette, at 160² and 512²; and the bound is not slack by orders of magnitude, so the
+    test would notice a model that stopped describing the shader."""
+    from wgshade.reference.budget import attribute_err, interp_err
 
     for f in builtin_shader_dir().glob("*.wgsl"):
         shutil.copy(f, tmp_path)
-    frag = (tmp_path / "fragment_lit.wgsl").read_text()
-    line = "return vec4<f32>(shade(P, n), 1.0);"
-    assert line in frag
-    (tmp_path / "fragment_lit.wgsl").write_text(
-        frag.replace(line, "return vec4<f32>(mix3(b, in.n0, in.n1, in.n2), 1.0);"))
+    name, line, probe_line = PROBES[shading]
+    text = (tmp_path / name).read_text()
+    assert line in text
+    (tmp_path / name).write_text(text.replace(line, probe_line))
     probe = wgshade.Renderer(shader_dir=tmp_path)
+    model = attribute_err if shading == "phong" else interp_err
     worst = 0.0
     for size in (160, 512):
-        s = wgshade.validate_scene(scene([O(shape="sphere", segments=32, interpolation=interpolation)],
+        s = wgshade.validate_scene(scene([O(shape="sphere", segments=32, shading=shading, interpolation=interpolation)],
                                          [L(position=(1, 2, 3))], size=size))
         gpu = probe.render(s)[..., :3].astype(np.float64)
         res = raster_reference(s)
@@ -155,7 +167,7 @@ def test_interpolation_follows_the_budgets_model(renderer, tmp_path, interpolati
         exact = np.einsum("ni,nic->nc", fr.bary[care], nv)
         err = np.abs(gpu[care] - exact)
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-        bound = interp_err(nv, {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}, xy)
+        bound = model(nv, {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}, xy)
         assert (err <= bound).all(), (err / bound).max()
         worst = max(worst, float((err / bound).max()))
     assert worst > 0.02, worst

@@ -98,3 +98,29 @@ def test_two_objects_of_one_mesh_keep_their_own_interpolation(renderer):
     renderer.render(scene(objs, [L(position=(1, 2, 3))], size=32))
     (_, _, _, first), (_, _, _, second) = renderer._last_frame.draws
     assert first is not None and second is not None and first is not second
+
+
+@pytest.mark.parametrize("linear", [False, True])
+def test_attribute_planes_over_the_sum_interpolate_and_the_sum_is_positive(linear):
+    """Phong's form: (Σ a_i·l_i)(q) / (Σ l_i)(q) is the reference's barycentric mix, and the
+    sum is positive on every covered pixel, whichever way the triangle faces (the fragment
+    normalizes the normal's numerator without dividing)."""
+    from wgshade.setup import attribute_planes, denominator_plane
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for clip in _triangles(rng, 60):
+        frags = rasterize([clip], [np.array([[0, 1, 2]])], [linear], W, H)
+        rows, cols = np.nonzero(frags.covered)
+        if not len(rows):
+            continue
+        values = rng.normal(size=(1, 3, 3))
+        planes = weight_planes(clip[None], W, H, linear=linear)
+        num, den = attribute_planes(planes, values)[0], denominator_plane(planes)[0]
+        d = np.stack([cols + 0.5, rows + 0.5], axis=1) - planes[0, :2]
+        s = den[0] + d @ den[1:]
+        assert (s > 0).all()
+        got = (num[0] + np.outer(d[:, 0], num[1]) + np.outer(d[:, 1], num[2])) / s[:, None]
+        np.testing.assert_allclose(got, np.einsum("pi,ic->pc", frags.bary[rows, cols], values[0]), rtol=0, atol=1e-9)
+        checked += len(rows)
+    assert checked > 1000

@@ -40,9 +40,9 @@ def test_constant_normals_are_passed_flat(renderer):
     light = [L(type="point", position=(1, 1, 3))]
     plane = "\n".join(renderer.wgsl(scene([O(shape="plane", shading="phong")], light)).values())
     sphere = "\n".join(renderer.wgsl(scene([O(shape="sphere", shading="phong")], light)).values())
-    assert "@interpolate(flat) normal" in plane and "mix3(b, in.p0, in.p1, in.p2)" in plane
-    assert "mix3(b, in.n0" not in plane and "n0" not in plane
-    assert "safe_normalize(mix3(b, in.n0, in.n1, in.n2))" in sphere
+    assert "@interpolate(flat) normal" in plane and "plane3_at(in.p_value, in.p_ddx, in.p_ddy, d)" in plane
+    assert "n_value" not in plane
+    assert "safe_normalize(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d))" in sphere
 
 
 def test_no_specular_when_no_material_has_it(renderer):

@@ -6,8 +6,8 @@
 2. The raw interpolated normal of every Phong or Gouraud object, against the exact float64
    barycentric mix of the raster reference, two ways: lavapipe's own interpolation (a bare
    pipeline with an @interpolate(perspective) varying: plane equations anchored at the
-   framebuffer origin) and wgshade's (the shipped shaders with the fragment returning
-   mix3 of the host's anchored weight planes). See docs/error-budget.md.
+   framebuffer origin) and wgshade's (the shipped Phong shader with the fragment returning
+   the normal's anchored plane divided by the weights' sum). See docs/error-budget.md.
 """
 
 from __future__ import annotations
@@ -90,7 +90,8 @@ def wgshade_normals(scene, folder: str) -> np.ndarray:
     assert line in text
     with open(path, "w", encoding="utf-8") as f:
         f.write(text.replace(line, "// #if constant_normals\n    return vec4<f32>(in.normal, 1.0);\n// #else\n"
-                                   "    return vec4<f32>(mix3(b, in.n0, in.n1, in.n2), 1.0);\n// #endif"))
+                                   "    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r, 1.0);\n"
+                                   "// #endif"))
     probe = dataclasses.replace(scene, objects=[dataclasses.replace(o, shading="phong") for o in scene.objects])
     return wgshade.Renderer(shader_dir=folder).render(probe).astype(np.float64)
 

@@ -18,7 +18,7 @@ from .compose import Composed, builtin_shader_dir, compose, read_sources
 from .errors import DeviceError, SceneError, ShaderError
 from .geometry import flat_attributes, geometry_key, object_mesh
 from .scene import Object, Scene
-from .setup import PLANE_FLOATS, weight_planes
+from .setup import attribute_planes, denominator_plane, weight_planes
 from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
                          every_feature, material_struct, pipeline_keys, scene_features)
 from .validate import validate_scene
@@ -146,8 +146,11 @@ class _GeometryBuffers:
     vertices: wgpu.GPUBuffer
     indices: wgpu.GPUBuffer | None
     count: int  # indices (or, flat, vertices) to draw
-    positions: np.ndarray  # (N, 3) float32 vertices and (F, 3) triangles, for the set-up
+    positions: np.ndarray  # (N, 3) float32 vertices, normals and (F, 3) triangles, for the set-up
+    normals: np.ndarray
     faces: np.ndarray
+    shading: str
+    constant_normals: bool
     n_records: int = 0
     planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear) they were set up for
@@ -336,12 +339,13 @@ class Renderer:
         if obj.shading == "flat":
             corners = flat_corners(mesh)
             gb = _GeometryBuffers(self.device.create_buffer_with_data(data=corners, usage=usage), None,
-                                  len(corners), mesh.positions, mesh.faces)
+                                  len(corners), mesh.positions, mesh.normals, mesh.faces, "flat", False)
         else:
-            data, index = records(mesh, obj.shading == "phong" and constant_normals)
+            data, index = records(mesh, obj.shading, constant_normals)
             gb = _GeometryBuffers(self.device.create_buffer_with_data(data=data, usage=usage),
                                   self.device.create_buffer_with_data(data=index, usage=wgpu.BufferUsage.INDEX),
-                                  index.size, mesh.positions, mesh.faces, len(data))
+                                  index.size, mesh.positions, mesh.normals, mesh.faces, obj.shading, constant_normals,
+                                  len(data))
         self._geometry[key] = gb
         while len(self._geometry) > 64:
             self._geometry.popitem(last=False)
@@ -532,21 +536,21 @@ def flat_corners(mesh) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(parts, axis=2).reshape(-1, 9), dtype=np.float32)
 
 
-def records(mesh, constant_normals: bool) -> tuple[np.ndarray, np.ndarray]:
+def records(mesh, shading: str, constant_normals: bool) -> tuple[np.ndarray, np.ndarray]:
     """Vertex records and indices for Gouraud and Phong, whose fragments read everything
     flat, i.e. from each triangle's first (provoking) vertex.
 
-    Record t (t < F) is triangle t's first corner and carries the triangle: its other two
-    positions and its three normals (or, with constant normals, the one). Its index list is
-    (t, r(b), r(c)), where r(v) is a record at vertex v: the first triangle whose first
-    corner is v, or an extra record for a vertex that is no triangle's first corner. The
-    winding is kept, and about F + V/2 vertices are shaded instead of 3F.
+    Record t (t < F) is triangle t's first corner and carries what of the triangle does not
+    depend on the camera: for Gouraud its other two positions and its three normals, for
+    Phong with constant normals the one normal (:func:`record_planes` adds the rest). Its
+    index list is (t, r(b), r(c)), where r(v) is a record at vertex v: the first triangle
+    whose first corner is v, or an extra record for a vertex that is no triangle's first
+    corner. The winding is kept, and about F + V/2 vertices are shaded instead of 3F.
 
     Returns
     -------
     data : (F + E, K) float32
-        Position (the triangle's first), then its other two positions and its normals
-        (zeros in the E extras).
+        Position (the triangle's first), then the payload (zeros in the E extras).
     indices : (F, 3) uint32
     """
     faces = mesh.faces.astype(np.int64)
@@ -555,11 +559,15 @@ def records(mesh, constant_normals: bool) -> tuple[np.ndarray, np.ndarray]:
     owner[faces[::-1, 0]] = np.arange(n_faces)[::-1]  # the first triangle starting at each vertex
     extra = np.flatnonzero(owner < 0)
     owner[extra] = n_faces + np.arange(len(extra))
-    tri_p = mesh.positions[faces]  # (F, 3, 3)
-    normals = mesh.normals[faces[:, :1]] if constant_normals else mesh.normals[faces]
-    payload = np.concatenate([tri_p[:, 1:].reshape(n_faces, 6), normals.reshape(n_faces, -1)], axis=1)
+    if shading == "gouraud":
+        payload = np.concatenate([mesh.positions[faces[:, 1:]].reshape(n_faces, 6),
+                                  mesh.normals[faces].reshape(n_faces, 9)], axis=1)
+    elif constant_normals:
+        payload = mesh.normals[faces[:, 0]]
+    else:
+        payload = np.zeros((n_faces, 0))
     data = np.zeros((n_faces + len(extra), 3 + payload.shape[1]), np.float32)
-    data[:n_faces, :3] = tri_p[:, 0]
+    data[:n_faces, :3] = mesh.positions[faces[:, 0]]
     data[:n_faces, 3:] = payload
     data[n_faces:, :3] = mesh.positions[extra]
     indices = np.stack([np.arange(n_faces), owner[faces[:, 1]], owner[faces[:, 2]]], axis=1).astype(np.uint32)
@@ -567,31 +575,46 @@ def records(mesh, constant_normals: bool) -> tuple[np.ndarray, np.ndarray]:
 
 
 def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int, *, linear: bool) -> np.ndarray:
-    """(F + E, 11) float32: each triangle's weight planes (:func:`setup.weight_planes`) in its
-    record, zeros in the extras. The set-up runs in float64 from the float32 vertices, as the
-    raster reference projects them."""
+    """(F + E, K) float32: what each triangle's record needs of this camera (zeros in the extras).
+
+    Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`), K = 11.
+    Phong: the anchor, the plane of the weights' sum, and the planes of the position and,
+    unless constant, the normal (:func:`setup.attribute_planes`), K = 14 or 23. The set-up
+    runs in float64 from the float32 vertices, as the raster reference projects them.
+    """
     clip = np.c_[gb.positions.astype(np.float64), np.ones(len(gb.positions))] @ vp.T
-    out = np.zeros((gb.n_records, PLANE_FLOATS), np.float32)
-    out[: len(gb.faces)] = weight_planes(clip[gb.faces], width, height, linear=linear)
+    planes = weight_planes(clip[gb.faces], width, height, linear=linear)
+    if gb.shading == "phong":
+        parts = [planes[:, :2], denominator_plane(planes),
+                 attribute_planes(planes, gb.positions.astype(np.float64)[gb.faces]).reshape(-1, 9)]
+        if not gb.constant_normals:
+            parts.append(attribute_planes(planes, gb.normals.astype(np.float64)[gb.faces]).reshape(-1, 9))
+        planes = np.concatenate(parts, axis=1)
+    out = np.zeros((gb.n_records, planes.shape[1]), np.float32)
+    out[: len(gb.faces)] = planes
     return out
 
 
 def vertex_buffers(key: PipelineKey) -> list[dict]:
-    """The vertex buffer layouts :func:`flat_corners` or :func:`records` and :func:`record_planes` fill."""
+    """The vertex buffer layouts that :func:`flat_corners`, or :func:`records` and
+    :func:`record_planes`, fill; each entry is (shader location, components)."""
     if key.shading == "flat":
-        locations = [0, 1, 2]
-    elif key.shading == "phong" and key.constant_normals:
-        locations = [0, 2, 3, 4]
+        static, camera = [(0, 3), (1, 3), (2, 3)], []
+    elif key.shading == "gouraud":
+        static = [(0, 3), (2, 3), (3, 3), (4, 3), (5, 3), (6, 3)]
+        camera = [(7, 2), (8, 3), (9, 3), (10, 3)]
     else:
-        locations = [0, 2, 3, 4, 5, 6]
-    f3, f2 = wgpu.VertexFormat.float32x3, wgpu.VertexFormat.float32x2
-    out = [{"array_stride": 12 * len(locations),
-            "attributes": [{"format": f3, "offset": 12 * i, "shader_location": loc} for i, loc in enumerate(locations)]}]
-    if key.shading != "flat":
-        out.append({"array_stride": 4 * PLANE_FLOATS,
-                    "attributes": [{"format": f2, "offset": 0, "shader_location": 7}]
-                    + [{"format": f3, "offset": 8 + 12 * i, "shader_location": 8 + i} for i in range(3)]})
-    return out
+        static = [(0, 3)] + ([(4, 3)] if key.constant_normals else [])
+        camera = [(7, 2), (8, 3), (9, 3), (10, 3), (11, 3)] + ([] if key.constant_normals else [(12, 3), (13, 3), (14, 3)])
+    return [_layout(static)] + ([_layout(camera)] if camera else [])
+
+
+def _layout(entries: list[tuple[int, int]]) -> dict:
+    formats = {2: wgpu.VertexFormat.float32x2, 3: wgpu.VertexFormat.float32x3}
+    offsets = np.cumsum([0] + [4 * n for _, n in entries])
+    return {"array_stride": int(offsets[-1]),
+            "attributes": [{"format": formats[n], "offset": int(off), "shader_location": loc}
+                           for (loc, n), off in zip(entries, offsets)]}
 
 
 def colour_row(m, light, f: Features) -> dict:

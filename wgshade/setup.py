@@ -15,10 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 
-# per triangle: anchor x, y, then for each vertex: value at the anchor, d/dx, d/dy
-PLANE_FLOATS = 11
-
-
 def anchors(clip: np.ndarray, width: int, height: int) -> np.ndarray:
     """(T, 2) anchor of each triangle: the pixel centre under its screen centroid, kept
     inside the image; the image centre for a triangle with a vertex at or behind the eye.
@@ -48,8 +44,10 @@ def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = F
     Row i of the adjugate of M = [x; y; w] (the vertices as columns) is c_j × c_k, so
     e_i = (c_j × c_k)·(x_ndc, y_ndc, 1) is det(M)·lambda'_i, affine in the pixel position.
     Perspective-correct weights are e_i / Σ e_j; screen-linear ones use e_i·w_i instead.
-    Each triangle's three planes are scaled so that their largest coefficient is 1 (the
-    fragment normalizes, so the scale cancels; float32 neither overflows nor flushes).
+    Each triangle's three planes are divided by det(M) times a positive factor that makes
+    their largest coefficient 1: the weights' ratios do not change, float32 neither
+    overflows nor flushes, and Σ e_j is positive wherever the triangle is visible, front or
+    back (so :func:`attribute_planes` give attributes times a positive factor).
 
     Parameters
     ----------
@@ -83,6 +81,34 @@ def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = F
     flat = planes.reshape(len(clip), 9)
     scale = np.abs(flat).max(axis=1)
     ok = np.isfinite(scale) & (scale > 0) & (det != 0)
-    flat[ok] /= scale[ok, None]
+    flat[ok] /= (scale * np.sign(det))[ok, None]
     flat[~ok] = [1.0, 0.0, 0.0] * 3
     return np.concatenate([anchor, flat], axis=1)
+
+
+def attribute_planes(planes: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """The plane equations of per-vertex attributes times the weights' sum: Σ_i a_i·l_i.
+
+    Phong's fragment evaluates these and the weights' sum (:func:`denominator_plane`) at
+    q − anchor and divides, instead of evaluating three weights and mixing: fewer inputs
+    per triangle and fewer operations per pixel.
+
+    Parameters
+    ----------
+    planes : (T, 11) float64
+        From :func:`weight_planes`.
+    values : (T, 3, C) float64
+        Each triangle's vertex values.
+
+    Returns
+    -------
+    (T, 3, C) float64
+        Per triangle: the value at the anchor, d/dx and d/dy, each a C-vector.
+    """
+    weights = planes[:, 2:].reshape(-1, 3, 3)  # (T, vertex, [value, ddx, ddy])
+    return np.einsum("tvk,tvc->tkc", weights, values)
+
+
+def denominator_plane(planes: np.ndarray) -> np.ndarray:
+    """(T, 3) float64: the plane equation of the weights' sum Σ_i l_i (value, d/dx, d/dy)."""
+    return planes[:, 2:].reshape(-1, 3, 3).sum(axis=1)

@@ -1,41 +1,41 @@
 // Phong shading: positions and normals are interpolated, the normal renormalized, and the
 // lighting runs for every fragment. Each triangle's first (provoking) vertex carries the
-// triangle's three vertices and weight planes (wgshade/gpu.py, records), passed flat; the
-// fragment mixes them (interpolate.wgsl). Where every triangle's vertex normals are equal (a plane, face
-// normals) interpolating them is the identity: the one normal is passed, exactly.
+// plane equations of the triangle's positions and normals times its weights' sum, and of
+// that sum, set up on the host (wgshade/setup.py, attribute_planes), passed flat; the
+// fragment evaluates them at its offset from the anchor and divides (interpolate.wgsl).
+// Where every triangle's vertex normals are equal (a plane, face normals) interpolating them
+// is the identity: the one normal is passed, exactly.
 
 struct VertexIn {
-    @location(0) position: vec3<f32>,  // also the triangle's first vertex
-    @location(2) p1: vec3<f32>,
-    @location(3) p2: vec3<f32>,
+    @location(0) position: vec3<f32>,
 // #if constant_normals
     @location(4) normal: vec3<f32>,
-// #else
-    @location(4) n0: vec3<f32>,
-    @location(5) n1: vec3<f32>,
-    @location(6) n2: vec3<f32>,
 // #endif
     @location(7) anchor: vec2<f32>,
-    @location(8) w0: vec3<f32>,
-    @location(9) w1: vec3<f32>,
-    @location(10) w2: vec3<f32>,
+    @location(8) sum: vec3<f32>,
+    @location(9) p_value: vec3<f32>,
+    @location(10) p_ddx: vec3<f32>,
+    @location(11) p_ddy: vec3<f32>,
+// #if !constant_normals
+    @location(12) n_value: vec3<f32>,
+    @location(13) n_ddx: vec3<f32>,
+    @location(14) n_ddy: vec3<f32>,
+// #endif
 }
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) @interpolate(flat) anchor: vec2<f32>,
-    @location(1) @interpolate(flat) w0: vec3<f32>,
-    @location(2) @interpolate(flat) w1: vec3<f32>,
-    @location(3) @interpolate(flat) w2: vec3<f32>,
-    @location(4) @interpolate(flat) p0: vec3<f32>,
-    @location(5) @interpolate(flat) p1: vec3<f32>,
-    @location(6) @interpolate(flat) p2: vec3<f32>,
+    @location(1) @interpolate(flat) sum: vec3<f32>,
+    @location(2) @interpolate(flat) p_value: vec3<f32>,
+    @location(3) @interpolate(flat) p_ddx: vec3<f32>,
+    @location(4) @interpolate(flat) p_ddy: vec3<f32>,
 // #if constant_normals
-    @location(7) @interpolate(flat) normal: vec3<f32>,
+    @location(5) @interpolate(flat) normal: vec3<f32>,
 // #else
-    @location(7) @interpolate(flat) n0: vec3<f32>,
-    @location(8) @interpolate(flat) n1: vec3<f32>,
-    @location(9) @interpolate(flat) n2: vec3<f32>,
+    @location(5) @interpolate(flat) n_value: vec3<f32>,
+    @location(6) @interpolate(flat) n_ddx: vec3<f32>,
+    @location(7) @interpolate(flat) n_ddy: vec3<f32>,
 // #endif
 }
 
@@ -44,18 +44,16 @@ fn vs_main(in: VertexIn) -> VertexOut {
     var out: VertexOut;
     out.clip = frame.view_proj * vec4<f32>(in.position, 1.0);
     out.anchor = in.anchor;
-    out.w0 = in.w0;
-    out.w1 = in.w1;
-    out.w2 = in.w2;
-    out.p0 = in.position;
-    out.p1 = in.p1;
-    out.p2 = in.p2;
+    out.sum = in.sum;
+    out.p_value = in.p_value;
+    out.p_ddx = in.p_ddx;
+    out.p_ddy = in.p_ddy;
 // #if constant_normals
     out.normal = in.normal;
 // #else
-    out.n0 = in.n0;
-    out.n1 = in.n1;
-    out.n2 = in.n2;
+    out.n_value = in.n_value;
+    out.n_ddx = in.n_ddx;
+    out.n_ddy = in.n_ddy;
 // #endif
     return out;
 }
@@ -66,12 +64,14 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
 // #else
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
 // #endif
-    let b = plane_weights(in.clip.xy, in.anchor, in.w0, in.w1, in.w2);
-    let P = mix3(b, in.p0, in.p1, in.p2);
+    let d = in.clip.xy - in.anchor;  // exact: both are multiples of 1/2
+    let r = 1.0 / plane_at(in.sum, d);
+    let P = plane3_at(in.p_value, in.p_ddx, in.p_ddy, d) * r;
 // #if constant_normals
     var n = safe_normalize(in.normal);
 // #else
-    var n = safe_normalize(mix3(b, in.n0, in.n1, in.n2));
+    // the sum is positive on every visible pixel: the numerator has the normal's direction
+    var n = safe_normalize(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d));
 // #endif
 // #if two_sided
     if (!front) {

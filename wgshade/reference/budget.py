@@ -9,10 +9,11 @@ EPS = 2^-23 (one ULP at 1.0):
 - x/y is 2.5 ULP, inverseSqrt 2 ULP, so normalize() is within NORMALIZE_ERR;
 - pow(x, y) = exp2(y·log2 x): log2 is within 2^-21 absolute on [0.5, 2]
   (3 ULP elsewhere), exp2 within 3 + 2|y·log2 x| ULP;
-- interpolation weights are plane equations set up in float64 on the host, rounded
-  to float32 and evaluated at dx, dy pixels from an anchor next to the triangle, each
-  within PLANE_ERR · (|p_anchor| + |px·dx| + |py·dy|), then normalized (a sum and a
-  division) and mixed (3 products, 2 sums);
+- interpolation: plane equations set up in float64 on the host, rounded to float32
+  and evaluated at dx, dy pixels from an anchor next to the triangle, each within
+  PLANE_ERR · (|p_anchor| + |px·dx| + |py·dy|). Gouraud normalizes three weight planes
+  and mixes its colours (:func:`interp_err`); Phong divides its attributes' planes by
+  the weights' sum (:func:`attribute_err`);
 - lavapipe flushes subnormals: an absolute floor of 2^-126 per term.
 
 Where a discontinuity of the model (specular guard n·l = 0, spot cone edge)
@@ -161,7 +162,7 @@ def shade_budget(P, n, m: Material, scene: Scene, dP, dn):
 
 
 def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
-    """Error bound of the GPU's interpolation of per-vertex ``values`` (N, 3 vertices, C).
+    """Error bound of Gouraud's interpolation of per-vertex ``values`` (N, 3 vertices, C).
 
     ``frag`` holds the pixels' ``plane`` (N, 3), ``plane_grad`` (N, 3, 2), ``clip_w``
     (N, 3), ``linear`` (N,) and ``anchor`` (N, 2) from the rasterizer; ``xy`` (N, 2) are
@@ -185,6 +186,36 @@ def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
         planes = np.einsum("nv,nvc->nc", PLANE_ERR * magnitude, np.abs(values - a[:, None, :]))
         sum_err = EPS * np.abs(weights).sum(axis=1)[:, None] * np.abs(a)
         err = (planes + sum_err) / np.abs(total)[:, None] + MIX_ERR * np.einsum("nv,nvc->nc", np.abs(b), np.abs(values))
+    return np.nan_to_num(err, nan=np.inf)
+
+
+def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bool = True) -> np.ndarray:
+    """Error bound of Phong's interpolation of per-vertex ``values`` (N, 3 vertices, C):
+    the host's plane of Σ a_i·l_i evaluated at xy − anchor, times 1 / (the plane of Σ l_i).
+
+    Each plane is within PLANE_ERR of its magnitude |value at the anchor| + |∂x·dx| + |∂y·dy|;
+    the reciprocal and its product add 3 EPS. ``divided=False``: the numerator alone, in
+    units of the attribute (the normal, whose direction the sum does not change).
+    Arguments as :func:`interp_err`. Returns (N, C).
+    """
+    lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
+    weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
+    wgrad = np.where(linear[:, None, None], grad * frag["clip_w"][..., None], grad)
+    d = xy - frag["anchor"]
+
+    def magnitude(value: np.ndarray, slope: np.ndarray) -> np.ndarray:  # (N, C), (N, C, 2)
+        at_anchor = value - np.einsum("nck,nk->nc", slope, d)
+        return np.abs(at_anchor) + np.einsum("nck,nk->nc", np.abs(slope), np.abs(d))
+
+    num = np.einsum("nv,nvc->nc", weights, values)
+    num_m = magnitude(num, np.einsum("nvk,nvc->nck", wgrad, values))
+    total = weights.sum(axis=1)
+    sum_m = magnitude(total[:, None], wgrad.sum(axis=1)[:, None])[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = num / total[:, None]
+        err = PLANE_ERR * num_m / np.abs(total)[:, None]
+        if divided:
+            err = err + np.abs(a) * (PLANE_ERR * sum_m / np.abs(total) + 3 * EPS)[:, None]
     return np.nan_to_num(err, nan=np.inf)
 
 
@@ -232,11 +263,11 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
             n_len = np.linalg.norm(n_raw, axis=1)
             n = safe_normalize(n_raw)
             n = np.where(flip, -n, n)
-            dP = np.linalg.norm(interp_err(Pv, frag, xy), axis=1)
+            dP = np.linalg.norm(attribute_err(Pv, frag, xy), axis=1)
             if has_constant_normals(obj):  # passed flat: the vertex normal itself
                 dn = np.full(len(tri), NORMALIZE_ERR)
             else:
-                dn = np.minimum(np.linalg.norm(interp_err(nv, frag, xy), axis=1)
+                dn = np.minimum(np.linalg.norm(attribute_err(nv, frag, xy, divided=False), axis=1)
                                 / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
             out[sel] = shade_budget(P, n, m, scene, dP, dn)[1]
     return out
