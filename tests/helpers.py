@@ -37,7 +37,7 @@ def assert_matches_reference(renderer, s, *, min_compared=0.3, goal=True) -> Com
     gpu = renderer.render(v)
     res = raster_reference(v)
     budget = raster_budget(v, res.meshes, res.fragments)
-    c = compare_images(gpu, res.image, budget, res.fragments.dont_care, res.fragments.area)
+    c = compare_images(gpu, res.image, budget, res.fragments.dont_care)
     covered = int(res.fragments.covered.sum())
     compared_covered = int((res.fragments.covered & ~res.fragments.dont_care).sum())
     assert covered > 0, "the scene covers no pixel"

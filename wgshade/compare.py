@@ -34,13 +34,12 @@ class Comparison:
     max_budget_ratio : float
         max |GPU − ref| / budget: ≤ 1 is within the derived budget.
     over_goal : int
-        Compared pixel channels that miss the goal (not a failure: see docs/error-budget.md).
+        Compared pixel channels that miss the goal (not a failure of the budget: see
+        docs/error-budget.md; the tests require 0).
     over_attainable_goal : int
         Of those, the channels whose derived budget is itself within the goal, i.e. where
         float32 arithmetic could have met it: 0 means every miss is at an ill-conditioned
-        pixel (in practice, sliver triangles far from the framebuffer origin).
-    over_goal_off_slivers : int
-        Channels over the goal on triangles of at least SLIVER_AREA px² (-1 when unknown).
+        pixel (shininess far above 128, the stability catalogue's stiff cases).
     """
 
     compared: int
@@ -52,7 +51,6 @@ class Comparison:
     max_budget_ratio: float
     over_goal: int = 0
     over_attainable_goal: int = 0
-    over_goal_off_slivers: int = -1
     gpu_seconds: float = float("nan")
     reference_seconds: float = float("nan")
 
@@ -64,21 +62,13 @@ class Comparison:
         return (f"compared {self.compared} px: coverage mismatches {self.coverage_mismatches}, "
                 f"over budget {self.over_budget}; max abs {self.max_abs:.3g}, rmse {self.rmse:.3g}, "
                 f"max err/budget {self.max_budget_ratio:.3g}, max err/goal {self.max_goal_ratio:.3g} "
-                f"({self.over_goal} channels over it, {self.over_goal_off_slivers} off slivers, "
-                f"{self.over_attainable_goal} where attainable); "
+                f"({self.over_goal} channels over it, {self.over_attainable_goal} where attainable); "
                 f"GPU {1e3 * self.gpu_seconds:.1f} ms, reference {1e3 * self.reference_seconds:.1f} ms")
 
 
-SLIVER_AREA = 0.25  # px²: smaller triangles are where interpolation is ill-conditioned
-
-
 def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray,
-                   area: np.ndarray | None = None, **times) -> Comparison:
-    """Compare float images (H, W, 4) with a budget (H, W, 3) off the ``dont_care`` (H, W) mask.
-
-    ``area`` (H, W), the visible triangle's screen area, lets misses of the goal be told apart
-    by whether they sit on slivers.
-    """
+                   **times) -> Comparison:
+    """Compare float images (H, W, 4) with a budget (H, W, 3) off the ``dont_care`` (H, W) mask."""
     care = ~dont_care
     mismatch = int(((gpu[..., 3] != ref[..., 3]) & care).sum())
     lit = care & (ref[..., 3] == 1.0) & (gpu[..., 3] == 1.0)
@@ -96,14 +86,12 @@ def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_ca
         goal_ratio = err / goal_tol
         goal, over_goal = float(goal_ratio.max()), int((goal_ratio > 1.0).sum())
         over_attainable = int(((goal_ratio > 1.0) & (bnd <= goal_tol)).sum())
-        off_slivers = -1 if area is None else int(((goal_ratio > 1.0) & (area[lit] >= SLIVER_AREA)[:, None]).sum())
         ratio = float((err / bnd).max())
     else:
         max_abs = rmse = goal = ratio = 0.0
         over_goal = over_attainable = 0
-        off_slivers = 0 if area is not None else -1
     return Comparison(int(care.sum()), mismatch, over, max_abs, rmse, goal, ratio, over_goal, over_attainable,
-                      off_slivers, **times)
+                      **times)
 
 
 def pixel_verdicts(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray,
@@ -167,5 +155,5 @@ def check(scene: Scene, renderer=None) -> Comparison:
     result = raster_reference(s)
     budget = raster_budget(s, result.meshes, result.fragments)
     t2 = time.perf_counter()
-    return compare_images(gpu, result.image, budget, result.fragments.dont_care, result.fragments.area,
+    return compare_images(gpu, result.image, budget, result.fragments.dont_care,
                           gpu_seconds=t1 - t0, reference_seconds=t2 - t1)

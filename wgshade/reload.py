@@ -319,7 +319,7 @@ class ReloadSession:
             self._reference, self._reference_key = (result, budget, exact), key
         result, budget, exact = self._reference
         frags = result.fragments
-        c = compare_images(image, result.image, budget, frags.dont_care, frags.area)
+        c = compare_images(image, result.image, budget, frags.dont_care)
         ratio, bad = pixel_verdicts(image, result.image, budget, frags.dont_care)
         out = {"max_abs": c.max_abs, "rmse": c.rmse, "over_budget": c.over_budget,
                "over_budget_share": int(bad.sum()) / max(c.compared, 1),

@@ -163,7 +163,7 @@ def render_case(renderer, name: str, tmp: str) -> Result:
     gpu = renderer.render(s)
     res = raster_reference(s)
     budget = raster_budget(s, res.meshes, res.fragments)
-    c = compare_images(gpu, res.image, budget, res.fragments.dont_care, res.fragments.area)
+    c = compare_images(gpu, res.image, budget, res.fragments.dont_care)
     nan, inf = int(np.isnan(gpu).sum()), int(np.isinf(gpu).sum())
     passed = c.ok and nan == 0 and inf == 0 and c.compared > 0
     note = f"coverage mismatches {c.coverage_mismatches}" if c.coverage_mismatches else ""

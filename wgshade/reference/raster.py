@@ -59,8 +59,6 @@ class Fragments:
         Where the GPU's triangle set-up anchors the winner's weight planes
         (:func:`wgshade.setup.anchors`), in pixels.
     The last five feed the interpolation error of docs/error-budget.md.
-    area : (H, W) float64
-        The winner's area on screen in px² (inf for a triangle crossing the eye plane).
     """
 
     covered: np.ndarray
@@ -74,7 +72,6 @@ class Fragments:
     clip_w: np.ndarray
     linear: np.ndarray
     anchor: np.ndarray
-    area: np.ndarray
 
 
 def _pairs(clip_tri: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -190,17 +187,11 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     linear[covered] = linear_of[t]
     anchor = np.zeros((n_pix, 2))
     anchor[covered] = anchors(clip_tri, width, height)[t]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        px = clip_tri[..., :2] / clip_tri[..., 3:4] * [width / 2.0, height / 2.0]
-        e1, e2 = px[:, 1] - px[:, 0], px[:, 2] - px[:, 0]
-        tri_area = np.where((clip_tri[..., 3] > 0).all(1), np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) / 2, np.inf)
-    area = np.zeros(n_pix)
-    area[covered] = tri_area[t]
     shape = (height, width)
     return Fragments(covered.reshape(shape), dont_care.reshape(shape), obj.reshape(shape),
                      tri_local.reshape(shape), bary.reshape(shape + (3,)), front.reshape(shape),
                      plane.reshape(shape + (3,)), plane_grad.reshape(shape + (3, 2)), clip_w.reshape(shape + (3,)),
-                     linear.reshape(shape), anchor.reshape(shape + (2,)), area.reshape(shape))
+                     linear.reshape(shape), anchor.reshape(shape + (2,)))
 
 
 @dataclass
