@@ -130,7 +130,8 @@ def test_shared_edges_no_gaps_no_double_coverage(renderer):
 
 PROBES = {  # the interpolated normal itself, in place of the colour
     "phong": ("fragment_lit.wgsl", "return vec4<f32>(shade(P, n), 1.0);",
-              "return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r, 1.0);"),
+              "// #if affine\n    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d), 1.0);\n// #else\n"
+              "    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r, 1.0);\n// #endif"),
     "gouraud": ("vertex_lit.wgsl", "out.c0 = shade(in.position, n0);\n    out.c1 = shade(in.p1, n1);\n"
                 "    out.c2 = shade(in.p2, n2);", "out.c0 = in.n0;\n    out.c1 = in.n1;\n    out.c2 = in.n2;"),
 }
@@ -153,7 +154,8 @@ def test_interpolation_follows_the_budgets_model(renderer, tmp_path, shading, in
     assert line in text
     (tmp_path / name).write_text(text.replace(line, probe_line))
     probe = wgshade.Renderer(shader_dir=tmp_path)
-    model = attribute_err if shading == "phong" else interp_err
+    affine = interpolation == "screen"
+    model = (lambda *a: attribute_err(*a, affine=affine)) if shading == "phong" else interp_err
     worst = 0.0
     for size in (160, 512):
         s = wgshade.validate_scene(scene([O(shape="sphere", segments=32, shading=shading, interpolation=interpolation)],

@@ -27,6 +27,15 @@ def _triangles(rng, n: int) -> np.ndarray:
     return clip
 
 
+def _covering(seed: int, linear: bool):
+    """(clip, fragments, rows, columns) of each of 60 random triangles that covers a pixel centre."""
+    for clip in _triangles(np.random.default_rng(seed), 60):
+        frags = rasterize([clip], [np.array([[0, 1, 2]])], [linear], W, H)
+        rows, cols = np.nonzero(frags.covered)
+        if len(rows):
+            yield clip, frags, rows, cols
+
+
 def _evaluate(planes: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """(P, 3) weights of one triangle's planes (11,) at pixel centres xy (P, 2), in float64."""
     d = xy - planes[:2]
@@ -37,13 +46,8 @@ def _evaluate(planes: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("linear", [False, True])
 def test_planes_reproduce_the_references_barycentrics(linear):
-    rng = np.random.default_rng(7)
     checked = 0
-    for clip in _triangles(rng, 60):
-        frags = rasterize([clip], [np.array([[0, 1, 2]])], [linear], W, H)
-        rows, cols = np.nonzero(frags.covered)
-        if not len(rows):
-            continue
+    for clip, frags, rows, cols in _covering(7, linear):
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
         planes = weight_planes(clip[None], W, H, linear=linear)[0]
         np.testing.assert_allclose(_evaluate(planes, xy), frags.bary[rows, cols], rtol=0, atol=1e-9)
@@ -72,7 +76,10 @@ def test_planes_are_scaled_to_one_and_anchored_on_half_pixels():
 
 def test_degenerate_triangles_get_equal_weights():
     clip = np.array([[[0, 0, 0, 1], [1, 1, 0, 1], [2, 2, 0, 1]],  # collinear
-                     [[0.5, 0.5, 0, 1]] * 3], dtype=float)  # a point
+                     [[0.5, 0.5, 0, 1]] * 3,  # a point
+                     # two vertices equal on screen, apart in depth (a sphere's pole seen from the side)
+                     [[0.64845542, 0.10270525, 0.05078727, 1], [0.62440523, 0.20288155, 0.05078727, 1],
+                      [0.64845542, 0.10270525, 0.04731083, 1]]], dtype=float)
     planes = weight_planes(clip, W, H)
     for p in planes:
         np.testing.assert_array_equal(_evaluate(p, np.array([[3.5, 7.5]])), [[1 / 3] * 3])
@@ -109,11 +116,7 @@ def test_attribute_planes_over_the_sum_interpolate_and_the_sum_is_positive(linea
 
     rng = np.random.default_rng(11)
     checked = 0
-    for clip in _triangles(rng, 60):
-        frags = rasterize([clip], [np.array([[0, 1, 2]])], [linear], W, H)
-        rows, cols = np.nonzero(frags.covered)
-        if not len(rows):
-            continue
+    for clip, frags, rows, cols in _covering(11, linear):
         values = rng.normal(size=(1, 3, 3))
         planes = weight_planes(clip[None], W, H, linear=linear)
         num, den = attribute_planes(planes, values)[0], denominator_plane(planes)[0]

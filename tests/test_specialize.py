@@ -59,17 +59,29 @@ def test_unit_attenuation_is_left_out():
 
 
 def test_mixed_modes_get_one_pipeline_each(renderer):
-    """One module per shading mode; perspective-correct and screen-linear interpolation share
-    theirs, since the host's weight planes (wgshade.setup) carry the difference, and no
-    varying is left to the rasterizer's interpolation."""
-    s = scene([O(shading="flat"), O(shading="gouraud"), O(shading="phong"), O(shading="phong", interpolation="screen"),
-               O(shading="phong")], [L(position=(1, 1, 1))])
+    """One module per shading mode, and for Phong one per kind of interpolation: the host's
+    planes (wgshade.setup) carry the difference, so screen-linear Phong only leaves out the
+    per-pixel division (affine), and Gouraud's two interpolations share a module. No varying
+    is left to the rasterizer's interpolation."""
+    s = scene([O(shading="flat"), O(shading="gouraud"), O(shading="gouraud", interpolation="screen"),
+               O(shading="phong"), O(shading="phong", interpolation="screen"), O(shading="phong")],
+              [L(position=(1, 1, 1))])
     modules = renderer.wgsl(s)
-    assert sorted(k.shading for k in modules) == ["flat", "gouraud", "phong"]
+    assert sorted((k.shading, k.affine) for k in modules) == [
+        ("flat", False), ("gouraud", False), ("phong", False), ("phong", True)]
     for key, code in modules.items():
         assert "@interpolate(perspective)" not in code and "@interpolate(linear)" not in code
         assert ("fn plane_weights" in code) == (key.shading != "flat")
-    assert len(set(pipeline_keys(wgshade.validate_scene(s)))) == 3
+        if key.shading == "phong":
+            assert ("1.0 / plane_at(in.sum, d)" in code) == (not key.affine)
+    assert len(set(pipeline_keys(wgshade.validate_scene(s)))) == 4
+
+
+def test_an_orthographic_camera_leaves_out_the_division(renderer):
+    light = [L(position=(1, 1, 1))]
+    ortho = scene([O(shading="phong")], light, camera=wgshade.Camera(projection="orthographic"))
+    (key,) = renderer.wgsl(ortho)
+    assert key.affine and "in.sum" not in renderer.wgsl(ortho)[key]
 
 
 def test_shininess_is_a_pipeline_constant(renderer):

@@ -153,7 +153,7 @@ class _GeometryBuffers:
     constant_normals: bool
     n_records: int = 0
     planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
-    planes_for: tuple | None = None  # (view-projection bytes, width, height, linear) they were set up for
+    planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine) they were set up for
 
 
 class Renderer:
@@ -351,11 +351,12 @@ class Renderer:
             self._geometry.popitem(last=False)
         return gb
 
-    def _planes(self, gb: _GeometryBuffers, vp: np.ndarray, w: int, h: int, linear: bool) -> wgpu.GPUBuffer:
-        """The geometry's weight planes for this camera: set up again only when it moved."""
-        key = (vp.tobytes(), w, h, linear)
+    def _planes(self, gb: _GeometryBuffers, vp: np.ndarray, w: int, h: int, linear: bool,
+                affine: bool) -> wgpu.GPUBuffer:
+        """The geometry's interpolation planes for this camera: set up again only when it moved."""
+        key = (vp.tobytes(), w, h, linear, affine)
         if gb.planes_for != key:
-            data = record_planes(gb, vp, w, h, linear=linear)
+            data = record_planes(gb, vp, w, h, linear=linear, affine=affine)
             if gb.planes is None or gb.planes.size != data.nbytes:
                 gb.planes = self.device.create_buffer(size=max(data.nbytes, 16),
                                                       usage=wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.COPY_DST)
@@ -462,7 +463,7 @@ class Renderer:
                 raise e.within(f"object[{i}]", s.source) from None
             if not gb.count:
                 continue
-            planes = self._planes(gb, vp, w, h, obj.interpolation == "screen") if obj.shading != "flat" else None
+            planes = self._planes(gb, vp, w, h, obj.interpolation == "screen", key.affine) if obj.shading != "flat" else None
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(w, h), bool(keys and keys[0].depth),
                           frame_group, draws, tuple(s.render.background))
@@ -574,22 +575,26 @@ def records(mesh, shading: str, constant_normals: bool) -> tuple[np.ndarray, np.
     return data, indices
 
 
-def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int, *, linear: bool) -> np.ndarray:
+def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int, *, linear: bool,
+                  affine: bool = False) -> np.ndarray:
     """(F + E, K) float32: what each triangle's record needs of this camera (zeros in the extras).
 
     Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`), K = 11.
     Phong: the anchor, the plane of the weights' sum, and the planes of the position and,
-    unless constant, the normal (:func:`setup.attribute_planes`), K = 14 or 23. The set-up
+    unless constant, the normal (:func:`setup.attribute_planes`), K = 14 or 23; with
+    ``affine`` interpolation (:func:`specialize.affine_interpolation`) the attribute planes
+    are divided by the constant sum here and the sum is left out, K = 11 or 20. The set-up
     runs in float64 from the float32 vertices, as the raster reference projects them.
     """
     clip = np.c_[gb.positions.astype(np.float64), np.ones(len(gb.positions))] @ vp.T
     planes = weight_planes(clip[gb.faces], width, height, linear=linear)
     if gb.shading == "phong":
-        parts = [planes[:, :2], denominator_plane(planes),
-                 attribute_planes(planes, gb.positions.astype(np.float64)[gb.faces]).reshape(-1, 9)]
-        if not gb.constant_normals:
-            parts.append(attribute_planes(planes, gb.normals.astype(np.float64)[gb.faces]).reshape(-1, 9))
-        planes = np.concatenate(parts, axis=1)
+        total = denominator_plane(planes)
+        values = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
+        attrs = [attribute_planes(planes, v.astype(np.float64)[gb.faces]).reshape(-1, 9) for v in values]
+        if affine:
+            attrs = [a / total[:, :1] for a in attrs]
+        planes = np.concatenate([planes[:, :2]] + ([] if affine else [total]) + attrs, axis=1)
     out = np.zeros((gb.n_records, planes.shape[1]), np.float32)
     out[: len(gb.faces)] = planes
     return out
@@ -605,7 +610,8 @@ def vertex_buffers(key: PipelineKey) -> list[dict]:
         camera = [(7, 2), (8, 3), (9, 3), (10, 3)]
     else:
         static = [(0, 3)] + ([(4, 3)] if key.constant_normals else [])
-        camera = [(7, 2), (8, 3), (9, 3), (10, 3), (11, 3)] + ([] if key.constant_normals else [(12, 3), (13, 3), (14, 3)])
+        camera = ([(7, 2)] + ([] if key.affine else [(8, 3)]) + [(9, 3), (10, 3), (11, 3)]
+                  + ([] if key.constant_normals else [(12, 3), (13, 3), (14, 3)]))
     return [_layout(static)] + ([_layout(camera)] if camera else [])
 
 

@@ -80,7 +80,9 @@ def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = F
     planes[:, :, 2] = ay * (-2.0 / height)
     flat = planes.reshape(len(clip), 9)
     scale = np.abs(flat).max(axis=1)
-    ok = np.isfinite(scale) & (scale > 0) & (det != 0)
+    # degenerate: det is rounding noise (e.g. two vertices equal on screen; Σ e_j would be 0)
+    size = np.prod(np.sqrt(x * x + y * y + w * w), axis=1)
+    ok = np.isfinite(scale) & (scale > 0) & (np.abs(det) > 1e-12 * size)
     flat[ok] /= (scale * np.sign(det))[ok, None]
     flat[~ok] = [1.0, 0.0, 0.0] * 3
     return np.concatenate([anchor, flat], axis=1)

@@ -58,6 +58,7 @@ class PipelineKey:
     shading: str  # "flat" | "gouraud" | "phong"
     depth: bool = True  # a depth test; a lone plane cannot occlude itself and needs none
     constant_normals: bool = False  # phong: every triangle's vertex normals are equal, passed flat
+    affine: bool = False  # phong: the weights' sum is constant (affine_interpolation): no division per pixel
     shininess: float = 0.0  # the WGSL override SHININESS (with specular): one pipeline, not one module, per value
 
     def module_key(self) -> "PipelineKey":
@@ -65,7 +66,8 @@ class PipelineKey:
         return dataclasses.replace(self, shininess=0.0)
 
     def names(self) -> set[str]:
-        return self.features.names() | {self.shading} | ({"constant_normals"} if self.constant_normals else set())
+        return (self.features.names() | {self.shading} | ({"constant_normals"} if self.constant_normals else set())
+                | ({"affine"} if self.affine else set()))
 
     @property
     def stage_file(self) -> str:
@@ -97,7 +99,15 @@ def pipeline_keys(scene: Scene, features: Features | None = None) -> list[Pipeli
     depth = needs_depth(scene)
     return [PipelineKey(features, o.shading, depth,
                         o.shading == "phong" and has_constant_normals(o),
+                        o.shading == "phong" and affine_interpolation(o, scene),
                         o.material.shininess if features.specular else 0.0) for o in scene.objects]
+
+
+def affine_interpolation(obj, scene: Scene) -> bool:
+    """Whether ``obj``'s interpolation is affine in the pixel position: screen-linear, or
+    perspective-correct under an orthographic camera (every vertex has w = 1 exactly). Then
+    the weights' sum is constant over a triangle, and the host divides by it once."""
+    return obj.interpolation == "screen" or scene.camera.projection == "orthographic"
 
 
 def needs_depth(scene: Scene) -> bool:

@@ -27,6 +27,7 @@ import numpy as np
 from ..camera import render_space
 from ..geometry import flat_attributes, has_constant_normals
 from ..scene import Light, Material, Scene
+from ..specialize import affine_interpolation
 from .lighting import attenuation, dot, reflect_dir, safe_normalize, shade, spot_cos_cutoff
 
 EPS = 2.0 ** -23
@@ -189,13 +190,16 @@ def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
     return np.nan_to_num(err, nan=np.inf)
 
 
-def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bool = True) -> np.ndarray:
+def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bool = True,
+                  affine: bool = False) -> np.ndarray:
     """Error bound of Phong's interpolation of per-vertex ``values`` (N, 3 vertices, C):
     the host's plane of Σ a_i·l_i evaluated at xy − anchor, times 1 / (the plane of Σ l_i).
 
     Each plane is within PLANE_ERR of its magnitude |value at the anchor| + |∂x·dx| + |∂y·dy|;
     the reciprocal and its product add 3 EPS. ``divided=False``: the numerator alone, in
     units of the attribute (the normal, whose direction the sum does not change).
+    ``affine``: the sum is constant and the host divided by it in float64 (the plane's own
+    rounding covers it), so the fragment's plane is the attribute itself.
     Arguments as :func:`interp_err`. Returns (N, C).
     """
     lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
@@ -214,7 +218,7 @@ def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bo
     with np.errstate(divide="ignore", invalid="ignore"):
         a = num / total[:, None]
         err = PLANE_ERR * num_m / np.abs(total)[:, None]
-        if divided:
+        if divided and not affine:
             err = err + np.abs(a) * (PLANE_ERR * sum_m / np.abs(total) + 3 * EPS)[:, None]
     return np.nan_to_num(err, nan=np.inf)
 
@@ -263,7 +267,7 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
             n_len = np.linalg.norm(n_raw, axis=1)
             n = safe_normalize(n_raw)
             n = np.where(flip, -n, n)
-            dP = np.linalg.norm(attribute_err(Pv, frag, xy), axis=1)
+            dP = np.linalg.norm(attribute_err(Pv, frag, xy, affine=affine_interpolation(obj, scene)), axis=1)
             if has_constant_normals(obj):  # passed flat: the vertex normal itself
                 dn = np.full(len(tri), NORMALIZE_ERR)
             else:
