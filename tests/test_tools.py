@@ -30,8 +30,9 @@ def test_every_baseline_gives_wgshades_image(bench):
     for text in (bench.SPHERE3.format(size=32), bench.LIGHTS16.format(size=32)):
         t = bench.mesh_case(text, 1, 1)  # raises if the images differ
         assert len(t["bare"]) == 1
-    t = bench.sequence_case(3, 1)
-    assert len(t["wgshade"]) == len(t["bare"]) == 1
+    for camera in (False, True):  # raises if the last frames differ
+        t = bench.sequence_case(3, 1, camera=camera)
+        assert len(t["wgshade"]) == len(t["bare"]) == 1
     assert set(bench.readback_share(32, 1, 1)) == {"with readback", "render only"}
 
 

@@ -106,7 +106,8 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
     """The same per-pixel Phong work for any triangles and N point lights (no attenuation):
     ``lights`` is [(position, ρd·Id, ρs·Is), ...] with the colour products formed by the caller,
     as wgshade does. Returns ``(frame, set_light)``: ``frame()`` renders and reads back,
-    ``set_light(i, position)`` rewrites one light's position (for frame sequences)."""
+    ``set_light(i, position)`` rewrites one light's position and ``set_camera(vp, eye)`` the
+    camera (for frame sequences)."""
     dev = device or wgpu.gpu.request_adapter_sync(power_preference="high-performance").request_device_sync()
     mod = dev.create_shader_module(code=MESH_CODE.replace("{n}", str(len(lights))).replace(
         "{f:.1f}", f"{float(shininess):.1f}"))
@@ -120,7 +121,7 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
         fragment={"module": mod, "entry_point": "fs", "targets": [{"format": "rgba32float"}]})
     ub = np.zeros(24, np.float32)
     ub[:16], ub[16:19], ub[20:23] = np.asarray(vp, np.float32).T.ravel(), eye, base
-    ubuf = dev.create_buffer_with_data(data=ub, usage=wgpu.BufferUsage.UNIFORM)
+    ubuf = dev.create_buffer_with_data(data=ub, usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
     lb = np.zeros((len(lights), 12), np.float32)
     for i, (pos, dif, spe) in enumerate(lights):
         lb[i, 0:3], lb[i, 4:7], lb[i, 8:11] = pos, dif, spe
@@ -161,7 +162,11 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
     def set_light(i: int, position) -> None:
         dev.queue.write_buffer(lbuf, 48 * i, np.asarray(position, np.float32).tobytes())
 
-    return frame, set_light
+    def set_camera(view_proj, eye) -> None:
+        ub[:16], ub[16:19] = np.asarray(view_proj, np.float32).T.ravel(), eye
+        dev.queue.write_buffer(ubuf, 0, ub.tobytes())
+
+    return frame, set_light, set_camera
 
 
 if __name__ == "__main__":

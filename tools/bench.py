@@ -8,8 +8,9 @@ per-pixel work, checked to give the same image, alternating in blocks in one pro
 1. Warm frames, render + readback to NumPy: a full-view plane with one point light at 256²,
    512², 1024² and 2048²; a 64-segment sphere with three point lights at 1024²; a plane
    with 16 point lights at 1024².
-2. A frame sequence (Renderer.render_frames, a light on a path) against the bare pipeline
-   rewriting its light uniform each frame: time per frame.
+2. Frame sequences (Renderer.render_frames) against the bare pipeline rewriting a uniform
+   each frame: a light on a path, and the camera on an orbit (which makes wgshade set up the
+   triangles' interpolation planes again every frame): time per frame.
 3. Cold start: `wgshade render` of a 512×512 PNG in a new process, against a bare wgpu-py
    process that creates the device, compiles one pipeline, renders and writes the PNG.
 4. The readback's share of a 2048² frame (the bare pipeline with and without the copy).
@@ -133,35 +134,45 @@ def mesh_case(text: str, repeat: int, rounds: int) -> dict[str, list[float]]:
 
     s = wgshade.scene_from_dict(tomllib.loads(text))
     renderer = _renderer()
-    frame, _ = bare_for(s)
+    frame = bare_for(s)[0]
     _same(renderer.render(s), frame(), text.split("\n")[1], MESH_TOL if s.objects[0].shape != "plane" else 1e-5)
     return alternate({"wgshade": lambda: renderer.render(s), "bare": frame}, repeat, rounds)
 
 
-def sequence_case(frames: int, rounds: int) -> dict[str, list[float]]:
-    """Frame sequences: wgshade's render_frames (a light on a path) against the bare
-    pipeline rewriting its light uniform each frame; seconds per frame."""
+def sequence_case(frames: int, rounds: int, *, camera: bool = False) -> dict[str, list[float]]:
+    """Frame sequences: wgshade's render_frames (a light on a path, or with ``camera`` the
+    eye on an orbit, which sets up the triangles again every frame) against the bare
+    pipeline rewriting its light or camera uniform each frame; seconds per frame."""
     import tomllib
 
     import wgshade
     from wgshade.animation import frame_scenes
+    from wgshade.camera import view_projection
 
-    s = wgshade.scene_from_dict(tomllib.loads(SEQUENCE))
+    s = wgshade.scene_from_dict(tomllib.loads(CAMERA_SEQUENCE if camera else SEQUENCE))
     renderer = _renderer()
-    frame, set_light = bare_for(frame_scenes(s, frames)[0])
-    path = [f.lights[0].position for f in frame_scenes(s, frames)]
+    scenes = frame_scenes(s, frames)
+    frame, set_light, set_camera = bare_for(scenes[0])
+    if camera:
+        w, h = scenes[0].render.width, scenes[0].render.height
+        path = [(view_projection(f.camera, w, h), f.camera.eye) for f in scenes]
+        step = lambda p: set_camera(*p)  # noqa: E731
+    else:
+        path = [f.lights[0].position for f in scenes]
+        step = lambda p: set_light(0, p)  # noqa: E731
     out: dict[str, list[float]] = {"wgshade": [], "bare": []}
     list(renderer.render_frames(s, 2))  # warm
     for _ in range(rounds):
         t = time.perf_counter()
-        for _image in renderer.render_frames(s, frames):
+        for ours in renderer.render_frames(s, frames):
             pass
         out["wgshade"].append((time.perf_counter() - t) / frames)
         t = time.perf_counter()
         for p in path:
-            set_light(0, p)
-            frame()
+            step(p)
+            theirs = frame()
         out["bare"].append((time.perf_counter() - t) / frames)
+    _same(ours, theirs, "the last frame of the sequence", MESH_TOL)
     return out
 
 
@@ -231,7 +242,7 @@ def readback_share(size: int, repeat: int, rounds: int) -> dict[str, list[float]
     import wgshade
 
     s = wgshade.scene_from_dict(tomllib.loads(PLANE.format(size=size)))
-    frame, _ = bare_for(s)
+    frame = bare_for(s)[0]
     return alternate({"with readback": frame, "render only": lambda: frame(readback=False)}, repeat, rounds)
 
 
@@ -296,6 +307,13 @@ frames = 30
 key = "light[0].position"
 orbit = 360
 axis = [0, 0, 1]
+"""
+CAMERA_SEQUENCE = SPHERE3.format(size=512) + """
+[animation]
+frames = 30
+[[animation.path]]
+key = "camera.eye"
+orbit = 360
 """
 
 
@@ -375,6 +393,9 @@ def main() -> None:
     print(rows[-1], flush=True)
     rows.append(row("frame sequence (render_frames), sphere, 3 lights, 512², per frame",
                     sequence_case(30, max(3, args.rounds)), "1.3"))
+    print(rows[-1], flush=True)
+    rows.append(row("frame sequence, the camera on an orbit (triangles set up every frame), 512², per frame",
+                    sequence_case(30, max(3, args.rounds), camera=True)))
     print(rows[-1], flush=True)
     with tempfile.TemporaryDirectory() as d:
         scene = os.path.join(d, "plane.toml")

@@ -154,6 +154,7 @@ class _GeometryBuffers:
     n_records: int = 0
     planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine) they were set up for
+    corner_values: list | None = None  # Phong: (F, 3, 3) float64 positions (and normals) of each triangle
 
 
 class Renderer:
@@ -586,17 +587,24 @@ def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int,
     are divided by the constant sum here and the sum is left out, K = 11 or 20. The set-up
     runs in float64 from the float32 vertices, as the raster reference projects them.
     """
-    clip = np.c_[gb.positions.astype(np.float64), np.ones(len(gb.positions))] @ vp.T
+    clip = gb.positions.astype(np.float64) @ vp[:, :3].T + vp[:, 3]
     planes = weight_planes(clip[gb.faces], width, height, linear=linear)
     if gb.shading == "phong":
         total = denominator_plane(planes)
-        values = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
-        attrs = [attribute_planes(planes, v.astype(np.float64)[gb.faces]).reshape(-1, 9) for v in values]
+        if gb.corner_values is None:  # the same for every camera
+            values = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
+            gb.corner_values = [v.astype(np.float64)[gb.faces] for v in values]
+        attrs = [attribute_planes(planes, v).reshape(-1, 9) for v in gb.corner_values]
         if affine:
             attrs = [a / total[:, :1] for a in attrs]
-        planes = np.concatenate([planes[:, :2]] + ([] if affine else [total]) + attrs, axis=1)
-    out = np.zeros((gb.n_records, planes.shape[1]), np.float32)
-    out[: len(gb.faces)] = planes
+        columns = [planes[:, :2]] + ([] if affine else [total]) + attrs
+    else:
+        columns = [planes]
+    out = np.zeros((gb.n_records, sum(c.shape[1] for c in columns)), np.float32)
+    at = 0
+    for c in columns:  # straight into the float32 records, without a float64 copy of them all
+        out[: len(gb.faces), at: at + c.shape[1]] = c
+        at += c.shape[1]
     return out
 
 

@@ -27,14 +27,14 @@ def anchors(clip: np.ndarray, width: int, height: int) -> np.ndarray:
     clip : (T, 3, 4) float64
         Clip-space vertices of each triangle.
     """
-    w = clip[..., 3]
-    in_front = (w > 0).all(axis=1)
+    x, y, w = np.ascontiguousarray(clip[..., [0, 1, 3]].transpose(2, 1, 0))  # (3 vertices, T) each
+    in_front = (w > 0).all(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        x = ((clip[..., 0] / w + 1.0) * (width / 2.0)).mean(axis=1)
-        y = ((1.0 - clip[..., 1] / w) * (height / 2.0)).mean(axis=1)
+        cx = ((x / w).sum(axis=0) / 3.0 + 1.0) * (width / 2.0)
+        cy = (1.0 - (y / w).sum(axis=0) / 3.0) * (height / 2.0)
     out = np.empty((len(clip), 2))
-    out[:, 0] = np.where(in_front, np.clip(np.floor(np.nan_to_num(x)) + 0.5, 0.5, width - 0.5), width / 2.0)
-    out[:, 1] = np.where(in_front, np.clip(np.floor(np.nan_to_num(y)) + 0.5, 0.5, height - 0.5), height / 2.0)
+    out[:, 0] = np.where(in_front, np.clip(np.floor(np.nan_to_num(cx)) + 0.5, 0.5, width - 0.5), width / 2.0)
+    out[:, 1] = np.where(in_front, np.clip(np.floor(np.nan_to_num(cy)) + 0.5, 0.5, height - 0.5), height / 2.0)
     return out
 
 
@@ -63,29 +63,30 @@ def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = F
         its derivatives along x and y (pixels; y down). A degenerate triangle gets equal
         weights.
     """
-    x, y, w = clip[..., 0], clip[..., 1], clip[..., 3]  # (T, 3) each
+    x, y, w = np.ascontiguousarray(clip[..., [0, 1, 3]].transpose(2, 1, 0))  # (3 vertices, T) each
     j, k = [1, 2, 0], [2, 0, 1]
-    ax = y[:, j] * w[:, k] - w[:, j] * y[:, k]  # row i of the adjugate: c_j × c_k
-    ay = w[:, j] * x[:, k] - x[:, j] * w[:, k]
-    aw = x[:, j] * y[:, k] - y[:, j] * x[:, k]
-    det = (x[:, 0] * ax[:, 0] + y[:, 0] * ay[:, 0] + w[:, 0] * aw[:, 0])
+    ax = y[j] * w[k] - w[j] * y[k]  # row i of the adjugate: c_j × c_k
+    ay = w[j] * x[k] - x[j] * w[k]
+    aw = x[j] * y[k] - y[j] * x[k]
+    det = x[0] * ax[0] + y[0] * ay[0] + w[0] * aw[0]
     if linear:
         ax, ay, aw = ax * w, ay * w, aw * w
     anchor = anchors(clip, width, height)
-    nx = (2.0 * anchor[:, 0] / width - 1.0)[:, None]
-    ny = (1.0 - 2.0 * anchor[:, 1] / height)[:, None]
-    planes = np.empty((len(clip), 3, 3))
-    planes[:, :, 0] = ax * nx + ay * ny + aw
-    planes[:, :, 1] = ax * (2.0 / width)
-    planes[:, :, 2] = ay * (-2.0 / height)
-    flat = planes.reshape(len(clip), 9)
-    scale = np.abs(flat).max(axis=1)
+    nx = 2.0 * anchor[:, 0] / width - 1.0
+    ny = 1.0 - 2.0 * anchor[:, 1] / height
+    planes = np.empty((3, 3, len(clip)))  # (vertex, [value, ddx, ddy], T)
+    planes[:, 0] = ax * nx + ay * ny + aw
+    planes[:, 1] = ax * (2.0 / width)
+    planes[:, 2] = ay * (-2.0 / height)
+    flat = planes.reshape(9, len(clip))
+    scale = np.abs(flat).max(axis=0)
     # degenerate: det is rounding noise (e.g. two vertices equal on screen; Σ e_j would be 0)
-    size = np.prod(np.sqrt(x * x + y * y + w * w), axis=1)
-    ok = np.isfinite(scale) & (scale > 0) & (np.abs(det) > 1e-12 * size)
-    flat[ok] /= (scale * np.sign(det))[ok, None]
-    flat[~ok] = [1.0, 0.0, 0.0] * 3
-    return np.concatenate([anchor, flat], axis=1)
+    n2 = x * x + y * y + w * w
+    ok = np.isfinite(scale) & (scale > 0) & (det * det > 1e-24 * (n2[0] * n2[1] * n2[2]))
+    flat /= np.where(ok, scale * np.sign(det), 1.0)
+    if not ok.all():
+        flat[:, ~ok] = np.array([1.0, 0.0, 0.0] * 3)[:, None]
+    return np.concatenate([anchor, flat.T], axis=1)
 
 
 def attribute_planes(planes: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -108,9 +109,9 @@ def attribute_planes(planes: np.ndarray, values: np.ndarray) -> np.ndarray:
         Per triangle: the value at the anchor, d/dx and d/dy, each a C-vector.
     """
     weights = planes[:, 2:].reshape(-1, 3, 3)  # (T, vertex, [value, ddx, ddy])
-    return np.einsum("tvk,tvc->tkc", weights, values)
+    return np.matmul(weights.transpose(0, 2, 1), values)
 
 
 def denominator_plane(planes: np.ndarray) -> np.ndarray:
     """(T, 3) float64: the plane equation of the weights' sum Σ_i l_i (value, d/dx, d/dy)."""
-    return planes[:, 2:].reshape(-1, 3, 3).sum(axis=1)
+    return planes[:, 2:5] + planes[:, 5:8] + planes[:, 8:11]
