@@ -300,21 +300,21 @@ LIGHTS16 = PLANE.split("[[light]]")[0] + "".join(
     f"diffuse = [0.06, 0.06, 0.06]\nspecular = [0.1, 0.1, 0.1]\n"
     for a in np.linspace(0, 2 * np.pi, 16, endpoint=False)) + "[[object]]" + PLANE.split("[[object]]")[1]
 
-SEQUENCE = SPHERE3.format(size=512) + """
+
+def _orbit_of(key: str, axis: str = "[0, 1, 0]") -> str:
+    """The 3-light sphere at 512², ``key`` turning a full orbit over 30 frames."""
+    return SPHERE3.format(size=512) + f"""
 [animation]
 frames = 30
 [[animation.path]]
-key = "light[0].position"
+key = "{key}"
 orbit = 360
-axis = [0, 0, 1]
+axis = {axis}
 """
-CAMERA_SEQUENCE = SPHERE3.format(size=512) + """
-[animation]
-frames = 30
-[[animation.path]]
-key = "camera.eye"
-orbit = 360
-"""
+
+
+SEQUENCE = _orbit_of("light[0].position", "[0, 0, 1]")
+CAMERA_SEQUENCE = _orbit_of("camera.eye")
 
 
 def reference_times(repeat: int, size: int = 256) -> dict[str, list[float]]:
