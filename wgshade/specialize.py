@@ -6,9 +6,10 @@ shininess. The number of lights of each kind is part of the
 specialization (constant loop bounds run much faster on lavapipe), and so is an
 object's shininess, as a pipeline constant (a new pipeline, not a new shader
 module); everything else (positions, colours, camera, transforms) is uniform
-data, so changing it reuses the cached pipelines. So is an object's
+data, so changing it reuses the cached pipelines. So, mostly, is an object's
 interpolation, perspective-correct or screen-linear: it lives in the host's
-triangle set-up (:mod:`wgshade.setup`), not in the shader.
+triangle set-up (:mod:`wgshade.setup`); only Phong where it is affine
+(:func:`affine_interpolation`) compiles without the per-pixel division.
 
 The uniform and storage structs are declared here once, as field lists that
 depend on the features, and turned into both WGSL and NumPy by
