@@ -172,4 +172,4 @@ def test_interpolation_follows_the_budgets_model(renderer, tmp_path, shading, in
         bound = model(nv, {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}, xy)
         assert (err <= bound).all(), (err / bound).max()
         worst = max(worst, float((err / bound).max()))
-    assert worst > 0.02, worst
+    assert worst > 0.1, worst  # observed 0.32–0.61

@@ -71,9 +71,10 @@ def test_mixed_modes_get_one_pipeline_each(renderer):
         ("flat", False), ("gouraud", False), ("phong", False), ("phong", True)]
     for key, code in modules.items():
         assert "@interpolate(perspective)" not in code and "@interpolate(linear)" not in code
-        assert ("fn plane_weights" in code) == (key.shading != "flat")
+        assert ("fn plane_weights" in code) == ("fn mix3" in code) == (key.shading == "gouraud")
+        assert ("fn plane3_at" in code) == (key.shading == "phong")
         if key.shading == "phong":
-            assert ("1.0 / plane_at(in.sum, d)" in code) == (not key.affine)
+            assert ("1.0 / plane_at(in.sum, d)" in code) == ("fn plane_at" in code) == (not key.affine)
     assert len(set(pipeline_keys(wgshade.validate_scene(s)))) == 4
 
 

@@ -134,8 +134,8 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed
     lines: list[tuple[str, tuple[str, int]]] = []
     for i, line in enumerate(prologue(key.features).splitlines(), start=1):
         lines.append((line, ("<generated prologue>", i)))
-    files = ("lighting.wgsl", "lights.wgsl") + (("interpolate.wgsl",) if key.shading != "flat" else ()) + (key.stage_file,)
-    for name in files:
+    interpolation = ("interpolate.wgsl",) if key.shading != "flat" else ()
+    for name in ("lighting.wgsl", "lights.wgsl", *interpolation, key.stage_file):
         lines.append(("", ("<generated>", 0)))
         lines.extend((text, (name, n)) for text, n in preprocess(sources[name], names, values, name))
     return Composed("\n".join(t for t, _ in lines) + "\n", tuple(loc for _, loc in lines))

@@ -331,7 +331,8 @@ class Renderer:
         return buf
 
     def _geometry_buffers(self, obj: Object, constant_normals: bool) -> _GeometryBuffers:
-        key = (*geometry_key(obj), obj.shading, constant_normals, obj.interpolation)  # planes depend on the last
+        # the planes buffer depends on the interpolation; flat shading has none
+        key = (*geometry_key(obj), obj.shading, constant_normals, obj.interpolation if obj.shading != "flat" else None)
         if key in self._geometry:
             self._geometry.move_to_end(key)
             return self._geometry[key]
@@ -366,9 +367,8 @@ class Renderer:
             self.stats["set_ups"] += 1
         return gb.planes
 
-    def _frame_bind_group(self, s: Scene, f: Features) -> wgpu.GPUBindGroup:
+    def _frame_bind_group(self, s: Scene, f: Features, vp: np.ndarray) -> wgpu.GPUBindGroup:
         st = frame_struct(f)
-        vp = view_projection(s.camera, s.render.width, s.render.height)
         row = {"view_proj": vp.T}
         if f.specular:
             eye, target = np.array(s.camera.eye), np.array(s.camera.target)
@@ -454,8 +454,8 @@ class Renderer:
         s, f = self._plan(s)
         keys = pipeline_keys(s, f)
         pipelines = [self._pipeline(k) for k in keys]
-        frame_group = self._frame_bind_group(s, f)
         vp = view_projection(s.camera, w, h)
+        frame_group = self._frame_bind_group(s, f, vp)
         draws = []
         for i, (obj, key, pipeline) in enumerate(zip(s.objects, keys, pipelines)):
             try:
@@ -464,7 +464,9 @@ class Renderer:
                 raise e.within(f"object[{i}]", s.source) from None
             if not gb.count:
                 continue
-            planes = self._planes(gb, vp, w, h, obj.interpolation == "screen", key.affine) if obj.shading != "flat" else None
+            planes = None
+            if obj.shading != "flat":
+                planes = self._planes(gb, vp, w, h, obj.interpolation == "screen", key.affine)
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(w, h), bool(keys and keys[0].depth),
                           frame_group, draws, tuple(s.render.background))

@@ -7,8 +7,10 @@ origin exceeds 1e-5 (docs/error-budget.md). Instead, each triangle's interpolati
 weights are set up here, once per camera: for each vertex i the homogeneous barycentric
 lambda'_i, which is affine in the pixel position, as its value at an *anchor* next to the
 triangle and its gradient per pixel. The fragment stage (``wgsl/interpolate.wgsl``)
-evaluates the three planes at its pixel centre relative to the anchor, a small and exact
-difference, and normalizes them.
+evaluates them at its pixel centre relative to the anchor, a small and exact difference:
+Gouraud normalizes the three weights and mixes its colours; Phong evaluates the planes of
+its position and normal times the weights' sum (:func:`attribute_planes`) and divides by
+the sum's plane.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Specialization: what a scene's shaders need, and nothing more.
 
 :func:`scene_features` reads a validated scene and returns the features its
-pipelines are compiled with; :func:`pipeline_keys` adds each object's shading, depth test, normals and
-shininess. The number of lights of each kind is part of the
+pipelines are compiled with; :func:`pipeline_keys` adds each object's shading,
+depth test, normals and shininess. The number of lights of each kind is part of the
 specialization (constant loop bounds run much faster on lavapipe), and so is an
 object's shininess, as a pipeline constant (a new pipeline, not a new shader
 module); everything else (positions, colours, camera, transforms) is uniform

@@ -162,6 +162,23 @@ def shade_budget(P, n, m: Material, scene: Scene, dP, dn):
     return total, bound
 
 
+def _weights(frag: dict, xy: np.ndarray):
+    """The pixels' weights l_i (N, 3) and their gradients (N, 3, 2) as the GPU's planes have
+    them (lambda'_i, or lambda'_i·w_i screen-linear; up to a scale that cancels), and the
+    offsets xy − anchor (N, 2) the fragment evaluates them at."""
+    lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
+    weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
+    wgrad = np.where(linear[:, None, None], grad * frag["clip_w"][..., None], grad)
+    return weights, wgrad, xy - frag["anchor"]
+
+
+def _plane_magnitude(value: np.ndarray, slope: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """|p(anchor)| + |px·dx| + |py·dy| of planes whose value at offset ``d`` (N, 2) from the
+    anchor is ``value`` (N, C), with gradients ``slope`` (N, C, 2). Returns (N, C)."""
+    at_anchor = value - np.einsum("nck,nk->nc", slope, d)
+    return np.abs(at_anchor) + np.einsum("nck,nk->nc", np.abs(slope), np.abs(d))
+
+
 def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
     """Error bound of Gouraud's interpolation of per-vertex ``values`` (N, 3 vertices, C).
 
@@ -174,12 +191,8 @@ def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
     Σ |b_i·a_i|. The scale of the planes cancels, so the reference's lambda' serve.
     Returns (N, C).
     """
-    lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
-    weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
-    wgrad = np.where(linear[:, None, None], grad * frag["clip_w"][..., None], grad)
-    d = xy - frag["anchor"]
-    slope = np.abs(wgrad * d[:, None, :])  # (N, 3, 2)
-    magnitude = np.abs(weights - (wgrad * d[:, None, :]).sum(axis=2)) + slope.sum(axis=2)  # (N, 3)
+    weights, wgrad, d = _weights(frag, xy)
+    magnitude = _plane_magnitude(weights, wgrad, d)  # (N, 3)
     total = weights.sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         b = weights / total[:, None]
@@ -202,19 +215,11 @@ def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bo
     rounding covers it), so the fragment's plane is the attribute itself.
     Arguments as :func:`interp_err`. Returns (N, C).
     """
-    lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
-    weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
-    wgrad = np.where(linear[:, None, None], grad * frag["clip_w"][..., None], grad)
-    d = xy - frag["anchor"]
-
-    def magnitude(value: np.ndarray, slope: np.ndarray) -> np.ndarray:  # (N, C), (N, C, 2)
-        at_anchor = value - np.einsum("nck,nk->nc", slope, d)
-        return np.abs(at_anchor) + np.einsum("nck,nk->nc", np.abs(slope), np.abs(d))
-
+    weights, wgrad, d = _weights(frag, xy)
     num = np.einsum("nv,nvc->nc", weights, values)
-    num_m = magnitude(num, np.einsum("nvk,nvc->nck", wgrad, values))
+    num_m = _plane_magnitude(num, np.einsum("nvk,nvc->nck", wgrad, values), d)
     total = weights.sum(axis=1)
-    sum_m = magnitude(total[:, None], wgrad.sum(axis=1)[:, None])[:, 0]
+    sum_m = _plane_magnitude(total[:, None], wgrad.sum(axis=1)[:, None], d)[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         a = num / total[:, None]
         err = PLANE_ERR * num_m / np.abs(total)[:, None]
