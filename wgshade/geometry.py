@@ -79,10 +79,11 @@ def plane(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """trimesh's UV sphere, ``segments`` around and ``segments // 2`` from pole to pole."""
+    """trimesh's UV sphere, ``segments`` around and ``segments // 2`` (at least 3) from pole to pole."""
     import trimesh  # imported on first use: it costs a third of a second
 
-    m = trimesh.creation.uv_sphere(radius=1.0, count=[max(segments // 2, 2), segments])
+    # trimesh returns no triangles for 2 rows, which segments 3-5 used to ask for
+    m = trimesh.creation.uv_sphere(radius=1.0, count=[max(segments // 2, 3), segments])
     vertices = np.asarray(m.vertices, dtype=np.float64)
     normals = vertices / np.linalg.norm(vertices, axis=1, keepdims=True)  # exact sphere normals
     return vertices, normals, np.asarray(m.faces, dtype=np.int64)

@@ -6,6 +6,7 @@ import dataclasses
 import math
 import os
 import re
+import tempfile
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
@@ -27,6 +28,53 @@ COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
 
 
+def ensure_environment() -> dict[str, str]:
+    """Settle the environment lavapipe reads when Vulkan loads (call before the first adapter).
+
+    - ``XDG_RUNTIME_DIR``: Mesa's window-system layer looks for it even headless and prints
+      ``error: XDG_RUNTIME_DIR is invalid or not set`` otherwise; where it is unset or not a
+      folder, a private one is made (0700, in the temporary folder).
+    - ``LP_NATIVE_VECTOR_WIDTH=128`` on a CPU with AVX-512: llvmpipe then emits AVX-512 code
+      for 128-bit vectors, a pairing no CPU selects by itself, and corrupts its heap on indexed
+      meshes (even a bare wgpu-py pipeline; docs/portability.md). CPUs without AVX2 have no
+      AVX-512, so ``GALLIUM_OVERRIDE_CPU_CAPS=avx`` (no AVX-512) keeps the 128-bit path they
+      run; a value the user set is left alone.
+
+    Returns
+    -------
+    changed : dict
+        The variables set, by name.
+    """
+    changed = {}
+    current = os.environ.get("XDG_RUNTIME_DIR", "")
+    if not (current and os.path.isdir(current)):
+        folder = os.path.join(tempfile.gettempdir(), f"wgshade-runtime-{os.getuid()}")
+        try:
+            os.makedirs(folder, mode=0o700, exist_ok=True)
+            changed["XDG_RUNTIME_DIR"] = folder
+        except OSError:  # only Mesa's warning is at stake: render anyway
+            pass
+    width = os.environ.get("LP_NATIVE_VECTOR_WIDTH", "").strip()
+    if width.isdigit() and int(width) < 256 and "GALLIUM_OVERRIDE_CPU_CAPS" not in os.environ \
+            and "avx512f" in cpu_flags():
+        changed["GALLIUM_OVERRIDE_CPU_CAPS"] = "avx"
+    os.environ.update(changed)
+    return changed
+
+
+@lru_cache(maxsize=1)
+def cpu_flags() -> frozenset[str]:
+    """The CPU's feature flags as Linux reports them (empty where /proc/cpuinfo is absent)."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return frozenset(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return frozenset()
+
+
 def request_adapter() -> wgpu.GPUAdapter:
     """The adapter wgpu picks (``WGPUPY_WGPU_ADAPTER_NAME=llvmpipe`` pins lavapipe).
 
@@ -35,6 +83,7 @@ def request_adapter() -> wgpu.GPUAdapter:
     DeviceError
         When there is none, with the fix (install the Vulkan loader and lavapipe).
     """
+    ensure_environment()
     try:
         adapter = wgpu.gpu.request_adapter_sync(power_preference="high-performance")
     except Exception as e:  # wgpu raises RuntimeError/ValueError here
