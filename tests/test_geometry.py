@@ -178,6 +178,37 @@ def test_implicit_sphere_and_torus_normals_are_the_gradient():
     assert np.abs(np.hypot(ring_d, v[:, 2]) - r).max() < 0.01
 
 
+
+def test_implicit_surfaces_raise_no_warning_even_under_numpy_2_5(monkeypatch):
+    """Under -W error (every warning an exception) the marching-cubes path is clean, and it
+    stays clean when scikit-image warns as it does under NumPy 2.5 ("Setting the shape on a
+    NumPy array has been deprecated", 59 times a call on Python 3.13)."""
+    import warnings
+
+    import skimage.measure
+
+    from wgshade.geometry import implicit
+
+    obj = _validated(shape="implicit", f="x**2 + y**2 + z**2 - 1", bounds=[[-1.2] * 3, [1.2] * 3], resolution=16)
+    real = skimage.measure.marching_cubes
+
+    def as_under_numpy_2_5(*args, **kwargs):
+        for _ in range(59):
+            warnings.warn("Setting the shape on a NumPy array has been deprecated in NumPy 2.5.",
+                          DeprecationWarning, stacklevel=2)
+        return real(*args, **kwargs)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        v, n, f = implicit(obj)
+        monkeypatch.setattr(skimage.measure, "marching_cubes", as_under_numpy_2_5)
+        v2, n2, f2 = implicit(obj)
+    assert len(f) > 100 and np.array_equal(f, f2) and np.array_equal(v, v2)
+    with pytest.warns(DeprecationWarning, match="something else"):  # only that message is silenced
+        monkeypatch.setattr(skimage.measure, "marching_cubes", lambda *a, **k: (
+            warnings.warn("something else", DeprecationWarning), real(*a, **k))[1])
+        implicit(obj)
+
 def _exact_icosphere():
     m = trimesh.creation.icosphere(subdivisions=2)
     exact = m.vertices / np.linalg.norm(m.vertices, axis=1, keepdims=True)
@@ -213,3 +244,26 @@ def test_stl_face_normals_are_the_facets(tmp_path):
     face = object_mesh(validate_scene(Scene(objects=[Object(shape="mesh", path=str(path), normals="face")])).objects[0])
     n = face.normals
     assert np.allclose(np.abs(n).max(axis=1), 1.0) and np.allclose(np.abs(n).sum(axis=1), 1.0)  # axis-aligned
+
+
+def test_parametric_overflow_is_one_error_and_no_numpy_warning():
+    """sin(u)·1e308·1e308 overflows: the fault is named before any normal is derived from it
+    (NumPy's "invalid value encountered in multiply" came first; under this suite's
+    filterwarnings it was the error)."""
+    from wgshade.errors import SceneError
+    from wgshade.geometry import parametric
+
+    obj = _validated(shape="parametric", x="sin(u) * 1e308 * 1e308", y="v", z="u", u=(0.0, 1.0), v=(0.0, 1.0))
+    with pytest.raises(SceneError, match="is not finite at u = 0.015625, v = 0") as e:
+        parametric(obj)
+    assert e.value.key == "x"
+
+
+def test_parametric_infinite_derivative_gets_the_limit_normal_without_warnings():
+    """x = sqrt(u) has ∂x/∂u = ∞ at u = 0: the cross product there is inf·0, which is a
+    degenerate normal to replace, not a NumPy warning."""
+    from wgshade.geometry import parametric
+
+    v, n, f = parametric(_validated(shape="parametric", x="sqrt(u)", y="v", z="0", u=(0.0, 1.0),
+                                    v=(0.0, 1.0), segments=[4, 4]))
+    assert np.isfinite(n).all() and np.allclose(np.abs(n[:, 2]), 1.0)

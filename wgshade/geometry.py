@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -164,20 +165,27 @@ def parametric(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         P = np.column_stack([np.broadcast_to(evaluate(trees[k], env), u.shape) for k in "xyz"])
         Pu = np.column_stack([np.broadcast_to(evaluate(d, env), u.shape) for d in du])
         Pv = np.column_stack([np.broadcast_to(evaluate(d, env), u.shape) for d in dv])
-        return P, np.cross(Pu, Pv), Pu, Pv
+        return P, Pu, Pv
 
-    P, m, Pu, Pv = at(uu, vv)
-    for i, k in enumerate("xyz"):
+    def normal(Pu, Pv):
+        # an infinite derivative (sqrt(u) at 0) makes inf·0 here: such normals are replaced below
+        with np.errstate(invalid="ignore", over="ignore"):
+            return np.cross(Pu, Pv)
+
+    P, Pu, Pv = at(uu, vv)
+    for i, k in enumerate("xyz"):  # before anything is derived from the positions
         _finite(P[:, i], k, lambda j: f"u = {uu[j]:g}, v = {vv[j]:g}")
-    scale = np.linalg.norm(Pu, axis=1) * np.linalg.norm(Pv, axis=1)
-    length = np.linalg.norm(m, axis=1)
+    m = normal(Pu, Pv)
+    with np.errstate(invalid="ignore", over="ignore"):  # inf·0 again: a degenerate normal
+        scale = np.linalg.norm(Pu, axis=1) * np.linalg.norm(Pv, axis=1)
+        length = np.linalg.norm(m, axis=1)
     degenerate = ~np.isfinite(length) | (length <= 1e-12 * np.maximum(scale, 1e-300)) | (length == 0)
     if degenerate.any():
         idx = np.flatnonzero(degenerate)
         cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
         su = np.sign(cu - uu[idx]) * 1e-7 * abs(u1 - u0)
         sv = np.sign(cv - vv[idx]) * 1e-7 * abs(v1 - v0)
-        m[idx] = at(uu[idx] + su, vv[idx] + sv)[1]
+        m[idx] = normal(*at(uu[idx] + su, vv[idx] + sv)[1:])
     grid = np.arange((nu + 1) * (nv + 1)).reshape(nu + 1, nv + 1)
     a, b = grid[:-1, :-1].ravel(), grid[1:, :-1].ravel()
     c, d = grid[1:, 1:].ravel(), grid[:-1, 1:].ravel()
@@ -209,7 +217,12 @@ def implicit(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise SceneError(f"has no zero inside bounds: it ranges over [{flat.min():g}, {flat.max():g}] there "
                          f"(at resolution {obj.resolution})", key="f")
     spacing = tuple((hi - lo) / (counts - 1))
-    verts, faces, _, _ = marching_cubes(np.ascontiguousarray(values), level=0.0, spacing=spacing)
+    with warnings.catch_warnings():
+        # scikit-image 0.26 sets ndarray.shape, which NumPy 2.5 deprecates: 59 warnings a call
+        # on Python 3.13. That message only; tests/test_geometry.py runs this under -W error.
+        warnings.filterwarnings("ignore", message="Setting the shape on a NumPy array",
+                                category=DeprecationWarning)
+        verts, faces, _, _ = marching_cubes(np.ascontiguousarray(values), level=0.0, spacing=spacing)
     verts = verts + lo
     env = {"x": verts[:, 0], "y": verts[:, 1], "z": verts[:, 2]}
     g = np.column_stack([np.broadcast_to(evaluate(derivative(tree, k), env), (len(verts),)) for k in "xyz"])
