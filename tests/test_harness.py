@@ -34,3 +34,21 @@ def test_arguments_are_checked():
     with pytest.raises(TypeError, match="2 arguments"):
         evaluate_wgsl(None, "lambert", np.zeros((1, 3)))
     assert set(FUNCTIONS) >= {"pow_guarded", "lambert", "safe_normalize", "reflect_dir", "attenuation", "spot_factor"}
+
+
+def test_inputs_are_chunked_to_the_device_and_give_the_same_values(renderer):
+    n = 1000
+    v = np.random.default_rng(3).normal(size=(n, 3))
+    whole = evaluate_wgsl(renderer, "safe_normalize", v)
+    for chunk in (1, 63, 64, 999):
+        assert np.array_equal(evaluate_wgsl(renderer, "safe_normalize", v, max_elements=chunk), whole)
+
+
+def test_more_inputs_than_one_storage_binding_holds(renderer):
+    """`wgshade stability --inputs 10000000` bound 160 MB, over lavapipe's 128 MiB
+    max_storage_buffer_binding_size, and ended in a traceback."""
+    n = int(renderer.device.limits["max-storage-buffer-binding-size"]) // 16 + 7
+    x = np.arange(n, dtype=np.float32)
+    zeros = np.zeros(n, np.float32)
+    got = evaluate_wgsl(renderer, "lambert", np.c_[x, zeros, zeros], np.c_[np.ones(n, np.float32), zeros, zeros])
+    assert got.shape == (n,) and np.array_equal(got, x)  # x·1 + 0 + 0 is exact; order kept

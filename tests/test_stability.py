@@ -89,3 +89,32 @@ def test_bad_arguments_exit_2(tmp_path, capsys):
     assert main(["stability", "-o", str(tmp_path / "no" / "such")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "--inputs" in err[0] and "-o" in err[1]
+
+
+@pytest.mark.parametrize("fn", FUNCTION_CASES, ids=lambda f: f.__name__)
+def test_function_cases_run_in_batches_over_every_input(renderer, monkeypatch, fn):
+    """Inputs beyond FUNCTION_BATCH run in near-equal batches (10^8 in bounded memory):
+    every input is compared once and the figures combine."""
+    import numpy as np
+
+    from wgshade import stability
+
+    single = stability.function_case(renderer, fn, 9000, np.random.default_rng(5))
+    monkeypatch.setattr(stability, "FUNCTION_BATCH", 4000)
+    batched = stability.function_case(renderer, fn, 9000, np.random.default_rng(5))
+    def values(r):  # the spot case leaves its edge values (counted in the note) out of compared
+        return r.compared + (int(r.note.split()[0]) if r.note[:1].isdigit() else 0)
+
+    assert values(batched) == values(single)  # the same count of values (3 batches of 3000)
+    assert batched.passed and batched.nan == batched.inf == 0
+    assert batched.name == single.name and batched.max_ratio <= 1.0
+
+
+def test_a_failing_batch_fails_the_case():
+    from wgshade.stability import Result, merge_results
+
+    ok = Result("c", "function", "w", 10, 1e-7, 0.5, 0, 0, True, "3 values on the edge")
+    bad = Result("c", "function", "w", 10, 1e-3, 7.0, 1, 0, False, "4 values on the edge")
+    m = merge_results([ok, bad, ok])
+    assert (m.compared, m.max_abs, m.max_ratio, m.nan, m.passed) == (30, 1e-3, 7.0, 1, False)
+    assert m.note == "10 values on the edge"

@@ -13,7 +13,7 @@ import wgpu
 from .compose import preprocess
 from .specialize import Features, light_colours_struct, surface_struct
 
-# name -> (argument WGSL types, result type, the SHININESS override it needs)
+# name -> (argument WGSL types, result type)
 FUNCTIONS = {
     "pow_guarded": (("f32", "f32"), "f32"),
     "lambert": (("vec3<f32>", "vec3<f32>"), "f32"),
@@ -46,7 +46,15 @@ def _source(renderer, name: str) -> str:
     ])
 
 
-def evaluate_wgsl(renderer, name: str, *args: np.ndarray) -> np.ndarray:
+def chunk_elements(device) -> int:
+    """How many elements one dispatch takes: each argument and the result is a 16-byte
+    vec4 per element, bound whole, so the device's storage-binding and buffer limits
+    decide (lavapipe: 128 MiB, 8 Mi elements), capped at 4 Mi to bound host memory."""
+    limit = min(int(device.limits["max-storage-buffer-binding-size"]), int(device.limits["max-buffer-size"]))
+    return max(1, min(limit // 16, 1 << 22))
+
+
+def evaluate_wgsl(renderer, name: str, *args: np.ndarray, max_elements: int | None = None) -> np.ndarray:
     """Evaluate WGSL function ``name`` element-wise on the GPU.
 
     Parameters
@@ -55,6 +63,8 @@ def evaluate_wgsl(renderer, name: str, *args: np.ndarray) -> np.ndarray:
         Its device and shader sources are used.
     *args : (N,) for f32 arguments, (N, 3) for vec3<f32>
         Rounded to float32 on upload.
+    max_elements : int, optional
+        Elements per dispatch (default :func:`chunk_elements`); longer inputs run in chunks.
 
     Returns
     -------
@@ -68,6 +78,16 @@ def evaluate_wgsl(renderer, name: str, *args: np.ndarray) -> np.ndarray:
     module = device.create_shader_module(code=_source(renderer, name))
     pipe = device.create_compute_pipeline(layout="auto", compute={"module": module, "entry_point": "main",
                                                                   "constants": {"SHININESS": 1.0}})
+    chunk = max_elements or chunk_elements(device)
+    out = np.zeros((n,) if result == "f32" else (n, 3), np.float32)
+    for start in range(0, n, chunk):
+        part = [np.asarray(a)[start: start + chunk] for a in args]
+        out[start: start + len(part[0])] = _dispatch(device, pipe, types, result, part)
+    return out
+
+
+def _dispatch(device, pipe, types, result: str, args: list[np.ndarray]) -> np.ndarray:
+    n = len(args[0])
     entries = []
     for i, (a, t) in enumerate(zip(args, types)):
         packed = np.zeros((n, 4), np.float32)
@@ -86,4 +106,6 @@ def evaluate_wgsl(renderer, name: str, *args: np.ndarray) -> np.ndarray:
     cp.end()
     device.queue.submit([enc.finish()])
     res = np.frombuffer(device.queue.read_buffer(out), np.float32).reshape(n, 4)
-    return res[:, 0].copy() if result == "f32" else res[:, :3].copy()
+    for e in entries:
+        e["resource"]["buffer"].destroy()  # release now, not at garbage collection: chunks add up
+    return res[:, 0] if result == "f32" else res[:, :3]

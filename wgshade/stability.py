@@ -18,6 +18,7 @@ cases) no pixel's coverage differs.
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 import time
 from dataclasses import dataclass
@@ -327,8 +328,36 @@ def fn_lambert_reflect(renderer, n: int, rng) -> Result:
 FUNCTION_CASES = (fn_pow, fn_normalize, fn_attenuation, fn_spot, fn_lambert_reflect)
 
 
+# A function case of more inputs runs in batches of at most this many, each drawing its random
+# inputs afresh (the fixed grids and special values repeat), so 10^8 inputs fit in memory.
+FUNCTION_BATCH = 1 << 20
+
+
+def merge_results(parts: list[Result]) -> Result:
+    """One case's figures over several batches: counts add up, maxima are maxima, and it
+    passes when every batch does. A note's leading count (values on the edge) adds up too."""
+    first = parts[0]
+    if len(parts) == 1:
+        return first
+    note = first.note
+    counts = [re.match(r"(\d+) ", p.note) for p in parts]
+    if note and all(counts):
+        note = f"{sum(int(m.group(1)) for m in counts)}{note[counts[0].end(1):]}"
+    return Result(first.name, first.kind, first.what, sum(p.compared for p in parts),
+                  max(p.max_abs for p in parts), max(p.max_ratio for p in parts), sum(p.nan for p in parts),
+                  sum(p.inf for p in parts), all(p.passed for p in parts), note)
+
+
+def function_case(renderer, fn, inputs: int, rng) -> Result:
+    """Run one function case on ``inputs`` values, in near-equal batches of at most
+    :data:`FUNCTION_BATCH`."""
+    batches = -(-inputs // FUNCTION_BATCH)
+    return merge_results([fn(renderer, inputs // batches + (i < inputs % batches), rng) for i in range(batches)])
+
+
 def run_catalogue(renderer, *, inputs: int = 10 ** 6, seed: int = 1, progress=None) -> list[Result]:
-    """Every render case, then every function case with ``inputs`` values each."""
+    """Every render case, then every function case with ``inputs`` values each (in batches
+    of at most :data:`FUNCTION_BATCH`)."""
     out = []
     rng = np.random.default_rng(seed)
     with tempfile.TemporaryDirectory(prefix="wgshade-stability-") as tmp:
@@ -338,7 +367,7 @@ def run_catalogue(renderer, *, inputs: int = 10 ** 6, seed: int = 1, progress=No
                 progress(out[-1])
     for fn in FUNCTION_CASES:
         t0 = time.perf_counter()
-        r = fn(renderer, inputs, rng)
+        r = function_case(renderer, fn, inputs, rng)
         r.seconds = time.perf_counter() - t0
         out.append(r)
         if progress:
