@@ -113,3 +113,54 @@ def test_analytic_torus_converges_with_tessellation():
         both = (a[..., 3] == 1) & (r[..., 3] == 1)
         errs.append(np.median(np.abs(a - r)[both]))
     assert errs[1] < errs[0] / 8  # second order: 4× the segments, ~16× less error
+
+
+def _clips(s):
+    from wgshade.camera import render_space, view_projection
+    from wgshade.geometry import object_meshes
+
+    s = render_space(wgshade.validate_scene(s))
+    vp = view_projection(s.camera, s.render.width, s.render.height)
+    meshes = object_meshes(s)
+    clips = [np.c_[m.positions.astype(np.float64), np.ones(len(m.positions))] @ vp.T for m in meshes]
+    faces = [m.faces.astype(np.int64) for m in meshes]
+    return clips, faces, [o.interpolation == "screen" and o.shading != "flat" for o in s.objects]
+
+
+def test_the_rasterizer_gives_the_same_fragments_in_any_chunking():
+    """Bit for bit, however the (triangle, pixel) pairs are split: the depth test's ties, the
+    z-fighting marks across objects and a plane bigger than a chunk split into row bands."""
+    import dataclasses
+
+    from wgshade.reference.raster import rasterize
+
+    s = scene([O(shape="plane", scale=3.0), O(shape="sphere", segments=24, shading="phong"),
+               O(shape="plane", translate=(0, 0, 2.0 ** -20), rotate=(0, 0, 30), shading="gouraud")],
+              [L(type="point", position=(1, 2, 3))], size=64)
+    clips, faces, lin = _clips(s)
+    whole = rasterize(clips, faces, lin, 64, 64, pairs_per_chunk=1 << 30)
+    assert whole.dont_care.sum() > 100 and whole.covered.sum() > 2000
+    for limit in (1, 50, 4096):
+        part = rasterize(clips, faces, lin, 64, 64, pairs_per_chunk=limit)
+        for f in dataclasses.fields(whole):
+            assert np.array_equal(getattr(part, f.name), getattr(whole, f.name)), (limit, f.name)
+
+
+def test_the_rasterizer_works_in_bounded_memory():
+    """200 000 small triangles at 256²: all their (triangle, pixel) pairs at once took 1.06 GB
+    (tracemalloc's peak); in chunks the peak is the per-triangle and per-pixel arrays, 110 MB."""
+    import tracemalloc
+
+    from wgshade.reference.raster import rasterize
+
+    s = scene([O(shape="sphere", segments=320)], [L(type="point", position=(1, 2, 3))], size=256)
+    clips, faces, lin = _clips(s)
+    assert sum(len(f) for f in faces) > 200_000
+    tracemalloc.start()
+    try:
+        frags = rasterize(clips, faces, lin, 256, 256)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert frags.covered.sum() > 10_000
+    assert peak < 200e6, peak

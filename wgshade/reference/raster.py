@@ -74,31 +74,131 @@ class Fragments:
     anchor: np.ndarray
 
 
-def _pairs(clip_tri: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(triangle, row, column) of every pixel centre in each triangle's screen bounding box."""
+# (triangle, pixel) pairs handled at once, about 0.5 KB each while they are processed: the
+# reference works in bounded memory at any triangle count and image size (the per-pixel
+# arrays remain). 2^16 measured as fast as any size from 2^12 to 2^20, and twice as fast as
+# all pairs at once on the demo scene.
+PAIRS_PER_CHUNK = 1 << 16
+
+
+def _boxes(clip_tri: np.ndarray, width: int, height: int, limit: int) -> np.ndarray:
+    """(B, 5) int64 rows (triangle, i0, i1, j0, j1): the pixel centres in each triangle's
+    screen bounding box (one pixel more on every side), split into row bands of at most
+    ``limit`` pixels, in triangle order."""
     w = clip_tri[..., 3]
     all_front = (w > 0).all(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         ndc = clip_tri[..., :2] / w[..., None]
     col = (ndc[..., 0] + 1.0) * width / 2.0  # pixel-space x, centres at j + 0.5
     row = (1.0 - ndc[..., 1]) * height / 2.0
-    j0 = np.where(all_front, np.floor(col.min(1) - 1.0), 0).clip(0, width)
-    j1 = np.where(all_front, np.ceil(col.max(1) + 1.0), width).clip(0, width)
-    i0 = np.where(all_front, np.floor(row.min(1) - 1.0), 0).clip(0, height)
-    i1 = np.where(all_front, np.ceil(row.max(1) + 1.0), height).clip(0, height)
-    nj, ni = (j1 - j0).astype(np.int64), (i1 - i0).astype(np.int64)
+    j0 = np.where(all_front, np.floor(col.min(1) - 1.0), 0).clip(0, width).astype(np.int64)
+    j1 = np.where(all_front, np.ceil(col.max(1) + 1.0), width).clip(0, width).astype(np.int64)
+    i0 = np.where(all_front, np.floor(row.min(1) - 1.0), 0).clip(0, height).astype(np.int64)
+    i1 = np.where(all_front, np.ceil(row.max(1) + 1.0), height).clip(0, height).astype(np.int64)
+    nj = j1 - j0
+    band = np.maximum(limit // np.maximum(nj, 1), 1)  # rows per band
+    bands = np.maximum(-(-(i1 - i0) // band), 1)
+    tri = np.repeat(np.arange(len(clip_tri)), bands)
+    k = np.arange(bands.sum()) - np.repeat(np.cumsum(bands) - bands, bands)
+    start = np.repeat(i0, bands) + k * np.repeat(band, bands)
+    stop = np.minimum(start + np.repeat(band, bands), np.repeat(i1, bands))
+    return np.stack([tri, start, np.maximum(stop, start), np.repeat(j0, bands), np.repeat(j1, bands)], axis=1)
+
+
+def _chunks(boxes: np.ndarray, limit: int):
+    """Consecutive runs of ``boxes`` of at most ``limit`` pixels (a larger box alone)."""
+    counts = (boxes[:, 2] - boxes[:, 1]) * (boxes[:, 4] - boxes[:, 3])
+    ends = np.cumsum(counts)
+    start = 0
+    while start < len(boxes):
+        base = ends[start] - counts[start]
+        stop = max(int(np.searchsorted(ends, base + limit, side="right")), start + 1)
+        yield boxes[start:stop]
+        start = stop
+
+
+def _pairs(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(triangle, row, column) of every pixel centre in ``boxes``."""
+    tri_of, i0, i1, j0, j1 = boxes.T
+    nj, ni = j1 - j0, i1 - i0
     counts = nj * ni
-    tri = np.repeat(np.arange(len(clip_tri)), counts)
+    tri = np.repeat(tri_of, counts)
     local = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
     njr = np.repeat(nj, counts)
-    rows = np.repeat(i0.astype(np.int64), counts) + local // np.maximum(njr, 1)
-    cols = np.repeat(j0.astype(np.int64), counts) + local % np.maximum(njr, 1)
+    rows = np.repeat(i0, counts) + local // np.maximum(njr, 1)
+    cols = np.repeat(j0, counts) + local % np.maximum(njr, 1)
     return tri, rows, cols
 
 
+@dataclass
+class _Triangles:
+    """Per triangle, what every pair of it needs."""
+
+    clip: np.ndarray  # (F, 3, 4) clip-space vertices
+    minv: np.ndarray  # (F, 3, 3): lambda' = minv (x, y, 1)
+    usable: np.ndarray  # (F,) a non-singular M
+    lgrad: np.ndarray  # (F, 3, 2) d lambda'_i / d(x, y) per pixel
+    edge_norm: np.ndarray  # (F, 5) |gradient| of the three edges and the near and far clip lines
+
+
+def _triangles(clip_tri: np.ndarray, width: int, height: int) -> tuple[_Triangles, np.ndarray]:
+    # M = [X; Y; W] per triangle; lambda' = M^-1 (x, y, 1) gives homogeneous barycentrics.
+    m = clip_tri[..., [0, 1, 3]].transpose(0, 2, 1)
+    det = np.linalg.det(m) if len(m) else np.zeros(0)
+    usable = np.abs(det) > 1e-300
+    minv = np.zeros_like(m)
+    minv[usable] = np.linalg.inv(m[usable])
+    lgrad = np.stack([minv[:, :, 0] * (2.0 / width), -minv[:, :, 1] * (2.0 / height)], axis=-1)  # (F, 3, 2)
+    zc, wc = clip_tri[..., 2], clip_tri[..., 3]
+    edge_grads = np.concatenate([lgrad, np.einsum("fik,fi->fk", lgrad, zc)[:, None],
+                                 np.einsum("fik,fi->fk", lgrad, wc - zc)[:, None]], axis=1)
+    return _Triangles(clip_tri, minv, usable, lgrad, np.linalg.norm(edge_grads, axis=2)), det
+
+
+@dataclass
+class _PairValues:
+    """Per (triangle, pixel) pair of one chunk."""
+
+    tri: np.ndarray
+    pix: np.ndarray
+    lam: np.ndarray  # (P, 3) homogeneous barycentrics
+    total: np.ndarray  # Σ lambda' = 1/w
+    z: np.ndarray  # NDC depth
+    inside: np.ndarray  # covers the centre, within the depth range
+    band: np.ndarray  # within EDGE_MARGIN_PX of an edge or clip line
+
+
+def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int) -> _PairValues:
+    """Barycentrics, depth, coverage and the don't-care band of each pair in ``boxes``."""
+    tri, rows, cols = _pairs(boxes)
+    keep = t.usable[tri]
+    tri, rows, cols = tri[keep], rows[keep], cols[keep]
+    x = (2.0 * cols + 1.0) / width - 1.0
+    y = 1.0 - (2.0 * rows + 1.0) / height
+    lam = np.einsum("pij,pj->pi", t.minv[tri], np.stack([x, y, np.ones_like(x)], axis=1))
+    total = lam.sum(1)
+    clip = t.clip[tri]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = (lam * clip[..., 2]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
+        # Each lambda'_i, and the clip-space z and z − w, are affine in the pixel position: their
+        # zero lines are the triangle's edges on screen and the near and far clip lines, also for
+        # triangles that cross the eye plane. Value / |gradient| is the distance in pixels.
+        edges = np.concatenate([lam, (lam * clip[..., 2]).sum(1, keepdims=True),
+                                (lam * (clip[..., 3] - clip[..., 2])).sum(1, keepdims=True)], axis=1)
+        dist = edges / t.edge_norm[tri]  # signed: positive inside
+    in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
+    inside = (lam > 0).all(1) & in_depth
+    band = (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1) & (total > 0)
+    return _PairValues(tri, rows * width + cols, lam, total, z, inside, band)
+
+
 def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: list[bool],
-              width: int, height: int) -> Fragments:
+              width: int, height: int, *, pairs_per_chunk: int = PAIRS_PER_CHUNK) -> Fragments:
     """Coverage, depth test and interpolation weights for several objects' triangles.
+
+    The (triangle, pixel) pairs are processed in chunks of at most ``pairs_per_chunk``
+    (bounded memory; the result does not depend on it): a first pass finds each pixel's
+    nearest depth, a second picks the winners and marks the don't-care pixels.
 
     Parameters
     ----------
@@ -113,80 +213,62 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     obj_of = np.concatenate([np.full(len(f), k) for k, f in enumerate(faces)]) if faces else np.zeros(0, int)
     first = np.cumsum([0] + [len(f) for f in faces])
     linear_of = np.asarray(screen_linear, dtype=bool)[obj_of] if len(obj_of) else np.zeros(0, bool)
-    # M = [X; Y; W] per triangle; lambda' = M^-1 (x, y, 1) gives homogeneous barycentrics.
-    m = clip_tri[..., [0, 1, 3]].transpose(0, 2, 1)
-    det = np.linalg.det(m) if len(m) else np.zeros(0)
-    usable = np.abs(det) > 1e-300
-    minv = np.zeros_like(m)
-    minv[usable] = np.linalg.inv(m[usable])
-    tri, rows, cols = _pairs(clip_tri, width, height)
-    keep = usable[tri]
-    tri, rows, cols = tri[keep], rows[keep], cols[keep]
-    x = (2.0 * cols + 1.0) / width - 1.0
-    y = 1.0 - (2.0 * rows + 1.0) / height
-    lam = np.einsum("pij,pj->pi", minv[tri], np.stack([x, y, np.ones_like(x)], axis=1))
-    total = lam.sum(1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bary_persp = lam / total[:, None]
-        z = (lam * clip_tri[tri][..., 2]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
-        wv = clip_tri[tri][..., 3]
-        screen = lam * wv  # screen-linear weights
-        # Each lambda'_i, and the clip-space z and z − w, are affine in the pixel position: their
-        # zero lines are the triangle's edges on screen and the near and far clip lines, also for
-        # triangles that cross the eye plane. Value / |gradient| is the distance in pixels.
-        lgrad = np.stack([minv[:, :, 0] * (2.0 / width), -minv[:, :, 1] * (2.0 / height)], axis=-1)  # (F, 3, 2)
-        zc, wc = clip_tri[..., 2], clip_tri[..., 3]
-        edges = np.concatenate([lam, (lam * zc[tri]).sum(1, keepdims=True),
-                                (lam * (wc[tri] - zc[tri])).sum(1, keepdims=True)], axis=1)
-        edge_grads = np.concatenate([lgrad, np.einsum("fik,fi->fk", lgrad, zc)[:, None],
-                                     np.einsum("fik,fi->fk", lgrad, wc - zc)[:, None]], axis=1)
-        dist = edges / np.linalg.norm(edge_grads, axis=2)[tri]  # signed: positive inside
-    in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
-    inside = (lam > 0).all(1) & in_depth
-    band = (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1) & (total > 0)
-    pix = rows * width + cols
+    t, det = _triangles(clip_tri, width, height)
+    boxes = _boxes(clip_tri, width, height, pairs_per_chunk)
     n_pix = width * height
 
-    # depth test: nearest inside pair per pixel
+    # pass 1, the depth test: the nearest inside pair's depth per pixel
     best_z = np.full(n_pix, np.inf)
-    np.minimum.at(best_z, pix[inside], z[inside])
-    ins = np.flatnonzero(inside)
-    winner_pair = np.full(n_pix, -1)
-    is_best = z[ins] == best_z[pix[ins]]
-    winner_pair[pix[ins[is_best]]] = ins[is_best]
-    # z-fighting: another object's surface within DEPTH_MARGIN of the winner
-    dont_care = np.zeros(n_pix, bool)
-    wobj = np.full(n_pix, -1)
-    wobj[winner_pair >= 0] = obj_of[tri[winner_pair[winner_pair >= 0]]]
-    close = inside & (z <= best_z[pix] + DEPTH_MARGIN) & (obj_of[tri] != wobj[pix])
-    dont_care[pix[close]] = True
-    # edges that are not hidden behind the winner
-    visible_band = band & (z <= best_z[pix] + DEPTH_MARGIN)
-    dont_care[pix[visible_band]] = True
+    for chunk in _chunks(boxes, pairs_per_chunk):
+        v = _pair_values(t, chunk, width, height)
+        np.minimum.at(best_z, v.pix[v.inside], v.z[v.inside])
 
-    covered = winner_pair >= 0
-    wp = winner_pair[covered]
+    # pass 2: the winners (the last of equal depths, in triangle order), their weights, and
+    # edges not hidden behind the winner; another object's surface within DEPTH_MARGIN of the
+    # winner (z-fighting) is marked once every winner is known
+    winner = np.full(n_pix, -1)  # global triangle index
+    lam_w = np.zeros((n_pix, 3))
     bary = np.zeros((n_pix, 3))
-    bary[covered] = np.where(linear_of[tri[wp]][:, None], screen[wp], bary_persp[wp])
-    obj = np.full(n_pix, -1)
-    obj[covered] = obj_of[tri[wp]]
+    dont_care = np.zeros(n_pix, bool)
+    near_pix, near_obj = [], []
+    for chunk in _chunks(boxes, pairs_per_chunk):
+        v = _pair_values(t, chunk, width, height)
+        near = v.z <= best_z[v.pix] + DEPTH_MARGIN
+        dont_care[v.pix[v.band & near]] = True
+        close = v.inside & near
+        near_pix.append(v.pix[close])
+        near_obj.append(obj_of[v.tri[close]])
+        best = np.flatnonzero(v.inside & (v.z == best_z[v.pix]))
+        pix, tri, lam = v.pix[best], v.tri[best], v.lam[best]
+        winner[pix] = tri
+        lam_w[pix] = lam
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bary[pix] = np.where(linear_of[tri][:, None], lam * t.clip[tri][..., 3], lam / v.total[best][:, None])
+    covered = winner >= 0
+    wobj = np.full(n_pix, -1)
+    wobj[covered] = obj_of[winner[covered]]
+    if near_pix:
+        pix, obj = np.concatenate(near_pix), np.concatenate(near_obj)
+        dont_care[pix[obj != wobj[pix]]] = True
+
+    tw = winner[covered]
+    bary[~covered] = 0.0
+    obj = np.where(covered, wobj, -1)
     tri_local = np.full(n_pix, -1)
-    tri_local[covered] = tri[wp] - first[obj_of[tri[wp]]]
+    tri_local[covered] = tw - first[obj_of[tw]]
     front = np.zeros(n_pix, bool)
-    front[covered] = det[tri[wp]] > 0
+    front[covered] = det[tw] > 0
     # the budget needs the winner's plane equations (lambda' and its gradient, vertex w) and
     # where the GPU's set-up anchors them
-    t = tri[wp]
-    plane = np.zeros((n_pix, 3))
-    plane[covered] = lam[wp]
+    plane = np.where(covered[:, None], lam_w, 0.0)
     plane_grad = np.zeros((n_pix, 3, 2))
-    plane_grad[covered] = lgrad[t]
+    plane_grad[covered] = t.lgrad[tw]
     clip_w = np.zeros((n_pix, 3))
-    clip_w[covered] = clip_tri[t][..., 3]
+    clip_w[covered] = clip_tri[tw][..., 3]
     linear = np.zeros(n_pix, bool)
-    linear[covered] = linear_of[t]
+    linear[covered] = linear_of[tw]
     anchor = np.zeros((n_pix, 2))
-    anchor[covered] = anchors(clip_tri, width, height)[t]
+    anchor[covered] = anchors(clip_tri[tw], width, height)
     shape = (height, width)
     return Fragments(covered.reshape(shape), dont_care.reshape(shape), obj.reshape(shape),
                      tri_local.reshape(shape), bary.reshape(shape + (3,)), front.reshape(shape),
