@@ -267,3 +267,27 @@ def test_parametric_infinite_derivative_gets_the_limit_normal_without_warnings()
     v, n, f = parametric(_validated(shape="parametric", x="sqrt(u)", y="v", z="0", u=(0.0, 1.0),
                                     v=(0.0, 1.0), segments=[4, 4]))
     assert np.isfinite(n).all() and np.allclose(np.abs(n[:, 2]), 1.0)
+
+
+def test_a_mesh_file_is_parsed_once_for_validation_geometry_and_rendering_again(tmp_path, monkeypatch):
+    """The cache's decorator sat on torus(), so every new scene parsed its mesh files twice
+    (validation, then geometry) and the watcher parsed them again on every edit."""
+    import wgshade.geometry as geometry
+    from wgshade.validate import load_scene
+
+    trimesh.creation.icosphere(subdivisions=1).export(tmp_path / "m.obj")
+    (tmp_path / "s.toml").write_text('[[object]]\nshape = "mesh"\npath = "m.obj"\n')
+    parses = []
+    real = trimesh.load_scene
+    monkeypatch.setattr(trimesh, "load_scene", lambda *a, **k: parses.append(a) or real(*a, **k))
+    geometry._load_mesh_cached.cache_clear()
+    for _ in range(3):
+        s = load_scene(tmp_path / "s.toml")
+        object_mesh(s.objects[0])
+    assert len(parses) == 1
+    (tmp_path / "m.obj").write_text((tmp_path / "m.obj").read_text() + "\n")  # an edit: parsed again
+    object_mesh(load_scene(tmp_path / "s.toml").objects[0])
+    assert len(parses) == 2
+    mesh = geometry.load_mesh(str(tmp_path / "m.obj"))
+    with pytest.raises(ValueError):  # shared by every caller: read-only
+        mesh.vertices[0, 0] = 1.0

@@ -207,3 +207,107 @@ def test_geometry_faults(renderer, tmp_path, capsys, new, key, fault):
     err = capsys.readouterr().err
     assert key in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+# --- the triangle budget ([render] max_triangles) -------------------------------------------
+
+def _file(tmp_path, text: str):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_scene_of_half_a_billion_triangles_is_refused_within_a_second(tmp_path):
+    """A 256-segment sphere subdivided 6 times grew to 18.8 GB and ran past 120 s."""
+    import time
+
+    path = _file(tmp_path, '[[object]]\nshape = "sphere"\nsegments = 256\nsubdivide = 6\n')
+    r = subprocess.run([sys.executable, "-m", "wgshade", "render", str(path), "-o", str(tmp_path / "o.png")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and not (tmp_path / "o.png").exists()
+    assert r.stderr == (f"wgshade: {path}: object[0].subdivide: would make about 536 870 912 triangles, "
+                        "about 805 GB to render and check, over render.max_triangles = 4 000 000\n")
+    t0 = time.perf_counter()  # in-process, without the interpreter's start
+    with pytest.raises(wgshade.SceneError):
+        wgshade.load_scene(path)
+    assert time.perf_counter() - t0 < 1.0
+
+
+@pytest.mark.parametrize("shape, key", [
+    ('shape = "plane"\nsegments = 40', "segments"),
+    ('shape = "sphere"\nsegments = 40', "segments"),
+    ('shape = "torus"\nsegments = [60, 30]', "segments"),
+    ('shape = "parametric"\nx = "u"\ny = "v"\nz = "u * v"\nu = [0, 1]\nv = [0, 1]\nsegments = [60, 30]', "segments"),
+    ('shape = "implicit"\nf = "x*x + y*y + z*z - 0.5"\nbounds = [[-1, -1, -1], [1, 1, 1]]\nresolution = 64',
+     "resolution"),
+    ('shape = "sphere"\nsegments = 8\nsubdivide = 3', "subdivide"),
+])
+def test_every_shape_counts_against_max_triangles(tmp_path, shape, key):
+    from wgshade.validate import load_scene
+
+    path = _file(tmp_path, f"[render]\nmax_triangles = 3000\n[[object]]\n{shape}\n")
+    with pytest.raises(wgshade.SceneError, match="over render.max_triangles = 3 000") as e:
+        wgshade.validate_scene(load_scene(path))
+    assert e.value.key == f"object[0].{key}"
+    raised = path.read_text().replace("max_triangles = 3000", "max_triangles = 300000")
+    path.write_text(raised)
+    wgshade.validate_scene(load_scene(path))  # within a larger budget
+
+
+def test_the_estimate_bounds_what_is_built():
+    """Exact for planes, tori, parametric surfaces and meshes, at most 2·n² for UV spheres,
+    and within a few per cent for marching cubes (sampled coarsely)."""
+    from wgshade.geometry import estimate_triangles, object_mesh
+
+    objects = [O(shape="plane", segments=7, subdivide=1), O(shape="sphere", segments=5), O(shape="sphere", segments=64),
+               O(shape="torus", segments=(12, 8)),
+               O(shape="parametric", x="u", y="v", z="u*v", u=(0, 1), v=(0, 1), segments=(9, 4)),
+               O(shape="implicit", f="x*x + y*y + z*z - 1", bounds=((-1.2,) * 3, (1.2,) * 3), resolution=100),
+               O(shape="implicit", f="sin(8*x)*sin(8*y)*sin(8*z) - 0.1", bounds=((-1.2,) * 3, (1.2,) * 3),
+                 resolution=64)]
+    for o in wgshade.validate_scene(scene(objects, [])).objects:
+        built, estimate = len(object_mesh(o).faces), estimate_triangles(o)
+        if o.shape == "implicit":
+            assert abs(estimate - built) < 0.05 * built, (o.f, estimate, built)
+        elif o.shape == "sphere":
+            assert built <= estimate <= 2 * built, (o.segments, estimate, built)
+        else:
+            assert estimate == built, (o.shape, estimate, built)
+
+
+def test_the_objects_together_count(tmp_path):
+    from wgshade.validate import load_scene
+
+    one = '[[object]]\nshape = "torus"\nsegments = [30, 30]\n'  # 1800 triangles
+    path = _file(tmp_path, "[render]\nmax_triangles = 3000\n" + one + one)
+    with pytest.raises(wgshade.SceneError, match="together would make about 3 600 triangles") as e:
+        wgshade.validate_scene(load_scene(path))
+    assert e.value.key == "render.max_triangles"
+
+
+def test_a_mesh_file_too_large_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
+    import trimesh
+
+    import wgshade.geometry
+    from wgshade.validate import load_scene
+
+    ico = trimesh.creation.icosphere(subdivisions=3)  # 1280 triangles
+    for ext in ("obj", "stl", "ply"):
+        ico.export(tmp_path / f"m.{ext}")
+        assert wgshade.geometry.mesh_file_triangles(str(tmp_path / f"m.{ext}")) == 1280, ext
+    monkeypatch.setattr(wgshade.geometry, "_load_mesh_cached", lambda *a: pytest.fail("the file was parsed"))
+    for ext in ("obj", "stl", "ply"):
+        path = _file(tmp_path, f'[render]\nmax_triangles = 1000\n[[object]]\nshape = "mesh"\npath = "m.{ext}"\n')
+        with pytest.raises(wgshade.SceneError, match=f"m.{ext} would make about 1 280 triangles") as e:
+            wgshade.validate_scene(load_scene(path))
+        assert e.value.key == "object[0].path"
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "1.5", '"many"', "true", str(1 << 31)])
+def test_max_triangles_itself_is_checked(tmp_path, value):
+    from wgshade.validate import load_scene
+
+    path = _file(tmp_path, f"[render]\nmax_triangles = {value}\n")
+    with pytest.raises(wgshade.SceneError) as e:
+        wgshade.validate_scene(load_scene(path))
+    assert e.value.key == "render.max_triangles"

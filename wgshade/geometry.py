@@ -90,7 +90,6 @@ def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return vertices, normals, np.asarray(m.faces, dtype=np.int64)
 
 
-@functools.lru_cache(maxsize=32)
 def torus(major: float, minor: float, around: int, tube: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The torus about the z axis, P(u, v) = ((R + r cos v) cos u, (R + r cos v) sin u, r sin v),
     with its exact normals (cos v cos u, cos v sin u, sin v); ``around`` × ``tube`` quads."""
@@ -245,6 +244,7 @@ def subdivide(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray,
     return vertices, normals, faces
 
 
+@functools.lru_cache(maxsize=8)
 def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
     # The scene's own geometry keeps the file's vertex normals; trimesh.load(force="mesh")
     # and Scene.dump() drop them, so the graph's transforms are applied here.
@@ -274,11 +274,12 @@ def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
     if not faces:
         raise ValueError("the file holds no triangles")
     has_file = all(n is not None for n in file_normals)
-    return LoadedMesh(
-        vertices=np.concatenate(vertices), faces=np.concatenate(faces),
-        file_normals=np.concatenate(file_normals) if has_file else None,
-        smooth_normals=np.concatenate(smooth),
-    )
+    arrays = [np.concatenate(vertices), np.concatenate(faces),
+              np.concatenate(file_normals) if has_file else None, np.concatenate(smooth)]
+    for a in arrays:  # shared by every caller of the cache
+        if a is not None:
+            a.setflags(write=False)
+    return LoadedMesh(*arrays)
 
 
 def load_mesh(path: str, *, key: str = "path") -> LoadedMesh:
@@ -298,6 +299,83 @@ def load_mesh(path: str, *, key: str = "path") -> LoadedMesh:
     if not np.isfinite(mesh.vertices).all():
         raise SceneError(f"mesh {path} has non-finite vertex coordinates", key=key)
     return mesh
+
+
+# Host memory per triangle while a scene is rendered and checked, measured on Phong spheres of
+# 1 M and 4 M triangles at 256² (1.35 and 4.7 GB peak RSS to render, about 1.1 KB a triangle)
+# with the reference's per-triangle arrays on top.
+BYTES_PER_TRIANGLE = 1500
+# f is sampled at up to this many cells a side to estimate an implicit surface's triangles
+IMPLICIT_SAMPLE = 48
+
+
+def estimate_triangles(obj: Object) -> int:
+    """How many triangles a validated object will have, found without building it.
+
+    Exact for planes, tori and parametric surfaces; at most 2·segments² for spheres
+    (trimesh's UV sphere has a little fewer); for implicit surfaces, the cells that f changes
+    sign in when sampled at up to :data:`IMPLICIT_SAMPLE` a side, scaled to the resolution
+    (marching cubes makes about 2 triangles a crossed cell); for a mesh file, the loaded
+    mesh's (validation has loaded it; :func:`mesh_file_triangles` counts before that). Each
+    round of ``subdivide`` multiplies by 4.
+    """
+    if obj.shape == "plane":
+        n = 2 * obj.segments ** 2
+    elif obj.shape == "sphere":
+        n = 2 * obj.segments ** 2
+    elif obj.shape in ("torus", "parametric"):
+        n = 2 * obj.segments[0] * obj.segments[1]
+    elif obj.shape == "implicit":
+        n = _implicit_estimate(obj.f, obj.bounds, obj.resolution)
+    else:
+        n = len(load_mesh(obj.path).faces)
+    return n * 4 ** obj.subdivide
+
+
+@functools.lru_cache(maxsize=32)
+def _implicit_estimate(f: str, bounds, resolution: int) -> int:
+    from .expr import evaluate, parse
+
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
+    coarse = min(resolution, IMPLICIT_SAMPLE)
+    h = (hi - lo).max() / coarse
+    counts = np.maximum(np.ceil((hi - lo) / h).astype(int) + 1, 2)
+    X, Y, Z = np.meshgrid(*[np.linspace(lo[k], hi[k], counts[k]) for k in range(3)], indexing="ij")
+    sign = np.broadcast_to(evaluate(parse(f, ("x", "y", "z")), {"x": X, "y": Y, "z": Z}), X.shape) > 0
+    corners = [sign[i:sign.shape[0] - 1 + i, j:sign.shape[1] - 1 + j, k:sign.shape[2] - 1 + k]
+               for i in (0, 1) for j in (0, 1) for k in (0, 1)]
+    crossed = int((np.any(corners, axis=0) & ~np.all(corners, axis=0)).sum())
+    return int(2 * crossed * (resolution / coarse) ** 2) + 2
+
+
+def mesh_file_triangles(path: str) -> int | None:
+    """Triangles in a mesh file, counted without parsing it, so that a file far too large is
+    refused before it is loaded (None where the format needs a parse): a binary STL's record
+    count, an OBJ's face lines (a polygon of k corners makes k − 2), a PLY header's face count
+    (its polygons, each at least one triangle)."""
+    ext = os.path.splitext(path)[1].lower()
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as f:
+            head = f.read(4096)
+            if ext == ".stl" and not head.lstrip().lower().startswith(b"solid") and size >= 84:
+                return int.from_bytes(head[80:84], "little")
+            if ext == ".ply" and head.startswith(b"ply"):
+                for line in head.split(b"end_header")[0].splitlines():
+                    parts = line.split()
+                    if parts[:2] == [b"element", b"face"] and len(parts) == 3 and parts[2].isdigit():
+                        return int(parts[2])
+                return None
+            if ext == ".obj":
+                f.seek(0)
+                n = 0
+                for line in f:
+                    if line.startswith(b"f ") or line.startswith(b"f\t"):
+                        n += max(len(line.split()) - 3, 0)
+                return n
+    except OSError:
+        return None
+    return None
 
 
 def has_constant_normals(obj: Object) -> bool:

@@ -20,6 +20,7 @@ class RenderSettings:
     width: int = 256
     height: int = 256
     background: Vec3 = (0.0, 0.0, 0.0)
+    max_triangles: int = 4_000_000  # the scene's triangle budget (wgshade's addition to the contract)
 
 
 @dataclass

@@ -13,6 +13,7 @@ import tomllib
 from typing import Any
 
 from .errors import SceneError
+from .geometry import BYTES_PER_TRIANGLE, estimate_triangles, load_mesh, mesh_file_triangles
 from .scene import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
 
 SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
@@ -20,6 +21,7 @@ MAX_RESOLUTION = 256  # 256³ samples of f: about 130 MB a grid
 _SHAPE_KEYS = {"torus": ("major", "minor"), "parametric": ("x", "y", "z", "u", "v"),
                "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals")}
 MAX_SUBDIVIDE = 6  # each round multiplies the triangles by 4
+MAX_TRIANGLES = 1 << 30  # max_triangles itself: 32-bit vertex indices address 3 per triangle
 SHADINGS = ("flat", "gouraud", "phong")
 INTERPOLATIONS = ("perspective", "screen")
 LIGHT_TYPES = ("point", "directional", "spot")
@@ -121,7 +123,31 @@ def _render(r: RenderSettings) -> RenderSettings:
         width=_integer(r.width, "width", lo=1, hi=1 << 16),
         height=_integer(r.height, "height", lo=1, hi=1 << 16),
         background=_colour(r.background, "background"),
+        max_triangles=_integer(r.max_triangles, "max_triangles", lo=1, hi=MAX_TRIANGLES),
     )
+
+
+def _size_key(o: Object) -> str:
+    """The key that sets an object's triangle count, for messages."""
+    return {"plane": "segments", "sphere": "segments", "torus": "segments", "parametric": "segments",
+            "implicit": "resolution", "mesh": "path"}[o.shape]
+
+
+def _over(count: int, limit: int) -> str:
+    def spaced(n: int) -> str:
+        return f"{n:,}".replace(",", " ")
+
+    return (f"about {spaced(count)} triangles, about {count * BYTES_PER_TRIANGLE / 1e9:.3g} GB to render and "
+            f"check, over render.max_triangles = {spaced(limit)}")
+
+
+def _check_triangles(o: Object, limit: int) -> int:
+    """The object's estimated triangles; a SceneError naming the key that makes too many."""
+    count = estimate_triangles(o)
+    if count > limit:
+        key = "subdivide" if o.subdivide and count // 4 ** o.subdivide <= limit else _size_key(o)
+        raise SceneError(f"would make {_over(count, limit)}", key=key)
+    return count
 
 
 def _camera(c: Camera) -> Camera:
@@ -196,7 +222,7 @@ def _material(m: Material) -> Material:
     )
 
 
-def _object(o: Object, base_dir: str | None) -> Object:
+def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings.max_triangles) -> Object:
     shape = _choice(o.shape, "shape", SHAPES)
     segments = o.segments
     if segments is None:
@@ -271,9 +297,11 @@ def _object(o: Object, base_dir: str | None) -> Object:
         if not isinstance(o.path, str) or not o.path:
             raise SceneError(f"expected a file path, got {o.path!r}", key="path")
         path = o.path if os.path.isabs(o.path) else os.path.join(base_dir or os.getcwd(), o.path)
-        from .geometry import load_mesh  # here, so that a bad file is reported at load time
-
-        mesh = load_mesh(path, key="path")
+        counted = mesh_file_triangles(path)
+        if counted is not None and counted * 4 ** subdivide > max_triangles:  # before parsing it
+            raise SceneError(f"{o.path} would make {_over(counted * 4 ** subdivide, max_triangles)}",
+                             key="subdivide" if subdivide and counted <= max_triangles else "path")
+        mesh = load_mesh(path, key="path")  # here, so that a bad file is reported at load time
         normals = "file" if o.normals is None and mesh.has_file_normals else (o.normals or "smooth")
         normals = _choice(normals, "normals", MESH_NORMALS)
         if normals == "file" and not mesh.has_file_normals:
@@ -282,12 +310,14 @@ def _object(o: Object, base_dir: str | None) -> Object:
         material = _material(o.material)
     except SceneError as e:
         raise e.within("material") from None
-    return Object(
+    out = Object(
         shape=shape, shading=_choice(o.shading, "shading", SHADINGS),
         interpolation=_choice(o.interpolation, "interpolation", INTERPOLATIONS),
         segments=segments, translate=_vec3(o.translate, "translate"), rotate=_vec3(o.rotate, "rotate"),
         scale=scale, material=material, path=path, normals=normals, subdivide=subdivide, **extra,
     )
+    _check_triangles(out, max_triangles)
+    return out
 
 
 def validate_scene(scene: Scene) -> Scene:
@@ -308,14 +338,20 @@ def validate_scene(scene: Scene) -> Scene:
         except SceneError as e:
             raise e.within(prefix, file) from None
 
+    render = section("render", _render, scene.render)
     out = Scene(
-        render=section("render", _render, scene.render),
+        render=render,
         camera=section("camera", _camera, scene.camera),
         lighting=section("lighting", _lighting, scene.lighting),
         lights=[section(f"light[{i}]", _light, l) for i, l in enumerate(scene.lights)],
-        objects=[section(f"object[{i}]", _object, o, scene.base_dir) for i, o in enumerate(scene.objects)],
+        objects=[section(f"object[{i}]", _object, o, scene.base_dir, render.max_triangles)
+                 for i, o in enumerate(scene.objects)],
         source=file, base_dir=scene.base_dir,
     )
+    total = sum(estimate_triangles(o) for o in out.objects)  # cached: each object's was just made
+    if total > render.max_triangles:
+        raise SceneError(f"the objects together would make {_over(total, render.max_triangles)}",
+                         key="render.max_triangles", file=file)
     if scene.animation is not None:
         from .animation import validate_animation
 
