@@ -119,13 +119,33 @@ def test_png_matches_reference_through_quantization(renderer, tmp_path):
                               res.fragments.dont_care) > 0
 
 
-def test_image_larger_than_device_from_the_command_line(renderer, tmp_path):
+def test_image_larger_than_memory_from_the_command_line(renderer, tmp_path, monkeypatch):
+    monkeypatch.setattr("wgshade.limits.available_memory", lambda: 10 ** 9)
     path = tmp_path / "big.toml"
-    path.write_text(SCENE.replace("width = 48", f"width = {renderer.max_texture + 1}"))
+    path.write_text(SCENE.replace("width = 48", "width = 65536").replace("height = 40", "height = 65536"))
     out = tmp_path / "o.png"
     r = run("render", str(path), "-o", str(out))
-    assert r.returncode == 2 and "render.width" in r.stderr and str(path) in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+    assert r.returncode == 2 and not out.exists()
+    assert r.stderr == (f"wgshade: {path}: render.width: 65536 × 65536 needs its float32 image: about 68.7 GB, "
+                        "more than the 1 GB of memory available\n")
+
+
+def test_a_wgpu_error_that_escapes_is_one_line_and_exit_3(renderer, tmp_path, monkeypatch):
+    """Faults of the input are exit 2; a wgpu error that nothing turned into one (a driver out
+    of memory, say) is exit 3, one line, no traceback, nothing written."""
+    import wgpu
+
+    def fail(self, plan):
+        raise wgpu.GPUOutOfMemoryError("Not enough memory left.\nCaused by:\n  Allocation failed")
+
+    monkeypatch.setattr(type(renderer), "_draw", fail)
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    out = tmp_path / "o.png"
+    r = run("render", str(path), "-o", str(out))
+    assert r.returncode == 3 and not out.exists()
+    assert r.stderr == ("wgshade: wgpu error (GPUOutOfMemoryError): Allocation failed "
+                        "(Not enough memory left.)\n")
 
 
 def test_shapes_example_renders_and_checks(renderer, tmp_path):

@@ -231,11 +231,66 @@ def test_deterministic_across_thread_counts(renderer, tmp_path):
     assert outs[0].tobytes() == outs[1].tobytes()
 
 
-def test_image_larger_than_device_allows(renderer):
-    s = scene([O()], [POINT])
+TILED = [
+    [O(shape="sphere", segments=16, shading="phong", material=shiny(30), translate=(-0.6, 0, 0)),
+     O(shape="torus", segments=(24, 12), shading="gouraud", rotate=(60, 0, 0), translate=(0.6, 0, 0)),
+     O(shape="plane", scale=2.5, translate=(0, 0, -1), shading="flat")],
+    [O(shape="plane", scale=0.9, shading="phong", material=shiny(12))],  # no depth attachment
+]
+
+
+@pytest.mark.parametrize("objects", TILED, ids=["meshes", "plane"])
+@pytest.mark.parametrize("tile", [37, 64])
+def test_tiles_are_bit_identical_to_one_pass(objects, tile):
+    """Each tile is drawn with the viewport offset by its corner and the same interpolation
+    set-up (its anchors shifted by whole pixels, exactly), so the tiles join into the image
+    one pass gives, bit for bit, edge tiles smaller than the rest included."""
+    s = scene(objects, [POINT], size=150)
+    s.render.height = 100
+    whole = wgshade.Renderer().render(s)
+    tiled_renderer = wgshade.Renderer(tile=tile)
+    tiled = tiled_renderer.render(s)
+    assert tiled.tobytes() == whole.tobytes()
+    assert tiled_renderer.stats["frames"] == 1
+    # the buffers the tiles rewrote are restored: a plain render of the same renderer agrees
+    assert wgshade.Renderer(tile=4096).render(s).tobytes() == tiled_renderer.render(s).tobytes()
+
+
+def test_images_wider_than_a_viewport_get_a_projection_per_tile(renderer):
+    """Past the device's largest viewport each tile has its own projection: its vertices round
+    differently in float32, so a pixel centre within the don't-care band of an edge can flip;
+    everything else is bit-identical, and the image is within budget of the reference."""
+    s = scene(TILED[0], [POINT], size=150)
+    tiled_renderer = wgshade.Renderer(tile=50)
+    tiled_renderer.max_texture = 100  # as if 150 were more than the device's viewport
+    v = wgshade.validate_scene(s)
+    tiled, whole = tiled_renderer.render(v), renderer.render(v)
+    from wgshade.reference.raster import raster_reference
+
+    dont_care = raster_reference(v).fragments.dont_care
+    differ = (tiled != whole).any(axis=2)
+    assert not (differ & ~dont_care).any()
+    assert_matches_reference(tiled_renderer, v)
+
+
+def test_an_image_wider_than_the_device_renders_in_tiles(renderer):
+    s = scene([O(shape="sphere", segments=12, shading="phong", material=shiny(20))], [POINT], size=8)
     s.render.width = renderer.max_texture + 1
-    with pytest.raises(wgshade.SceneError, match=r"render\.width.*exceeds"):
+    image = renderer.render(s)
+    assert image.shape == (8, renderer.max_texture + 1, 4) and image[..., 3].any()
+
+
+def test_an_image_larger_than_memory_is_refused(renderer, monkeypatch):
+    monkeypatch.setattr("wgshade.limits.available_memory", lambda: 10 ** 9)
+    s = scene([O()], [POINT], size=8000)
+    with pytest.raises(wgshade.SceneError, match="8000 × 8000 needs its float32 image: about 1.02 GB, more than "
+                                                 "the 1 GB of memory available") as e:
         renderer.render(s)
+    assert e.value.key == "render.width"
+    s.render.width = s.render.height = 1500  # the image fits, its float64 reference does not
+    renderer.render(s)
+    with pytest.raises(wgshade.SceneError, match="1500 × 1500 needs its float64 reference and budget: about 1.12 GB"):
+        wgshade.reference(s)
 
 
 def test_light_buffers_grow_and_shrink(renderer):

@@ -230,6 +230,26 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except Exception as e:  # a wgpu error nothing above turned into a fault of the input: exit 3
+        if not _is_wgpu_error(e):
+            raise
+        from .gpu import wgpu_cause
+
+        raw = str(getattr(e, "message", None) or e).strip() or type(e).__name__
+        print(f"wgshade: wgpu error ({type(e).__name__}): {wgpu_cause(raw)}", file=sys.stderr)
+        return 3
+
+
+def _is_wgpu_error(e: BaseException) -> bool:
+    """A wgpu.GPUError, or an exception raised from inside the wgpu package."""
+    import wgpu
+
+    if isinstance(e, wgpu.GPUError):
+        return True
+    tb = e.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and f"{os.sep}wgpu{os.sep}" in tb.tb_frame.f_code.co_filename
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ import wgpu
 
 from .camera import render_space, view_projection
 from .compose import Composed, builtin_shader_dir, compose, read_sources
+from . import limits
 from .errors import DeviceError, SceneError, ShaderError
 from .geometry import flat_attributes, geometry_key, object_mesh
 from .scene import Object, Scene
@@ -23,6 +24,11 @@ from .setup import attribute_planes, denominator_plane, weight_planes
 from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
                          every_feature, material_struct, pipeline_keys, scene_features)
 from .validate import validate_scene
+
+# Tiles of at most 4096² (256 MiB of rgba32float, as much again to read back): above that
+# lavapipe ran out of memory at 16384² ("Not enough memory left").
+MAX_TILE = 4096
+
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
@@ -177,6 +183,9 @@ class _FramePlan:
     frame_group: wgpu.GPUBindGroup
     draws: list
     background: tuple
+    size: tuple = (0, 0)  # the image's (width, height)
+    tiles: list | None = None  # (x0, y0, width, height) of each tile, or None for one pass
+    frame: tuple | None = None  # (buffer, struct, row, view-projection) to rewrite per tile
 
     def still_valid(self, scene: Scene) -> bool:
         if not same_values(scene, self.scene):
@@ -203,6 +212,7 @@ class _GeometryBuffers:
     n_records: int = 0
     planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine) they were set up for
+    planes_data: np.ndarray | None = None  # what ``planes`` holds: tiles shift its anchors
     corner_values: list | None = None  # Phong: (F, 3, 3) float64 positions (and normals) of each triangle
 
 
@@ -220,13 +230,21 @@ class Renderer:
     specialize : bool, optional
         False compiles every feature into every pipeline (a debug switch that shows what
         specialization saves; the images stay the same, see :func:`specialize.every_feature`).
+    tile : int, optional
+        Images wider or taller than this (default 4096, and never more than the device allows)
+        are rendered in tiles of at most ``tile`` × ``tile`` pixels, each with its own
+        projection and the same interpolation set-up (:func:`tile_matrix`).
     """
 
-    def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True):
+    def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True,
+                 tile: int = MAX_TILE):
         self.specialize = specialize
         self.adapter = request_adapter()
         self.device = self.adapter.request_device_sync(required_limits={})
         self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
+        # the largest pass: a texture the device takes, whose readback fits one buffer
+        buffer_side = math.isqrt(int(self.device.limits["max-buffer-size"]) // 16) // 64 * 64
+        self.tile = max(1, min(int(tile), self.max_texture, buffer_side))
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.sources = read_sources(self.shader_dir)
         self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0}
@@ -412,11 +430,11 @@ class Renderer:
                 gb.planes = self.device.create_buffer(size=max(data.nbytes, 16),
                                                       usage=wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.COPY_DST)
             self.device.queue.write_buffer(gb.planes, 0, data)
-            gb.planes_for = key
+            gb.planes_for, gb.planes_data = key, data
             self.stats["set_ups"] += 1
         return gb.planes
 
-    def _frame_bind_group(self, s: Scene, f: Features, vp: np.ndarray) -> wgpu.GPUBindGroup:
+    def _frame_bind_group(self, s: Scene, f: Features, vp: np.ndarray) -> tuple[wgpu.GPUBindGroup, tuple]:
         st = frame_struct(f)
         row = {"view_proj": vp.T}
         if f.specular:
@@ -433,7 +451,7 @@ class Renderer:
         gkey = (f, *(e["resource"]["buffer"] for e in entries))
         if gkey not in self._groups:
             self._groups[gkey] = self.device.create_bind_group(layout=self._bind_layouts(f)[0], entries=entries)
-        return self._groups[gkey]
+        return self._groups[gkey], (frame, st, row, vp)
 
     def _material_group(self, index: int, obj: Object, s: Scene, f: Features) -> wgpu.GPUBindGroup:
         m = obj.material
@@ -496,15 +514,13 @@ class Renderer:
         """For a validated scene: compile what is missing, upload what changed, list the draws."""
         s = render_space(v)
         w, h = s.render.width, s.render.height
-        for key, value in (("width", w), ("height", h)):
-            if value > self.max_texture:
-                raise SceneError(f"{value} exceeds this device's largest texture, {self.max_texture}",
-                                 key=f"render.{key}", file=s.source)
+        check_image_memory(w, h, s.source)
+        tiles = tile_grid(w, h, self.tile)
         s, f = self._plan(s)
         keys = pipeline_keys(s, f)
         pipelines = [self._pipeline(k) for k in keys]
         vp = view_projection(s.camera, w, h)
-        frame_group = self._frame_bind_group(s, f, vp)
+        frame_group, frame = self._frame_bind_group(s, f, vp)
         draws = []
         for i, (obj, key, pipeline) in enumerate(zip(s.objects, keys, pipelines)):
             try:
@@ -517,12 +533,48 @@ class Renderer:
             if obj.shading != "flat":
                 planes = self._planes(gb, vp, w, h, obj.interpolation == "screen", key.affine)
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes))
-        return _FramePlan(v, _mesh_mtimes(v), self._target_for(w, h), bool(keys and keys[0].depth),
-                          frame_group, draws, tuple(s.render.background))
+        tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
+        return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), bool(keys and keys[0].depth),
+                          frame_group, draws, tuple(s.render.background), (w, h), tiles, frame)
 
     def _draw(self, plan: "_FramePlan") -> np.ndarray:
         """Encode the plan's draws, submit, and read the image back (one copy)."""
-        target, (w, h) = plan.target, (plan.target.width, plan.target.height)
+        if plan.tiles is None:
+            return self._draw_pass(plan)
+        w, h = plan.size
+        image = np.empty((h, w, 4), np.float32)
+        buffer, st, row, vp = plan.frame
+        # Where the device takes a viewport the image's size, each tile is that viewport offset
+        # by the tile's corner: the vertices land on the same window coordinates as in one pass,
+        # so the tiles are bit-identical to it. Larger images get a projection per tile instead.
+        offset = max(w, h) <= self.max_texture
+        try:
+            for x0, y0, tw, th in plan.tiles:
+                if not offset:
+                    tile_row = dict(row, view_proj=(tile_matrix(w, h, x0, y0, tw, th) @ vp).T)
+                    self.device.queue.write_buffer(buffer, 0, st.pack([tile_row]).tobytes())
+                for _, _, gb, planes in plan.draws:
+                    if planes is not None:  # the same set-up; its anchors in the tile's pixels (exact)
+                        shifted = gb.planes_data.copy()
+                        shifted[:, :2] -= np.float32((x0, y0))
+                        self.device.queue.write_buffer(planes, 0, shifted)
+                viewport = (-x0, -y0, w, h) if offset else (0, 0, tw, th)
+                self._draw_pass(plan, viewport, (tw, th), image[y0:y0 + th, x0:x0 + tw])
+        finally:  # what the buffers held before, for the next frame
+            self.device.queue.write_buffer(buffer, 0, st.pack([row]).tobytes())
+            for _, _, gb, planes in plan.draws:
+                if planes is not None:
+                    self.device.queue.write_buffer(planes, 0, gb.planes_data)
+        self.stats["frames"] += 1 - len(plan.tiles)  # one frame, not one per tile
+        return image
+
+    def _draw_pass(self, plan: "_FramePlan", viewport: tuple | None = None, size: tuple | None = None,
+                   out: np.ndarray | None = None) -> np.ndarray:
+        """One render pass with ``viewport`` (x, y, width, height), read back from the target's
+        corner of ``size`` (width, height) into ``out``; by default all of the target, into a
+        new array."""
+        target = plan.target
+        w, h = size or (target.width, target.height)
         encoder = self.device.create_command_encoder()
         bg = plan.background
         depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
@@ -532,6 +584,9 @@ class Renderer:
                                 "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],
             depth_stencil_attachment=depth if plan.depth else None,
         )
+        if viewport is not None:
+            rp.set_viewport(*viewport, 0.0, 1.0)
+            rp.set_scissor_rect(0, 0, w, h)
         rp.set_bind_group(0, plan.frame_group)
         for pipeline, group, gb, planes in plan.draws:
             rp.set_pipeline(pipeline)
@@ -553,11 +608,15 @@ class Renderer:
         target.readback.map_sync(wgpu.MapMode.READ)
         try:
             mapped = np.frombuffer(target.readback.read_mapped(copy=False), dtype=np.float32)
-            image = mapped.reshape(h, target.row_bytes // 4)[:, : 4 * w].reshape(h, w, 4).copy()
+            rows = mapped[: h * target.row_bytes // 4].reshape(h, target.row_bytes // 4)[:, : 4 * w].reshape(h, w, 4)
+            if out is None:
+                out = rows.copy()
+            else:
+                out[...] = rows
         finally:
             target.readback.unmap()
         self.stats["frames"] += 1
-        return image
+        return out
 
 
     def render_frames(self, scene: Scene, frames: int | None = None):
@@ -580,6 +639,30 @@ class Renderer:
 
         for v in frame_scenes(scene, frames):  # validated there: not again here
             yield self._draw(self._new_plan(v))
+
+
+def tile_grid(width: int, height: int, tile: int) -> list[tuple[int, int, int, int]] | None:
+    """(x0, y0, width, height) of each tile in row order, or None when one pass will do."""
+    if width <= tile and height <= tile:
+        return None
+    return [(x0, y0, min(tile, width - x0), min(tile, height - y0))
+            for y0 in range(0, height, tile) for x0 in range(0, width, tile)]
+
+
+def tile_matrix(width: int, height: int, x0: int, y0: int, tw: int, th: int) -> np.ndarray:
+    """(4, 4) float64 T that maps the image's clip space to the tile's: the pixels [x0, x0 + tw)
+    × [y0, y0 + th) (rows from the top) fill the tile's NDC square; z and w are untouched, so
+    depth is the same in every tile."""
+    t = np.eye(4)
+    t[0, 0], t[0, 3] = width / tw, (width - 2.0 * x0) / tw - 1.0
+    t[1, 1], t[1, 3] = height / th, 1.0 - (height - 2.0 * y0) / th
+    return t
+
+
+def check_image_memory(width: int, height: int, source: str = "<scene>") -> None:
+    """A SceneError naming the size when the float32 image alone would not fit in memory."""
+    limits.check_memory(width * height * 16, f"{width} × {height} needs its float32 image", key="render.width",
+                        file=source)
 
 
 def flat_corners(mesh) -> np.ndarray:

@@ -27,10 +27,18 @@ def check_output_path(path: str, key: str = "-o") -> str:
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """Clamp linear RGB to [0, 1] and encode as sRGB 8-bit (IEC 61966-2-1), same shape."""
-    c = np.clip(np.nan_to_num(np.asarray(linear, dtype=np.float64)), 0.0, 1.0)
-    s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
-    return np.round(s * 255.0).astype(np.uint8)
+    """Clamp linear RGB to [0, 1] and encode as sRGB 8-bit (IEC 61966-2-1), same shape.
+
+    Large images go in blocks of rows, so the float64 arithmetic needs about 100 MB, not
+    several times the image (a 16384² image is 4 GiB as float32)."""
+    linear = np.asarray(linear)
+    out = np.empty(linear.shape, np.uint8)
+    rows = max(1, (1 << 22) // max(1, linear[:1].size))  # about 4 Mi values a block
+    for start in range(0, max(len(linear), 1), rows):
+        c = np.clip(np.nan_to_num(np.asarray(linear[start:start + rows], dtype=np.float64)), 0.0, 1.0)
+        s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+        out[start:start + rows] = np.round(s * 255.0)
+    return out
 
 
 def _usual_permissions(path: str) -> None:

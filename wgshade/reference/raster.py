@@ -15,6 +15,7 @@ import numpy as np
 
 from ..camera import render_space, view_projection
 from ..geometry import flat_attributes, object_meshes
+from ..limits import check_memory
 from ..scene import Scene
 from ..setup import anchors
 from .lighting import safe_normalize, shade
@@ -79,6 +80,9 @@ class Fragments:
 # arrays remain). 2^16 measured as fast as any size from 2^12 to 2^20, and twice as fast as
 # all pairs at once on the demo scene.
 PAIRS_PER_CHUNK = 1 << 16
+# Host memory of the reference and its budget per pixel: `wgshade check` of a Phong sphere at
+# 2048² peaked at 1.78 GB RSS, about 420 bytes a pixel.
+REFERENCE_BYTES_PER_PIXEL = 500
 
 
 def _boxes(clip_tri: np.ndarray, width: int, height: int, limit: int) -> np.ndarray:
@@ -290,6 +294,8 @@ def raster_reference(scene: Scene) -> RasterResult:
     """
     scene = render_space(scene)
     w, h = scene.render.width, scene.render.height
+    check_memory(w * h * REFERENCE_BYTES_PER_PIXEL, f"{w} × {h} needs its float64 reference and budget",
+                 key="render.width", file=scene.source)
     vp = view_projection(scene.camera, w, h)
     meshes = object_meshes(scene)
     clips = [np.c_[m.positions.astype(np.float64), np.ones(len(m.positions))] @ vp.T for m in meshes]

@@ -1,0 +1,27 @@
+"""Host memory: what the system can give, and a clear error before asking for more."""
+
+from __future__ import annotations
+
+from .errors import SceneError
+
+
+def available_memory() -> int | None:
+    """Bytes of memory the system could give this process now (Linux's MemAvailable; None
+    where it is not known)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def check_memory(need: int, what: str, *, key: str, file: str) -> None:
+    """A SceneError at ``key`` when ``need`` bytes would take more than 80 % of the memory
+    available; ``what`` says what they are for ("16384 × 16384 needs ... for WHAT")."""
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise SceneError(f"{what}: about {need / 1e9:.3g} GB, more than the {have / 1e9:.3g} GB of memory available",
+                         key=key, file=file)
