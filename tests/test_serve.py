@@ -7,6 +7,7 @@ import os
 import shutil
 import socket
 import threading
+import time
 import urllib.error
 import urllib.request
 
@@ -44,6 +45,82 @@ def test_the_server_listens_on_loopback_only(server):
     assert server.httpd.server_address[0] == "127.0.0.1"
     assert server.url == f"http://127.0.0.1:{server.port}/"
 
+
+
+def _raw_get(port: int, path: str, host: str) -> tuple[int, socket.socket]:
+    """GET with a chosen Host header; the status and the open socket (the body unread)."""
+    sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+    sock.sendall(f"GET {path} HTTP/1.1\r\nHost: {host}\r\n\r\n".encode())
+    head = b""
+    while b"\r\n" not in head:
+        chunk = sock.recv(1)
+        if not chunk:
+            break
+        head += chunk
+    return int(head.split()[1]) if head else 0, sock
+
+
+@pytest.mark.parametrize("path", ["/", "/image.png", "/events"])
+def test_only_loopback_host_names_are_answered(server, path):
+    """DNS rebinding: a page on evil.example that rebinds its name to 127.0.0.1 would send
+    Host: evil.example:PORT and could read the renders and the status."""
+    port = server.port
+    for host, want in ((f"evil.example:{port}", 403), (f"127.0.0.1:{port + 1}", 403), ("127.0.0.1", 403),
+                       ("", 403), (f"localhost:{port}", None), (f"127.0.0.1:{port}", None)):
+        status, sock = _raw_get(port, path, host)
+        sock.close()
+        if want is None:
+            assert status != 403, host
+        else:
+            assert status == want, (host, status)
+
+
+def test_event_streams_are_capped_and_the_page_still_works(server):
+    from wgshade.serve import MAX_STREAMS
+
+    open_streams = [_raw_get(server.port, "/events", f"127.0.0.1:{server.port}") for _ in range(MAX_STREAMS)]
+    try:
+        assert [status for status, _ in open_streams] == [200] * MAX_STREAMS
+        status, extra = _raw_get(server.port, "/events", f"127.0.0.1:{server.port}")
+        extra.close()
+        assert status == 503  # the page's EventSource retries later
+        assert _get(server.url)[0] == 200  # the page itself is still served
+        open_streams.pop()[1].close()  # one page goes away: its slot frees once the server notices
+        server.state.update(status="wake the streams")  # a write to the closed socket ends its thread
+        deadline = time.monotonic() + 5
+        while True:
+            status, again = _raw_get(server.port, "/events", f"127.0.0.1:{server.port}")
+            open_streams.append((status, again))
+            if status == 200 or time.monotonic() > deadline:
+                break
+            open_streams.pop()[1].close()
+            server.state.update(status="again")
+        assert status == 200
+    finally:
+        for _, sock in open_streams:
+            sock.close()
+
+
+def test_connections_are_capped(server):
+    """Idle connections beyond the cap are closed at once instead of each holding a thread."""
+    from wgshade.serve import MAX_CONNECTIONS
+
+    idle = [socket.create_connection(("127.0.0.1", server.port), timeout=5) for _ in range(MAX_CONNECTIONS)]
+    try:
+        deadline = time.monotonic() + 5
+        while server.httpd.slots._value > 0 and time.monotonic() < deadline:  # the server accepts them
+            time.sleep(0.01)
+        assert server.httpd.slots._value == 0
+        extra = socket.create_connection(("127.0.0.1", server.port), timeout=5)
+        assert extra.recv(1) == b""  # closed without an answer
+        extra.close()
+    finally:
+        for sock in idle:
+            sock.close()
+    deadline = time.monotonic() + 15  # their threads end when the sockets close (or time out)
+    while _get(server.url)[0] != 200 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _get(server.url)[0] == 200
 
 def test_page_images_and_events(server):
     status, page = _get(server.url)

@@ -95,11 +95,27 @@ class LiveState:
             return None if self.closed or self.seq <= seq else self.snapshot()
 
 
+# At most this many pages hold an event stream at once (each holds a thread); more get 503
+# and their EventSource retries. All connections together are capped at MAX_CONNECTIONS, and
+# one that sends nothing for TIMEOUT seconds is dropped.
+MAX_STREAMS = 8
+MAX_CONNECTIONS = 32
+TIMEOUT = 10.0
+
+
 class _Handler(BaseHTTPRequestHandler):
     state: LiveState  # set on the subclass per server
+    streams: threading.BoundedSemaphore
+    timeout = TIMEOUT
 
     def log_message(self, *args):  # the terminal is the watcher's status lines
         pass
+
+    def _host_allowed(self) -> bool:
+        """Only the names the server is reached by on this machine: a page elsewhere that
+        rebinds its own name to 127.0.0.1 (DNS rebinding) sends its own name as Host."""
+        port = self.server.server_address[1]
+        return self.headers.get("Host", "") in (f"127.0.0.1:{port}", f"localhost:{port}")
 
     def _send(self, body: bytes, ctype: str) -> None:
         self.send_response(HTTPStatus.OK)
@@ -110,6 +126,9 @@ class _Handler(BaseHTTPRequestHandler):
         self.wfile.write(body)
 
     def do_GET(self):
+        if not self._host_allowed():
+            self.send_error(HTTPStatus.FORBIDDEN, "only 127.0.0.1 and localhost")
+            return
         path = self.path.split("?", 1)[0]
         if path == "/":
             self._send(PAGE.encode("utf-8"), "text/html; charset=utf-8")
@@ -120,7 +139,16 @@ class _Handler(BaseHTTPRequestHandler):
             else:
                 self._send(body, "image/png")
         elif path == "/events":
-            self._events()
+            if not self.streams.acquire(blocking=False):
+                self.send_response(HTTPStatus.SERVICE_UNAVAILABLE)
+                self.send_header("Retry-After", "5")
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+                return
+            try:
+                self._events()
+            finally:
+                self.streams.release()
         else:
             self.send_error(HTTPStatus.NOT_FOUND)
 
@@ -139,12 +167,41 @@ class _Handler(BaseHTTPRequestHandler):
                     seq = snap["seq"]
                     self.wfile.write(f"data: {json.dumps(snap)}\n\n".encode("utf-8"))
                 self.wfile.flush()
-        except (BrokenPipeError, ConnectionResetError):
+        except (BrokenPipeError, ConnectionResetError, TimeoutError):
             pass
 
 
+class _BoundedServer(ThreadingHTTPServer):
+    """A thread per connection, at most MAX_CONNECTIONS of them: past that a connection is
+    closed at once instead of starting another thread."""
+
+    daemon_threads = True
+    request_queue_size = 64  # socketserver's 5 made connections past it wait for a SYN retry (1 s)
+
+    def __init__(self, *args, **kwargs):
+        self.slots = threading.BoundedSemaphore(MAX_CONNECTIONS)
+        super().__init__(*args, **kwargs)
+
+    def process_request(self, request, client_address):
+        if not self.slots.acquire(blocking=False):
+            self.shutdown_request(request)
+            return
+        try:
+            super().process_request(request, client_address)
+        except Exception:
+            self.slots.release()
+            raise
+
+    def process_request_thread(self, request, client_address):
+        try:
+            super().process_request_thread(request, client_address)
+        finally:
+            self.slots.release()
+
+
 class LiveServer:
-    """An HTTP server on 127.0.0.1 only, in daemon threads.
+    """An HTTP server on 127.0.0.1 only, in daemon threads, answering only requests whose
+    ``Host`` is ``127.0.0.1:PORT`` or ``localhost:PORT`` (403 otherwise).
 
     Raises
     ------
@@ -153,13 +210,12 @@ class LiveServer:
     """
 
     def __init__(self, state: LiveState, port: int):
-        handler = type("Handler", (_Handler,), {"state": state})
+        handler = type("Handler", (_Handler,), {"state": state, "streams": threading.BoundedSemaphore(MAX_STREAMS)})
         try:
-            self.httpd = ThreadingHTTPServer(("127.0.0.1", port), handler)
+            self.httpd = _BoundedServer(("127.0.0.1", port), handler)
         except OSError as e:
             raise SceneError(f"cannot listen on 127.0.0.1:{port}: {e.strerror or e}", key="--serve",
                              file="wgshade watch") from None
-        self.httpd.daemon_threads = True
         self.state = state
         self.port = self.httpd.server_address[1]
         self._thread = threading.Thread(target=self.httpd.serve_forever, name="wgshade-serve", daemon=True)
