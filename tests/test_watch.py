@@ -51,6 +51,13 @@ class Lines:
     start = 0
 
 
+def settle(watcher) -> None:
+    """Wait until the watcher has looked at the inputs as they are now: two more refreshes than
+    have completed (the first may have begun before the last save). It refreshes on every burst
+    of events and every POLL_MS without one, so this waits for work done, not for a time."""
+    assert watcher.wait_refreshes(watcher.refreshes + 2, TIMEOUT), "the watcher stopped refreshing"
+
+
 def save(path, text: str) -> None:
     """Save the way editors do: write a temporary file, rename it over the original."""
     tmp = f"{path}.swp~"
@@ -151,7 +158,7 @@ def test_edits_breaks_and_fixes(run, renderer):
 
     # saving the same text again is not a change
     save(folder / "s.toml", (folder / "s.toml").read_text())
-    time.sleep(0.8)
+    settle(run.watcher)
     assert len(lines.wait(3)) == 3
 
     # a deleted scene is an error that keeps the watcher alive; recreating it renders
@@ -169,7 +176,7 @@ def test_a_burst_of_saves_renders_once_or_twice_and_ends_at_the_last(run, render
     for i in range(20):
         save(run.folder / "s.toml", SCENE.replace("position = [2, 2, 3]", f"position = [2, {2 + i / 10}, 3]"))
         time.sleep(0.005)
-    time.sleep(1.5)
+    settle(run.watcher)
     renders = run.lines.wait(1)
     assert 1 <= len(renders) <= 3, renders
     assert all(not err for _, err in renders)
@@ -186,7 +193,7 @@ def test_an_empty_file_mid_save_is_not_compiled(run):
         f.write(text.replace("fn diffuse_term", "// saved\nfn diffuse_term"))
     text2, err = run.lines.wait(1)[0]
     assert not err and text2.startswith("lighting.wgsl:"), text2
-    time.sleep(0.6)
+    settle(run.watcher)
     assert len(run.lines.wait(1)) == 1
 
 

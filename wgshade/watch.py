@@ -109,6 +109,8 @@ class Watcher:
         self._digests: dict[str, str] | None = None
         self._files: list[str] = []
         self.restarts = 0
+        self.refreshes = 0  # refresh() calls completed, changed inputs or not
+        self._refreshed = threading.Condition()
         self.last: Outcome | None = None
         self.live = self.server = None
         if serve is not None:
@@ -142,6 +144,20 @@ class Watcher:
 
     def refresh(self) -> Outcome | None:
         """Snapshot the inputs and, if any content changed, render; None when nothing did."""
+        try:
+            return self._refresh()
+        finally:
+            with self._refreshed:
+                self.refreshes += 1
+                self._refreshed.notify_all()
+
+    def wait_refreshes(self, count: int, timeout: float) -> bool:
+        """Wait until ``count`` refreshes have completed in all (False on timeout): once two
+        more than were done at some moment have, the inputs as they were then have been seen."""
+        with self._refreshed:
+            return self._refreshed.wait_for(lambda: self.refreshes >= count, timeout)
+
+    def _refresh(self) -> Outcome | None:
         snap = take_snapshot(self.scene, self.shader_dir)
         if snap.scene is not None:
             self._files = referenced_files(self.scene, snap.scene)
