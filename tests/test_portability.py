@@ -48,7 +48,7 @@ def _python(code: str, env_extra: dict, *, drop=(), cwd=None) -> subprocess.Comp
 
 def test_meshes_render_and_check_on_the_128_bit_path(renderer, tmp_path):
     """Gouraud and Phong meshes aborted the process here (heap corruption in llvmpipe at
-    LP_NATIVE_VECTOR_WIDTH=128 with AVX-512 code); now they render and match the reference."""
+    LP_NATIVE_VECTOR_WIDTH=128 with AVX code); now they render and match the reference."""
     path = tmp_path / "m.toml"
     path.write_text(MESHES)
     r = _python(f"""
@@ -57,25 +57,27 @@ def test_meshes_render_and_check_on_the_128_bit_path(renderer, tmp_path):
         print(renderer.adapter_description)
         print(wgshade.check(wgshade.load_scene({str(path)!r}), renderer).summary())
         """, {"LP_NATIVE_VECTOR_WIDTH": "128"})
-    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.returncode == 0 and r.stderr == "", r.stderr[-2000:]  # wgpu's f16 warning is benign here
     assert "128 bits" in r.stdout, r.stdout
     assert "over budget 0" in r.stdout and "coverage mismatches 0" in r.stdout, r.stdout
 
 
-def test_the_128_bit_guard_disables_avx512_code_only_where_it_is_needed(monkeypatch):
+def test_the_128_bit_guard_leaves_out_avx_code_only_where_it_is_needed(monkeypatch):
     monkeypatch.setenv("XDG_RUNTIME_DIR", "/")
-    monkeypatch.delenv("GALLIUM_OVERRIDE_CPU_CAPS", raising=False)
-    monkeypatch.setattr("wgshade.gpu.cpu_flags", lambda: frozenset({"avx2", "avx512f"}))
+    monkeypatch.setenv("GALLIUM_OVERRIDE_CPU_CAPS", "")  # records the value to restore: ensure_environment sets it
     monkeypatch.setenv("LP_NATIVE_VECTOR_WIDTH", "128")
-    assert ensure_environment() == {"GALLIUM_OVERRIDE_CPU_CAPS": "avx"}
-    assert os.environ["GALLIUM_OVERRIDE_CPU_CAPS"] == "avx"
-    monkeypatch.setenv("GALLIUM_OVERRIDE_CPU_CAPS", "sse4.1")  # the user's own choice stays
-    assert ensure_environment() == {} and os.environ["GALLIUM_OVERRIDE_CPU_CAPS"] == "sse4.1"
+    for flags in ({"avx", "avx2", "avx512f"}, {"avx", "avx2"}, {"avx"}):
+        monkeypatch.setattr("wgshade.gpu.cpu_flags", lambda: frozenset(flags))
+        monkeypatch.delenv("GALLIUM_OVERRIDE_CPU_CAPS", raising=False)
+        assert ensure_environment() == {"GALLIUM_OVERRIDE_CPU_CAPS": "sse4.1"}, flags
+        assert os.environ["GALLIUM_OVERRIDE_CPU_CAPS"] == "sse4.1"
+    monkeypatch.setenv("GALLIUM_OVERRIDE_CPU_CAPS", "avx")  # the user's own choice stays
+    assert ensure_environment() == {} and os.environ["GALLIUM_OVERRIDE_CPU_CAPS"] == "avx"
     monkeypatch.delenv("GALLIUM_OVERRIDE_CPU_CAPS")
     monkeypatch.setenv("LP_NATIVE_VECTOR_WIDTH", "256")
     assert ensure_environment() == {}
     monkeypatch.setenv("LP_NATIVE_VECTOR_WIDTH", "128")
-    monkeypatch.setattr("wgshade.gpu.cpu_flags", lambda: frozenset({"avx2"}))  # no AVX-512: nothing to avoid
+    monkeypatch.setattr("wgshade.gpu.cpu_flags", lambda: frozenset({"sse4_1", "sse4_2"}))  # its own path already
     assert ensure_environment() == {}
 
 

@@ -2,7 +2,7 @@
 # Set up what is missing, then run wgshade or the test suite.
 #   bash tools/dev.sh render -o demo.png     # any wgshade command line
 #   bash tools/dev.sh test [pytest args]     # the whole suite, then the rendering tests on
-#                                            # llvmpipe's 128-bit and no-AVX paths
+#                                            # llvmpipe's 128-bit path
 # Installs Debian's Vulkan loader and lavapipe (libvulkan1, mesa-vulkan-drivers), for
 # `test` also chromium and chromium-driver, and a virtual environment in .venv with the
 # package and its test dependencies; when all of that is in place it installs nothing.
@@ -46,8 +46,8 @@ if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
 fi
 cmd="${1:-}"
 [ $# -gt 0 ] && shift
-# The GPU tests that render, once more on llvmpipe's other code paths: 128-bit vectors (what
-# LP_NATIVE_VECTOR_WIDTH=128 selects) and a CPU without AVX (GALLIUM_OVERRIDE_CPU_CAPS=sse4.1).
+# The GPU tests that render, once more on llvmpipe's 128-bit path (LP_NATIVE_VECTOR_WIDTH=128;
+# on a CPU with AVX wgshade runs it with the code of a CPU without, see docs/portability.md).
 other_paths=(tests/test_render.py tests/test_animation.py tests/test_budget.py tests/test_setup.py
              tests/test_stability.py tests/test_tools.py tests/test_portability.py)
 case "$cmd" in
@@ -56,9 +56,7 @@ case "$cmd" in
         [ $# -gt 0 ] && exec "$venv/bin/python" -m pytest "$@"
         "$venv/bin/python" -m pytest
         echo "--- again with LP_NATIVE_VECTOR_WIDTH=128" >&2
-        LP_NATIVE_VECTOR_WIDTH=128 "$venv/bin/python" -m pytest -q -p no:cacheprovider "${other_paths[@]}"
-        echo "--- again with GALLIUM_OVERRIDE_CPU_CAPS=sse4.1" >&2
-        exec env GALLIUM_OVERRIDE_CPU_CAPS=sse4.1 "$venv/bin/python" -m pytest -q -p no:cacheprovider "${other_paths[@]}"
+        exec env LP_NATIVE_VECTOR_WIDTH=128 "$venv/bin/python" -m pytest -q -p no:cacheprovider "${other_paths[@]}"
         ;;
     "") echo "usage: bash tools/dev.sh test | render|reference|check ... (wgshade's commands)" >&2; exit 2 ;;
     *) exec "$venv/bin/wgshade" "$cmd" "$@" ;;

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import os
 import re
@@ -40,11 +41,11 @@ def ensure_environment() -> dict[str, str]:
     - ``XDG_RUNTIME_DIR``: Mesa's window-system layer looks for it even headless and prints
       ``error: XDG_RUNTIME_DIR is invalid or not set`` otherwise; where it is unset or not a
       folder, a private one is made (0700, in the temporary folder).
-    - ``LP_NATIVE_VECTOR_WIDTH=128`` on a CPU with AVX-512: llvmpipe then emits AVX-512 code
-      for 128-bit vectors, a pairing no CPU selects by itself, and corrupts its heap on indexed
-      meshes (even a bare wgpu-py pipeline; docs/portability.md). CPUs without AVX2 have no
-      AVX-512, so ``GALLIUM_OVERRIDE_CPU_CAPS=avx`` (no AVX-512) keeps the 128-bit path they
-      run; a value the user set is left alone.
+    - ``LP_NATIVE_VECTOR_WIDTH=128`` on a CPU with AVX: llvmpipe then emits AVX code for
+      128-bit vectors and corrupts its heap on indexed meshes (even a bare wgpu-py pipeline;
+      with AVX-512 on Mesa 22.3, with AVX2 too on Mesa 25.0; docs/portability.md). The CPUs
+      whose own path is 128 bits have no AVX: ``GALLIUM_OVERRIDE_CPU_CAPS=sse4.1`` gives their
+      code, which renders on both. A value the user set is left alone.
 
     Returns
     -------
@@ -62,10 +63,34 @@ def ensure_environment() -> dict[str, str]:
             pass
     width = os.environ.get("LP_NATIVE_VECTOR_WIDTH", "").strip()
     if width.isdigit() and int(width) < 256 and "GALLIUM_OVERRIDE_CPU_CAPS" not in os.environ \
-            and "avx512f" in cpu_flags():
-        changed["GALLIUM_OVERRIDE_CPU_CAPS"] = "avx"
+            and "avx" in cpu_flags():
+        changed["GALLIUM_OVERRIDE_CPU_CAPS"] = "sse4.1"
     os.environ.update(changed)
     return changed
+
+
+class _BenignDownlevel(logging.Filter):
+    """wgpu warns, in two log records, that the adapter lacks f16 arithmetic in shaders
+    (lavapipe without AVX: SHADER_F16_IN_F32 only). wgshade uses no f16, so that warning alone
+    says nothing to its users; a warning about any other missing capability still shows."""
+
+    def __init__(self):
+        super().__init__()
+        self._dropping = False
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        text = record.getMessage()
+        if text.startswith("Missing downlevel flags: DownlevelFlags(SHADER_F16_IN_F32)"):
+            self._dropping = True
+            return False
+        if self._dropping and text.startswith("DownlevelCapabilities {"):
+            self._dropping = False
+            return False
+        self._dropping = False
+        return True
+
+
+_DOWNLEVEL_FILTER = _BenignDownlevel()
 
 
 @lru_cache(maxsize=1)
@@ -90,6 +115,9 @@ def request_adapter() -> wgpu.GPUAdapter:
         When there is none, with the fix (install the Vulkan loader and lavapipe).
     """
     ensure_environment()
+    logger = logging.getLogger("wgpu")
+    if _DOWNLEVEL_FILTER not in logger.filters:
+        logger.addFilter(_DOWNLEVEL_FILTER)
     try:
         adapter = wgpu.gpu.request_adapter_sync(power_preference="high-performance")
     except Exception as e:  # wgpu raises RuntimeError/ValueError here
