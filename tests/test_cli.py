@@ -180,3 +180,24 @@ def test_shaders_export_and_use(renderer, tmp_path):
     (shaders / "fragment_lit.wgsl").unlink()
     r = run("render", str(path), "-o", str(out), "--shaders", str(shaders))
     assert r.returncode == 2 and "fragment_lit.wgsl" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_version():
+    import wgpu
+
+    r = subprocess.run([sys.executable, "-m", "wgshade", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0
+    assert r.stdout == f"wgshade {wgshade.__version__} (wgpu-py {wgpu.__version__}, wgpu-native " \
+                       f"{wgpu.backends.wgpu_native.__version__})\n"
+    assert wgshade.__version__ == "0.1.0"
+
+
+@pytest.mark.parametrize("args, line", [
+    (["stability", "--inputs", "0"], "wgshade: stability --inputs: must be at least 1, got 0"),
+    (["shaders"], "wgshade: shaders --export: needs --export DIR"),
+    (["render"], "wgshade: render -o: needs -o OUT (.npy or .png) or --print-wgsl"),
+    (["render", "--frames", "--print-wgsl"], "wgshade: render -o: --frames needs -o OUT (.png, .gif, .mp4 or .npy)"),
+])
+def test_usage_errors_are_one_line_naming_the_command_and_option(args, line):
+    r = run(*args)
+    assert r.returncode == 2 and r.stderr == line + "\n"

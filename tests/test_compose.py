@@ -25,6 +25,7 @@ d
 e
 // #endif
 f {{v}}"""
+XYZ = frozenset({"x", "y", "z"})
 
 
 @pytest.mark.parametrize("names,expected", [
@@ -34,11 +35,11 @@ f {{v}}"""
     ({"x", "y", "z"}, ["a", "b", "c", "e", "f 1"]),
 ])
 def test_preprocessor_nesting_else_and_conditions(names, expected):
-    assert [t for t, _ in preprocess(TEXT, names, {"v": "1"}, "t.wgsl")] == expected
+    assert [t for t, _ in preprocess(TEXT, names, {"v": "1"}, "t.wgsl", known=XYZ)] == expected
 
 
 def test_preprocessor_keeps_source_line_numbers():
-    lines = preprocess(TEXT, {"x", "y"}, {"v": "1"}, "t.wgsl")
+    lines = preprocess(TEXT, {"x", "y"}, {"v": "1"}, "t.wgsl", known=XYZ)
     assert [n for _, n in lines] == [1, 3, 5, 13]
 
 
@@ -46,7 +47,46 @@ def test_preprocessor_keeps_source_line_numbers():
                                  "// #if x-y\n// #endif\n"])
 def test_preprocessor_errors(bad):
     with pytest.raises(ShaderError):
-        preprocess(bad, set(), {}, "t.wgsl")
+        preprocess(bad, set(), {}, "t.wgsl", known=XYZ)
+
+
+@pytest.mark.parametrize("text, where, what", [
+    ("a\n// #if specualr\nb\n// #endif\n", "t.wgsl:2:1", "unknown #if name 'specualr'; the names are x, y, z"),
+    ("// #if x\n// #if !x && zz\n// #endif\n// #endif\n", "t.wgsl:2:1", "unknown #if name 'zz'"),
+    ("// #if x\nc = {{w}};\n// #endif\n", "t.wgsl:2:5", "unknown placeholder {{w}}; the placeholders are v"),
+])
+def test_unknown_names_are_errors_even_in_branches_not_taken(text, where, what):
+    """A typo would otherwise drop code (an unknown name was false) or leave {{w}} in the WGSL."""
+    with pytest.raises(ShaderError) as e:
+        preprocess(text, set(), {"v": "1"}, "t.wgsl", known=XYZ)
+    assert str(e.value).startswith(f"{where}: error: {what}")
+    assert (e.value.path, e.value.line) == ("t.wgsl", int(where.split(":")[1]))
+
+
+def test_every_name_the_shipped_wgsl_tests_is_known():
+    from wgshade.compose import read_sources
+    from wgshade.specialize import PREPROCESSOR_NAMES
+
+    for name, text in read_sources().items():
+        preprocess(text, set(), {"point_count": "1", "directional_count": "1", "spot_count": "1"}, name)
+    assert PREPROCESSOR_NAMES >= Features(point=True, directional=True, spot=True, attenuation=True, ambient=True,
+                                          specular=True, two_sided=True).names()
+
+
+def test_a_typo_in_an_exported_shader_is_exit_2(tmp_path):
+    from helpers import run_cli
+
+    assert run_cli("shaders", "--export", tmp_path / "sh").returncode == 0
+    lights = tmp_path / "sh" / "lights.wgsl"
+    text = lights.read_text()
+    assert "// #if spot\n" in text
+    lights.write_text(text.replace("// #if spot\n", "// #if sopt\n", 1))
+    line = text[: text.index("// #if spot\n")].count("\n") + 1
+    r = run_cli("render", "-o", tmp_path / "o.png", "--shaders", tmp_path / "sh")
+    assert r.returncode == 2 and not (tmp_path / "o.png").exists()
+    assert r.stderr.startswith(f"wgshade: {lights}:{line}:1: error: unknown #if name 'sopt'; the names are "
+                               "affine, ambient, attenuation,"), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
 
 
 def test_line_map_points_into_the_files():

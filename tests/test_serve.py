@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import IN_CI
-from wgshade.errors import SceneError
+from wgshade.errors import UsageError
 from wgshade.serve import LiveServer, LiveState
 
 from test_reload import SCENE
@@ -141,9 +141,10 @@ def test_page_images_and_events(server):
 
 
 def test_a_port_in_use_is_a_clear_error(server):
-    with pytest.raises(SceneError) as e:
+    with pytest.raises(UsageError) as e:
         LiveServer(LiveState(), server.port)
-    assert e.value.key == "--serve" and f"127.0.0.1:{server.port}" in str(e.value)
+    assert e.value.option == "--serve" and f"127.0.0.1:{server.port}" in str(e.value)
+    assert str(e.value).startswith("watch --serve: cannot listen on")
 
 
 # --- a real browser -------------------------------------------------------------------------

@@ -1,6 +1,8 @@
 """wgshade: headless WGSL shading on lavapipe, proved against a float64 NumPy reference."""
 
-from .errors import DeviceError, SceneError, ShaderError, WgshadeError
+from importlib import metadata as _metadata
+
+from .errors import DeviceError, SceneError, ShaderError, UsageError, WgshadeError
 from .scene import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
 from .validate import load_scene, scene_from_dict, validate_scene
 from .gpu import Renderer
@@ -9,8 +11,13 @@ from .compare import Comparison, check
 from .watch import Watcher
 from .animation import frame_scenes
 
+try:
+    __version__ = _metadata.version("wgshade")
+except _metadata.PackageNotFoundError:  # a checkout that is not installed
+    __version__ = "0+unknown"
+
 __all__ = [
     "Animation", "Camera", "DeviceError", "Path", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
-    "SceneError", "ShaderError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
+    "SceneError", "ShaderError", "UsageError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
     "Renderer", "reference", "Comparison", "check", "Watcher", "frame_scenes",
 ]

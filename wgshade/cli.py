@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from .errors import SceneError, WgshadeError
+from .errors import SceneError, UsageError, WgshadeError
 
 LATER: dict[str, str] = {}  # commands of the contract not in this version
 
@@ -65,7 +65,7 @@ def cmd_stability(args) -> int:
         if not os.path.isdir(os.path.dirname(folder)):
             raise SceneError(f"folder {os.path.dirname(folder)} does not exist", key="-o", file=args.output)
     if args.inputs < 1:
-        raise SceneError(f"must be at least 1, got {args.inputs}", key="--inputs", file="wgshade stability")
+        raise UsageError(f"must be at least 1, got {args.inputs}", option="--inputs", command="stability")
     renderer = Renderer(shader_dir=args.shaders)
     print(f"adapter: {renderer.adapter_description}")
     print(HEADER, flush=True)
@@ -82,7 +82,7 @@ def cmd_shaders(args) -> int:
     from .compose import export_sources
 
     if not args.export:
-        raise SceneError("shaders needs --export DIR", key="--export", file="wgshade shaders")
+        raise UsageError("needs --export DIR", option="--export", command="shaders")
     try:
         for path in export_sources(args.export):
             print(path)
@@ -96,7 +96,7 @@ def cmd_render(args) -> int:
     from .output import check_output_path, write_image
 
     if args.output is None and not args.print_wgsl:
-        raise SceneError("render needs -o OUT (.npy or .png) or --print-wgsl", key="-o", file="wgshade render")
+        raise UsageError("needs -o OUT (.npy or .png) or --print-wgsl", option="-o", command="render")
     if args.frames is not None:
         return _render_frames(args)
     if args.output is not None:
@@ -120,7 +120,7 @@ def _render_frames(args) -> int:
     from .output import check_sequence_path, progress_bar, write_sequence
 
     if args.output is None:
-        raise SceneError("--frames needs -o OUT (.png, .gif, .mp4 or .npy)", key="-o", file="wgshade render")
+        raise UsageError("--frames needs -o OUT (.png, .gif, .mp4 or .npy)", option="-o", command="render")
     check_sequence_path(args.output)
     scene = _scene(args.scene)
     animation = animation_of(scene)
@@ -167,8 +167,23 @@ def cmd_check(args) -> int:
     return 0 if result.ok else 1
 
 
+def version_line() -> str:
+    """``wgshade 0.1.0 (wgpu-py 0.32.0, wgpu-native 29.0.1.1)``."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    import wgpu
+    from wgpu.backends.wgpu_native import __version__ as native
+
+    try:
+        own = version("wgshade")
+    except PackageNotFoundError:  # run from a checkout that is not installed
+        own = "(not installed)"
+    return f"wgshade {own} (wgpu-py {wgpu.__version__}, wgpu-native {native})"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="wgshade", description="Headless WGSL shading proved against a NumPy reference.")
+    p.add_argument("--version", action="version", version=version_line())
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a scene (or the built-in demo) to .npy or .png")
     r.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")

@@ -6,12 +6,13 @@ reported at the file and line the user edits.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import ShaderError
-from .specialize import PipelineKey, prologue
+from .specialize import PREPROCESSOR_NAMES, PipelineKey, prologue
 
 SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "interpolate.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
 _DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
@@ -61,8 +62,8 @@ def export_sources(folder: str | Path) -> list[Path]:
     return written
 
 
-def _condition(expr: str, names: set[str], where: str) -> bool:
-    """``a``, ``!a``, ``a && !b``, ``a || b && c`` (&& binds tighter)."""
+def _condition(expr: str, names: set[str], where: str, known: frozenset[str]) -> bool:
+    """``a``, ``!a``, ``a && !b``, ``a || b && c`` (&& binds tighter), over ``known`` names."""
     expr = expr.strip()
     if not expr:
         raise ShaderError(f"{where}: error: #if needs a condition")
@@ -75,13 +76,21 @@ def _condition(expr: str, names: set[str], where: str) -> bool:
             name = term[1:].strip() if negate else term
             if not re.fullmatch(r"\w+", name):
                 raise ShaderError(f"{where}: error: bad #if term {term!r}")
+            if name not in known:
+                raise ShaderError(f"{where}: error: unknown #if name {name!r}; the names are "
+                                  f"{', '.join(sorted(known))}")
             ok = ok and ((name in names) != negate)
         result = result or ok
     return result
 
 
-def preprocess(text: str, names: set[str], values: dict[str, str], path: str) -> list[tuple[str, int]]:
+def preprocess(text: str, names: set[str], values: dict[str, str], path: str, *,
+               known: frozenset[str] = PREPROCESSOR_NAMES) -> list[tuple[str, int]]:
     """Keep the lines whose ``// #if`` conditions hold; substitute ``{{name}}``.
+
+    ``names`` are the true ones among ``known``; a condition on a name outside ``known``, or
+    a placeholder without a value, is a ShaderError at its file and line (a typo such as
+    ``#if specualr`` would otherwise drop code without a word).
 
     Returns ``(line, source_line_number)`` pairs (1-based numbers).
     """
@@ -95,7 +104,10 @@ def preprocess(text: str, names: set[str], values: dict[str, str], path: str) ->
             word, rest = m.groups()
             if word == "if":
                 stack.append((active, active))
-                active = active and _condition(rest, names, where)
+                try:
+                    active = _condition(rest, names, where, known) and active
+                except ShaderError as e:
+                    raise ShaderError(str(e), path=path, line=number, col=1) from None
                 stack[-1] = (active, stack[-1][1])
             elif not stack:
                 raise ShaderError(f"{where}: error: #{word} without #if", path=path, line=number, col=1)
@@ -106,8 +118,14 @@ def preprocess(text: str, names: set[str], values: dict[str, str], path: str) ->
             else:
                 active = stack.pop()[1]
             continue
+        for mm in _PLACEHOLDER.finditer(line):  # in every branch: a typo is found in any scene
+            if mm.group(1) not in values:
+                raise ShaderError(f"{path}:{number}:{mm.start() + 1}: error: unknown placeholder "
+                                  f"{{{{{mm.group(1)}}}}}; the placeholders are "
+                                  f"{', '.join(sorted(values)) or '(none in this file)'}",
+                                  path=path, line=number, col=mm.start() + 1)
         if active:
-            line = _PLACEHOLDER.sub(lambda mm: values.get(mm.group(1), mm.group(0)), line)
+            line = _PLACEHOLDER.sub(lambda mm: values[mm.group(1)], line)
             out.append((line, number))
     if stack:
         raise ShaderError(f"{path}: error: #if without #endif", path=path)
@@ -126,8 +144,8 @@ class Composed:
         return ("<composed>", line)
 
 
-def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed:
-    """The WGSL module of one pipeline key."""
+def compose(key: PipelineKey, sources: dict[str, str] | None = None, folder: str = "") -> Composed:
+    """The WGSL module of one pipeline key (``folder``: where the sources are, for errors)."""
     sources = sources if sources is not None else read_sources()
     names = key.names()
     values = {f"{kind}_count": str(n) for kind, n in zip(("point", "directional", "spot"), key.features.counts)}
@@ -137,5 +155,6 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None) -> Composed
     interpolation = ("interpolate.wgsl",) if key.shading != "flat" else ()
     for name in ("lighting.wgsl", "lights.wgsl", *interpolation, key.stage_file):
         lines.append(("", ("<generated>", 0)))
-        lines.extend((text, (name, n)) for text, n in preprocess(sources[name], names, values, name))
+        path = os.path.join(folder, name) if folder else name
+        lines.extend((text, (name, n)) for text, n in preprocess(sources[name], names, values, path))
     return Composed("\n".join(t for t, _ in lines) + "\n", tuple(loc for _, loc in lines))

@@ -39,6 +39,31 @@ class SceneError(WgshadeError, ValueError):
         return SceneError(self.fault, key=key, file=file if file is not None else self.file)
 
 
+class UsageError(WgshadeError, ValueError):
+    """A command line that cannot run as given (a missing or bad option), not a bad file.
+
+    Parameters
+    ----------
+    fault : str
+        What is wrong.
+    option : str
+        The option, e.g. ``"--inputs"``.
+    command : str
+        The subcommand, e.g. ``"stability"``.
+    """
+
+    def __init__(self, fault: str, *, option: str = "", command: str = ""):
+        self.fault, self.option, self.command = fault, option, command
+        super().__init__(self.line())
+
+    def line(self) -> str:
+        where = " ".join(w for w in (self.command, self.option) if w)
+        return f"{where}: {self.fault}" if where else self.fault
+
+    def __str__(self) -> str:
+        return self.line()
+
+
 class DeviceError(WgshadeError):
     """No usable adapter or device (e.g. lavapipe is not installed)."""
 

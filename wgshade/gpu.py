@@ -298,7 +298,7 @@ class Renderer:
         Pipelines that differ only in the ``SHININESS`` override share a module.
         """
         s, f = self._plan(validate_scene(scene))
-        return {k: compose(k, self.sources).code for k in dict.fromkeys(k.module_key() for k in pipeline_keys(s, f))}
+        return {k: compose(k, self.sources, self.shader_dir).code for k in dict.fromkeys(k.module_key() for k in pipeline_keys(s, f))}
 
     def _plan(self, s: Scene) -> tuple[Scene, Features]:
         """The scene as drawn and its features: specialized, or every feature (debug)."""
@@ -371,7 +371,7 @@ class Renderer:
             return self._pipelines[key]
         module = self._modules.get(key.module_key())
         if module is None:
-            composed = compose(key, self.sources)
+            composed = compose(key, self.sources, self.shader_dir)
             label = key.stage_file
             try:
                 module = self.device.create_shader_module(label=label, code=composed.code)

@@ -12,7 +12,7 @@ import threading
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-from .errors import SceneError
+from .errors import UsageError
 
 PAGE = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>wgshade watch</title>
@@ -205,7 +205,7 @@ class LiveServer:
 
     Raises
     ------
-    SceneError
+    UsageError
         The port cannot be bound (in use, or privileged).
     """
 
@@ -214,8 +214,8 @@ class LiveServer:
         try:
             self.httpd = _BoundedServer(("127.0.0.1", port), handler)
         except OSError as e:
-            raise SceneError(f"cannot listen on 127.0.0.1:{port}: {e.strerror or e}", key="--serve",
-                             file="wgshade watch") from None
+            raise UsageError(f"cannot listen on 127.0.0.1:{port}: {e.strerror or e}", option="--serve",
+                             command="watch") from None
         self.state = state
         self.port = self.httpd.server_address[1]
         self._thread = threading.Thread(target=self.httpd.serve_forever, name="wgshade-serve", daemon=True)

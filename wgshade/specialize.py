@@ -53,6 +53,14 @@ class Features:
         return out
 
 
+# Every name a `// #if` may test: a condition on anything else is a typo, and an error.
+PREPROCESSOR_NAMES = frozenset({
+    "point", "directional", "spot", "attenuation", "ambient", "specular", "two_sided",
+    "model_phong", "model_blinn", "viewer_local", "viewer_infinite",
+    "flat", "gouraud", "phong", "constant_normals", "affine",
+})
+
+
 @dataclass(frozen=True)
 class PipelineKey:
     features: Features
