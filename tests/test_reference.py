@@ -164,3 +164,36 @@ def test_the_rasterizer_works_in_bounded_memory():
         tracemalloc.stop()
     assert frags.covered.sum() > 10_000
     assert peak < 200e6, peak
+
+
+def test_the_reference_mirrors_the_wgsl_function_by_function():
+    """reference/lighting.py claims to mirror wgsl/lighting.wgsl and wgsl/lights.wgsl one to
+    one, same names, same order: every WGSL fn has its def, in the same order (a fn defined
+    once per lighting model, under `#if ... model_X`, is `NAME_X` there); the reference's own helpers
+    (e.g. the colour products the host forms) may sit between them."""
+    import ast
+    import re
+
+    from wgshade.compose import read_sources
+    from wgshade.reference import lighting
+
+    wgsl = []
+    for name in ("lighting.wgsl", "lights.wgsl"):
+        model = None
+        for line in read_sources()[name].splitlines():
+            m = re.match(r"\s*//\s*#if\b.*\bmodel_(\w+)", line)
+            if m:
+                model = m.group(1)
+            elif re.match(r"\s*//\s*#endif", line):
+                model = None
+            f = re.match(r"fn (\w+)\(", line)
+            if f:
+                wgsl.append((f.group(1), model))
+    names = [n for n, _ in wgsl]
+    wgsl = [f"{n}_{model}" if names.count(n) > 1 else n for n, model in wgsl]  # one fn per model
+    tree = ast.parse(open(lighting.__file__, encoding="utf-8").read())
+    defs = [node.name for node in tree.body if isinstance(node, ast.FunctionDef)]
+    assert len(wgsl) >= 15 and len(set(wgsl)) == len(wgsl)
+    missing = [n for n in wgsl if n not in defs]
+    assert not missing, f"WGSL functions without a reference mirror: {missing}"
+    assert [d for d in defs if d in wgsl] == wgsl  # the same order
