@@ -148,7 +148,7 @@ def test_the_rasterizer_gives_the_same_fragments_in_any_chunking():
 
 def test_the_rasterizer_works_in_bounded_memory():
     """200 000 small triangles at 256²: all their (triangle, pixel) pairs at once took 1.06 GB
-    (tracemalloc's peak); in chunks the peak is the per-triangle and per-pixel arrays, 110 MB."""
+    (tracemalloc's peak); in chunks of 2^19 pairs the peak is 0.26 GB."""
     import tracemalloc
 
     from wgshade.reference.raster import rasterize
@@ -163,7 +163,7 @@ def test_the_rasterizer_works_in_bounded_memory():
     finally:
         tracemalloc.stop()
     assert frags.covered.sum() > 10_000
-    assert peak < 200e6, peak
+    assert peak < 400e6, peak
 
 
 def test_the_reference_mirrors_the_wgsl_function_by_function():

@@ -77,9 +77,10 @@ class Fragments:
 
 # (triangle, pixel) pairs handled at once, about 0.5 KB each while they are processed: the
 # reference works in bounded memory at any triangle count and image size (the per-pixel
-# arrays remain). 2^16 measured as fast as any size from 2^12 to 2^20, and twice as fast as
-# all pairs at once on the demo scene.
-PAIRS_PER_CHUNK = 1 << 16
+# arrays remain). A scene whose pairs fit in one chunk computes them once; more chunks take
+# two passes. Measured: 2^19 is as fast as all pairs at once on the 64-segment sphere at 256²
+# and 512², faster on 200k triangles at 256² (2.0 against 2.8 s), at 0.26 GB instead of 1.06.
+PAIRS_PER_CHUNK = 1 << 19
 # Host memory of the reference and its budget per pixel: `wgshade check` of a Phong sphere at
 # 2048² peaked at 1.78 GB RSS, about 420 bytes a pixel.
 REFERENCE_BYTES_PER_PIXEL = 500
@@ -172,8 +173,9 @@ class _PairValues:
     band: np.ndarray  # within EDGE_MARGIN_PX of an edge or clip line
 
 
-def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int) -> _PairValues:
-    """Barycentrics, depth, coverage and the don't-care band of each pair in ``boxes``."""
+def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, band: bool = True) -> _PairValues:
+    """Barycentrics, depth, coverage and (with ``band``) the don't-care band of each pair in
+    ``boxes``; the depth test's first pass needs no band."""
     tri, rows, cols = _pairs(boxes)
     keep = t.usable[tri]
     tri, rows, cols = tri[keep], rows[keep], cols[keep]
@@ -182,18 +184,22 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int) -> _
     lam = np.einsum("pij,pj->pi", t.minv[tri], np.stack([x, y, np.ones_like(x)], axis=1))
     total = lam.sum(1)
     clip = t.clip[tri]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = (lam * clip[..., 2]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
-        # Each lambda'_i, and the clip-space z and z − w, are affine in the pixel position: their
-        # zero lines are the triangle's edges on screen and the near and far clip lines, also for
-        # triangles that cross the eye plane. Value / |gradient| is the distance in pixels.
-        edges = np.concatenate([lam, (lam * clip[..., 2]).sum(1, keepdims=True),
-                                (lam * (clip[..., 3] - clip[..., 2])).sum(1, keepdims=True)], axis=1)
-        dist = edges / t.edge_norm[tri]  # signed: positive inside
-    in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
+    z = (lam * clip[..., 2]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
+    with np.errstate(invalid="ignore"):  # NaN where total is 0: compared false below
+        in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
     inside = (lam > 0).all(1) & in_depth
-    band = (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1) & (total > 0)
-    return _PairValues(tri, rows * width + cols, lam, total, z, inside, band)
+    near_edge = None
+    if band:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Each lambda'_i, and the clip-space z and z − w, are affine in the pixel position:
+            # their zero lines are the triangle's edges on screen and the near and far clip
+            # lines, also for triangles that cross the eye plane. Value / |gradient| is the
+            # distance in pixels.
+            edges = np.concatenate([lam, z[:, None], (lam * (clip[..., 3] - clip[..., 2])).sum(1, keepdims=True)],
+                                   axis=1)
+            dist = edges / t.edge_norm[tri]  # signed: positive inside
+        near_edge = (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1) & (total > 0)
+    return _PairValues(tri, rows * width + cols, lam, total, z, inside, near_edge)
 
 
 def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: list[bool],
@@ -221,10 +227,12 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     boxes = _boxes(clip_tri, width, height, pairs_per_chunk)
     n_pix = width * height
 
-    # pass 1, the depth test: the nearest inside pair's depth per pixel
+    # pass 1, the depth test: the nearest inside pair's depth per pixel (one chunk: computed once)
+    chunks = list(_chunks(boxes, pairs_per_chunk))
+    only = _pair_values(t, chunks[0], width, height) if len(chunks) == 1 else None
     best_z = np.full(n_pix, np.inf)
-    for chunk in _chunks(boxes, pairs_per_chunk):
-        v = _pair_values(t, chunk, width, height)
+    for chunk in chunks:
+        v = only or _pair_values(t, chunk, width, height, band=False)
         np.minimum.at(best_z, v.pix[v.inside], v.z[v.inside])
 
     # pass 2: the winners (the last of equal depths, in triangle order), their weights, and
@@ -235,8 +243,8 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     bary = np.zeros((n_pix, 3))
     dont_care = np.zeros(n_pix, bool)
     near_pix, near_obj = [], []
-    for chunk in _chunks(boxes, pairs_per_chunk):
-        v = _pair_values(t, chunk, width, height)
+    for chunk in chunks:
+        v = only or _pair_values(t, chunk, width, height)
         near = v.z <= best_z[v.pix] + DEPTH_MARGIN
         dont_care[v.pix[v.band & near]] = True
         close = v.inside & near
