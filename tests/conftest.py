@@ -47,12 +47,12 @@ def renderer():
 def shared_device(renderer, monkeypatch):
     """Commands run in-process get the session's renderer where they would create one
     without --shaders (a new device costs about a second)."""
-    import wgshade.gpu
+    import wgshade.gpu.renderer
 
-    real = wgshade.gpu.Renderer
+    real = wgshade.gpu.renderer.Renderer
 
     def make(*, shader_dir=None):
         return renderer if shader_dir is None else real(shader_dir=shader_dir)
 
-    monkeypatch.setattr(wgshade.gpu, "Renderer", make)
+    monkeypatch.setattr(wgshade.gpu.renderer, "Renderer", make)
     return renderer

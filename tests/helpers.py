@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import wgshade
-from wgshade.compare import Comparison, compare_images
+from wgshade.verify.compare import Comparison, compare_images
 from wgshade.reference.budget import raster_budget
 from wgshade.reference.raster import raster_reference
 

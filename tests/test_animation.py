@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import wgshade
-from wgshade.animation import frame_scenes
+from wgshade.scene.animation import frame_scenes
 from wgshade.errors import SceneError
-from wgshade.validate import loads_scene
+from wgshade.scene.validate import loads_scene
 
 from helpers import assert_matches_reference, run_cli
 

@@ -12,8 +12,8 @@ import wgpu
 
 import wgshade
 from helpers import L, O, scene, shiny
-from wgshade.compare import compare_images
-from wgshade.compose import builtin_shader_dir
+from wgshade.verify.compare import compare_images
+from wgshade.shading.compose import builtin_shader_dir
 from wgshade.reference.budget import pow_rel_err, raster_budget
 from wgshade.reference.raster import raster_reference
 

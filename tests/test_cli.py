@@ -102,7 +102,7 @@ def test_print_wgsl(renderer, tmp_path):
 
 
 def test_png_matches_reference_through_quantization(renderer, tmp_path):
-    from wgshade.compare import png_outside_budget
+    from wgshade.verify.compare import png_outside_budget
     from wgshade.reference.budget import raster_budget
     from wgshade.reference.raster import raster_reference
 

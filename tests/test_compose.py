@@ -8,9 +8,9 @@ import pytest
 
 import wgshade
 from helpers import L, O, scene
-from wgshade.compose import builtin_shader_dir, compose, preprocess
+from wgshade.shading.compose import builtin_shader_dir, compose, preprocess
 from wgshade.errors import ShaderError
-from wgshade.specialize import Features, PipelineKey
+from wgshade.shading.features import Features, PipelineKey
 
 TEXT = """a
 // #if x
@@ -64,8 +64,8 @@ def test_unknown_names_are_errors_even_in_branches_not_taken(text, where, what):
 
 
 def test_every_name_the_shipped_wgsl_tests_is_known():
-    from wgshade.compose import read_sources
-    from wgshade.specialize import PREPROCESSOR_NAMES
+    from wgshade.shading.compose import read_sources
+    from wgshade.shading.features import PREPROCESSOR_NAMES
 
     for name, text in read_sources().items():
         preprocess(text, set(), {"point_count": "1", "directional_count": "1", "spot_count": "1"}, name)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wgshade.expr import ExprError, _eval, derivative, evaluate, parse
+from wgshade.scene.expr import ExprError, _eval, derivative, evaluate, parse
 
 X = np.linspace(0.1, 0.9, 17)
 ENV = {"u": X, "v": 1.0 - 0.5 * X}

@@ -7,10 +7,12 @@ import pytest
 import trimesh
 
 from wgshade import Camera, Object
-from wgshade.camera import projection_matrix, view_matrix
-from wgshade.geometry import load_mesh, model_matrix, object_mesh, plane, sphere
-from wgshade.validate import validate_scene
-from wgshade.scene import Scene
+from wgshade.geometry.camera import projection_matrix, view_matrix
+from wgshade.geometry.meshes import load_mesh
+from wgshade.geometry.objects import model_matrix, object_mesh
+from wgshade.geometry.shapes import plane, sphere
+from wgshade.scene.validate import validate_scene
+from wgshade.scene.model import Scene
 
 
 def _winding_normals(v, f):
@@ -83,7 +85,7 @@ def test_projection_maps_near_to_0_and_far_to_1():
 
 
 def test_torus_normals_are_the_closed_form_and_the_gradient():
-    from wgshade.geometry import torus
+    from wgshade.geometry.shapes import torus
     from wgshade.reference.analytic import torus_gradient
 
     v, n, f = torus(1.5, 0.4, 24, 12)
@@ -99,7 +101,7 @@ def test_torus_normals_are_the_closed_form_and_the_gradient():
 
 
 def test_subdivide_splits_each_triangle_in_four_without_cracks():
-    from wgshade.geometry import subdivide
+    from wgshade.geometry.shapes import subdivide
 
     v, n, f = sphere(8)
     edges = {tuple(sorted(e)) for t in f for e in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0]))}
@@ -127,7 +129,7 @@ def _validated(**kw):
 
 def test_parametric_sphere_normals_are_exact_including_the_poles():
     """m = Pu × Pv = sin u · P: outward, and vanishing at the poles, where the limit is used."""
-    from wgshade.geometry import parametric
+    from wgshade.geometry.shapes import parametric
 
     v, n, f = parametric(_validated(shape="parametric", segments=[16, 24], **SPHERE_UV))
     assert np.isfinite(n).all()
@@ -137,7 +139,7 @@ def test_parametric_sphere_normals_are_exact_including_the_poles():
 
 
 def test_parametric_winding_follows_the_normal_even_for_reversed_ranges():
-    from wgshade.geometry import parametric
+    from wgshade.geometry.shapes import parametric
 
     for u in ((0.0, np.pi), (np.pi, 0.0)):
         v, n, f = parametric(_validated(shape="parametric", segments=[8, 12], **{**SPHERE_UV, "u": u}))
@@ -147,7 +149,7 @@ def test_parametric_winding_follows_the_normal_even_for_reversed_ranges():
 
 
 def test_parametric_torus_normals_are_the_closed_form():
-    from wgshade.geometry import parametric
+    from wgshade.geometry.shapes import parametric
 
     obj = _validated(shape="parametric", x="(1 + 0.3 * cos(v)) * cos(u)", y="(1 + 0.3 * cos(v)) * sin(u)",
                      z="0.3 * sin(v)", u=(0.0, 2 * np.pi), v=(0.0, 2 * np.pi), segments=[12, 8])
@@ -158,7 +160,7 @@ def test_parametric_torus_normals_are_the_closed_form():
 
 
 def test_implicit_sphere_and_torus_normals_are_the_gradient():
-    from wgshade.geometry import implicit
+    from wgshade.geometry.shapes import implicit
 
     v, n, f = implicit(_validated(shape="implicit", f="x**2 + y**2 + z**2 - 1",
                                   bounds=[[-1.2, -1.2, -1.2], [1.2, 1.2, 1.2]], resolution=24))
@@ -187,7 +189,7 @@ def test_implicit_surfaces_raise_no_warning_even_under_numpy_2_5(monkeypatch):
 
     import skimage.measure
 
-    from wgshade.geometry import implicit
+    from wgshade.geometry.shapes import implicit
 
     obj = _validated(shape="implicit", f="x**2 + y**2 + z**2 - 1", bounds=[[-1.2] * 3, [1.2] * 3], resolution=16)
     real = skimage.measure.marching_cubes
@@ -251,7 +253,7 @@ def test_parametric_overflow_is_one_error_and_no_numpy_warning():
     (NumPy's "invalid value encountered in multiply" came first; under this suite's
     filterwarnings it was the error)."""
     from wgshade.errors import SceneError
-    from wgshade.geometry import parametric
+    from wgshade.geometry.shapes import parametric
 
     obj = _validated(shape="parametric", x="sin(u) * 1e308 * 1e308", y="v", z="u", u=(0.0, 1.0), v=(0.0, 1.0))
     with pytest.raises(SceneError, match="is not finite at u = 0.015625, v = 0") as e:
@@ -262,7 +264,7 @@ def test_parametric_overflow_is_one_error_and_no_numpy_warning():
 def test_parametric_infinite_derivative_gets_the_limit_normal_without_warnings():
     """x = sqrt(u) has ∂x/∂u = ∞ at u = 0: the cross product there is inf·0, which is a
     degenerate normal to replace, not a NumPy warning."""
-    from wgshade.geometry import parametric
+    from wgshade.geometry.shapes import parametric
 
     v, n, f = parametric(_validated(shape="parametric", x="sqrt(u)", y="v", z="0", u=(0.0, 1.0),
                                     v=(0.0, 1.0), segments=[4, 4]))
@@ -272,8 +274,8 @@ def test_parametric_infinite_derivative_gets_the_limit_normal_without_warnings()
 def test_a_mesh_file_is_parsed_once_for_validation_geometry_and_rendering_again(tmp_path, monkeypatch):
     """The cache's decorator sat on torus(), so every new scene parsed its mesh files twice
     (validation, then geometry) and the watcher parsed them again on every edit."""
-    import wgshade.geometry as geometry
-    from wgshade.validate import load_scene
+    import wgshade.geometry.meshes as geometry
+    from wgshade.scene.validate import load_scene
 
     trimesh.creation.icosphere(subdivisions=1).export(tmp_path / "m.obj")
     (tmp_path / "s.toml").write_text('[[object]]\nshape = "mesh"\npath = "m.obj"\n')

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wgshade.harness import FUNCTIONS, evaluate_wgsl
+from wgshade.gpu.harness import FUNCTIONS, evaluate_wgsl
 from wgshade.reference import lighting as ref
 
 

@@ -16,6 +16,6 @@ def test_wheel_contains_wgsl_and_subpackages(tmp_path):
     wheel = next(tmp_path.glob("wgshade-*.whl"))
     names = set(zipfile.ZipFile(wheel).namelist())
     for f in (ROOT / "wgsl").glob("*.wgsl"):
-        assert f"wgshade/wgsl/{f.name}" in names
+        assert f"wgshade/shading/wgsl/{f.name}" in names
     for py in (ROOT / "wgshade").rglob("*.py"):
         assert py.relative_to(ROOT).as_posix() in names

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import wgshade
-from wgshade.gpu import cpu_flags, ensure_environment
+from wgshade.gpu.device import cpu_flags, ensure_environment
 
 # Both aborted every time at LP_NATIVE_VECTOR_WIDTH=128 on an AVX-512 host without the guard
 # (Gouraud plane of 18 triangles; Phong sphere); 24-segment spheres alone happened not to.
@@ -67,7 +67,7 @@ def test_the_128_bit_guard_leaves_out_avx_code_only_where_it_is_needed(monkeypat
     monkeypatch.setenv("GALLIUM_OVERRIDE_CPU_CAPS", "")  # records the value to restore: ensure_environment sets it
     monkeypatch.setenv("LP_NATIVE_VECTOR_WIDTH", "128")
     for flags in ({"avx", "avx2", "avx512f"}, {"avx", "avx2"}, {"avx"}):
-        monkeypatch.setattr("wgshade.gpu.cpu_flags", lambda: frozenset(flags))
+        monkeypatch.setattr("wgshade.gpu.device.cpu_flags", lambda: frozenset(flags))
         monkeypatch.delenv("GALLIUM_OVERRIDE_CPU_CAPS", raising=False)
         assert ensure_environment() == {"GALLIUM_OVERRIDE_CPU_CAPS": "sse4.1"}, flags
         assert os.environ["GALLIUM_OVERRIDE_CPU_CAPS"] == "sse4.1"
@@ -77,7 +77,7 @@ def test_the_128_bit_guard_leaves_out_avx_code_only_where_it_is_needed(monkeypat
     monkeypatch.setenv("LP_NATIVE_VECTOR_WIDTH", "256")
     assert ensure_environment() == {}
     monkeypatch.setenv("LP_NATIVE_VECTOR_WIDTH", "128")
-    monkeypatch.setattr("wgshade.gpu.cpu_flags", lambda: frozenset({"sse4_1", "sse4_2"}))  # its own path already
+    monkeypatch.setattr("wgshade.gpu.device.cpu_flags", lambda: frozenset({"sse4_1", "sse4_2"}))  # its own path already
     assert ensure_environment() == {}
 
 
@@ -116,8 +116,8 @@ def test_a_render_process_that_aborts_leaves_the_old_output(renderer, tmp_path, 
     out.write_bytes(b"the user's previous render")
     r = _python(f"""
         import os, sys
-        import wgshade.gpu
-        wgshade.gpu.Renderer._draw = lambda self, plan: os.abort()
+        import wgshade.gpu.renderer
+        wgshade.gpu.renderer.Renderer._draw = lambda self, plan: os.abort()
         from wgshade.cli import main
         sys.exit(main(["render", "-o", {str(out)!r}]))
         """, {})
@@ -128,7 +128,7 @@ def test_a_render_process_that_aborts_leaves_the_old_output(renderer, tmp_path, 
 
 def test_small_spheres_have_triangles(renderer):
     """segments 3-5 gave trimesh's UV sphere no triangles (and the GPU path a traceback)."""
-    from wgshade.geometry import sphere
+    from wgshade.geometry.shapes import sphere
 
     for segments in range(3, 9):
         v, n, f = sphere(segments)

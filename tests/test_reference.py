@@ -116,8 +116,8 @@ def test_analytic_torus_converges_with_tessellation():
 
 
 def _clips(s):
-    from wgshade.camera import render_space, view_projection
-    from wgshade.geometry import object_meshes
+    from wgshade.geometry.camera import render_space, view_projection
+    from wgshade.geometry.objects import object_meshes
 
     s = render_space(wgshade.validate_scene(s))
     vp = view_projection(s.camera, s.render.width, s.render.height)
@@ -174,7 +174,7 @@ def test_the_reference_mirrors_the_wgsl_function_by_function():
     import ast
     import re
 
-    from wgshade.compose import read_sources
+    from wgshade.shading.compose import read_sources
     from wgshade.reference import lighting
 
     wgsl = []

@@ -11,10 +11,9 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgshade.compose import read_sources
+from wgshade.shading.compose import read_sources
 from wgshade.errors import SceneError
-from wgshade.reload import (ReloadSession, locate_key, read_stable, referenced_files, scene_fault, take_snapshot,
-                            what_changed)
+from wgshade.watch.reload import ReloadSession, locate_key, read_stable, referenced_files, scene_fault, take_snapshot, what_changed
 
 SCENE = """\
 [render]
@@ -123,7 +122,7 @@ def test_scene_fault_names_file_line_column_and_shows_the_line():
 
 
 def test_scene_fault_takes_tomls_own_position():
-    from wgshade.validate import loads_scene
+    from wgshade.scene.validate import loads_scene
 
     text = b'[render]\nwidth = 48\nheight = = 3\n'
     with pytest.raises(SceneError) as e:
@@ -203,7 +202,7 @@ def test_a_shader_without_its_entry_point_is_an_error_not_a_crash(session, tmp_p
 
 
 def test_wgpu_cause_reads_the_chain():
-    from wgshade.gpu import wgpu_cause
+    from wgshade.gpu.device import wgpu_cause
 
     assert wgpu_cause("Validation Error\n\nCaused by:\n  In f\n    inner") == "inner (Validation Error; In f)"
     assert wgpu_cause("just this") == "just this"

@@ -310,7 +310,7 @@ def test_lights_beyond_a_uniform_buffer_use_storage(renderer):
     lights = [L(type="directional", direction=tuple(rng.normal(size=3) - [0, 0, 2]), ambient=(1e-4,) * 3,
                 diffuse=(4e-4,) * 3, specular=(4e-4,) * 3) for _ in range(1400)]
     s = scene([O(shape="sphere", segments=12, material=shiny(10))], lights, size=32)
-    from wgshade.specialize import colours_binding, scene_features
+    from wgshade.shading.features import colours_binding, scene_features
     assert colours_binding(scene_features(wgshade.validate_scene(s))).space == "storage"
     assert_matches_reference(renderer, s)
 
@@ -335,8 +335,8 @@ def test_ground_plane_crossing_the_eye_plane(renderer, segments, shading):
     s = scene([ground], [L(type="point", position=(0.5, 2.0, 0.0), attenuation=(1, 0.2, 0.05)), SUN],
               camera=wgshade.Camera(eye=(0, 1.0, 3.0), target=(0, 0, 0)), size=96)
     v = wgshade.validate_scene(s)
-    from wgshade.camera import view_projection
-    from wgshade.geometry import object_mesh
+    from wgshade.geometry.camera import view_projection
+    from wgshade.geometry.objects import object_mesh
     mesh = object_mesh(v.objects[0])
     w = (np.c_[mesh.positions, np.ones(len(mesh.positions))] @ view_projection(v.camera, 96, 96).T)[:, 3]
     assert (w < 0).any() and (w > 0).any()  # some vertices behind the eye
@@ -455,7 +455,7 @@ def test_scenes_far_from_the_origin_render_as_well_as_at_it(renderer, offset):
 
     far, near = wgshade.validate_scene(at(offset)), wgshade.validate_scene(at((0, 0, 0)))
     assert_matches_reference(renderer, far)
-    from wgshade.camera import render_origin, render_space
+    from wgshade.geometry.camera import render_origin, render_space
     assert np.allclose(render_origin(far), offset) and render_space(render_space(far)) == render_space(far)
     a, b = renderer.render(far), renderer.render(near)
     assert np.abs(a - b).max() <= 1e-5 * (1 + np.abs(b).max())
@@ -464,7 +464,7 @@ def test_scenes_far_from_the_origin_render_as_well_as_at_it(renderer, offset):
 def test_an_equal_scene_reuses_the_last_frames_work_and_a_changed_one_does_not(renderer, tmp_path, monkeypatch):
     """The fast path: rendering a scene equal (in values and types) to the last one skips
     validation, packing and uploads; any change, an in-place one included, goes the full way."""
-    import wgshade.gpu as gpu
+    import wgshade.gpu.renderer as gpu
 
     s = scene([O(shape="sphere", segments=12, material=shiny(16))], [L(position=(1.0, 1.0, 3.0))])
     v = wgshade.validate_scene(s)

@@ -17,7 +17,7 @@ import pytest
 
 from conftest import IN_CI
 from wgshade.errors import UsageError
-from wgshade.serve import LiveServer, LiveState
+from wgshade.watch.serve import LiveServer, LiveState
 
 from test_reload import SCENE
 from test_watch import Running, _fill, save
@@ -76,7 +76,7 @@ def test_only_loopback_host_names_are_answered(server, path):
 
 
 def test_event_streams_are_capped_and_the_page_still_works(server):
-    from wgshade.serve import MAX_STREAMS
+    from wgshade.watch.serve import MAX_STREAMS
 
     open_streams = [_raw_get(server.port, "/events", f"127.0.0.1:{server.port}") for _ in range(MAX_STREAMS)]
     try:
@@ -103,7 +103,7 @@ def test_event_streams_are_capped_and_the_page_still_works(server):
 
 def test_connections_are_capped(server):
     """Idle connections beyond the cap are closed at once instead of each holding a thread."""
-    from wgshade.serve import MAX_CONNECTIONS
+    from wgshade.watch.serve import MAX_CONNECTIONS
 
     idle = [socket.create_connection(("127.0.0.1", server.port), timeout=5) for _ in range(MAX_CONNECTIONS)]
     try:

@@ -1,4 +1,4 @@
-"""The host's triangle set-up (wgshade/setup.py): its weight planes must reproduce the raster
+"""The host's triangle set-up (wgshade/gpu/setup.py): its weight planes must reproduce the raster
 reference's barycentrics, which the reference computes independently (M⁻¹ per pixel)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import pytest
 import wgshade
 from helpers import L, O, scene
 from wgshade.reference.raster import rasterize
-from wgshade.setup import anchors, weight_planes
+from wgshade.gpu.setup import anchors, weight_planes
 
 W, H = 48, 40
 
@@ -112,7 +112,7 @@ def test_attribute_planes_over_the_sum_interpolate_and_the_sum_is_positive(linea
     """Phong's form: (Σ a_i·l_i)(q) / (Σ l_i)(q) is the reference's barycentric mix, and the
     sum is positive on every covered pixel, whichever way the triangle faces (the fragment
     normalizes the normal's numerator without dividing)."""
-    from wgshade.setup import attribute_planes, denominator_plane
+    from wgshade.gpu.setup import attribute_planes, denominator_plane
 
     rng = np.random.default_rng(11)
     checked = 0

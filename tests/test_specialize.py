@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import wgshade
 from helpers import L, M, O, scene, shiny
-from wgshade.specialize import pipeline_keys, scene_features
+from wgshade.shading.features import pipeline_keys, scene_features
 
 
 def wgsl_of(renderer, s) -> str:

@@ -8,8 +8,8 @@ import shutil
 
 import pytest
 
-from wgshade.compose import builtin_shader_dir
-from wgshade.stability import FUNCTION_CASES, RENDER_CASES, run_catalogue
+from wgshade.shading.compose import builtin_shader_dir
+from wgshade.verify.stability import FUNCTION_CASES, RENDER_CASES, run_catalogue
 
 from helpers import run_cli
 
@@ -97,7 +97,7 @@ def test_function_cases_run_in_batches_over_every_input(renderer, monkeypatch, f
     every input is compared once and the figures combine."""
     import numpy as np
 
-    from wgshade import stability
+    from wgshade.verify import stability
 
     single = stability.function_case(renderer, fn, 9000, np.random.default_rng(5))
     monkeypatch.setattr(stability, "FUNCTION_BATCH", 4000)
@@ -111,7 +111,7 @@ def test_function_cases_run_in_batches_over_every_input(renderer, monkeypatch, f
 
 
 def test_a_failing_batch_fails_the_case():
-    from wgshade.stability import Result, merge_results
+    from wgshade.verify.stability import Result, merge_results
 
     ok = Result("c", "function", "w", 10, 1e-7, 0.5, 0, 0, True, "3 values on the edge")
     bad = Result("c", "function", "w", 10, 1e-3, 7.0, 1, 0, False, "4 values on the edge")

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 import wgshade
-from wgshade.sweep import COLUMNS, Row, default_cases, pareto, run_sweep, write_outputs
+from wgshade.verify.sweep import COLUMNS, Row, default_cases, pareto, run_sweep, write_outputs
 
 
 def _small_cases():

@@ -243,7 +243,7 @@ def test_a_scene_of_half_a_billion_triangles_is_refused_within_a_second(tmp_path
     ('shape = "sphere"\nsegments = 8\nsubdivide = 3', "subdivide"),
 ])
 def test_every_shape_counts_against_max_triangles(tmp_path, shape, key):
-    from wgshade.validate import load_scene
+    from wgshade.scene.validate import load_scene
 
     path = _file(tmp_path, f"[render]\nmax_triangles = 3000\n[[object]]\n{shape}\n")
     with pytest.raises(wgshade.SceneError, match="over render.max_triangles = 3 000") as e:
@@ -257,7 +257,8 @@ def test_every_shape_counts_against_max_triangles(tmp_path, shape, key):
 def test_the_estimate_bounds_what_is_built():
     """Exact for planes, tori, parametric surfaces and meshes, at most 2·n² for UV spheres,
     and within a few per cent for marching cubes (sampled coarsely)."""
-    from wgshade.geometry import estimate_triangles, object_mesh
+    from wgshade.geometry.estimate import estimate_triangles
+    from wgshade.geometry.objects import object_mesh
 
     objects = [O(shape="plane", segments=7, subdivide=1), O(shape="sphere", segments=5), O(shape="sphere", segments=64),
                O(shape="torus", segments=(12, 8)),
@@ -276,7 +277,7 @@ def test_the_estimate_bounds_what_is_built():
 
 
 def test_the_objects_together_count(tmp_path):
-    from wgshade.validate import load_scene
+    from wgshade.scene.validate import load_scene
 
     one = '[[object]]\nshape = "torus"\nsegments = [30, 30]\n'  # 1800 triangles
     path = _file(tmp_path, "[render]\nmax_triangles = 3000\n" + one + one)
@@ -288,14 +289,14 @@ def test_the_objects_together_count(tmp_path):
 def test_a_mesh_file_too_large_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
     import trimesh
 
-    import wgshade.geometry
-    from wgshade.validate import load_scene
+    import wgshade.geometry.meshes
+    from wgshade.scene.validate import load_scene
 
     ico = trimesh.creation.icosphere(subdivisions=3)  # 1280 triangles
     for ext in ("obj", "stl", "ply"):
         ico.export(tmp_path / f"m.{ext}")
-        assert wgshade.geometry.mesh_file_triangles(str(tmp_path / f"m.{ext}")) == 1280, ext
-    monkeypatch.setattr(wgshade.geometry, "_load_mesh_cached", lambda *a: pytest.fail("the file was parsed"))
+        assert wgshade.geometry.meshes.mesh_file_triangles(str(tmp_path / f"m.{ext}")) == 1280, ext
+    monkeypatch.setattr(wgshade.geometry.meshes, "_load_mesh_cached", lambda *a: pytest.fail("the file was parsed"))
     for ext in ("obj", "stl", "ply"):
         path = _file(tmp_path, f'[render]\nmax_triangles = 1000\n[[object]]\nshape = "mesh"\npath = "m.{ext}"\n')
         with pytest.raises(wgshade.SceneError, match=f"m.{ext} would make about 1 280 triangles") as e:
@@ -305,7 +306,7 @@ def test_a_mesh_file_too_large_is_refused_before_it_is_parsed(tmp_path, monkeypa
 
 @pytest.mark.parametrize("value", ["0", "-5", "1.5", '"many"', "true", str(1 << 31)])
 def test_max_triangles_itself_is_checked(tmp_path, value):
-    from wgshade.validate import load_scene
+    from wgshade.scene.validate import load_scene
 
     path = _file(tmp_path, f"[render]\nmax_triangles = {value}\n")
     with pytest.raises(wgshade.SceneError) as e:

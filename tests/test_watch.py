@@ -12,11 +12,11 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from wgshade.compose import read_sources
+from wgshade.shading.compose import read_sources
 from wgshade.output import srgb_encode
-from wgshade.reload import worker_main
-from wgshade.validate import load_scene
-from wgshade.watch import Watcher
+from wgshade.watch.reload import worker_main
+from wgshade.scene.validate import load_scene
+from wgshade.watch.watcher import Watcher
 
 from helpers import run_cli
 from test_reload import SCENE

@@ -112,9 +112,9 @@ def _renderer():
 def bare_for(scene, device=None):
     """The bare mesh pipeline for a wgshade scene of point lights without attenuation: the
     same float32 triangles, matrices and colour products, hand-written WGSL."""
-    from wgshade.camera import view_projection
-    from wgshade.geometry import object_mesh
-    from wgshade.validate import validate_scene
+    from wgshade.geometry.camera import view_projection
+    from wgshade.geometry.objects import object_mesh
+    from wgshade.scene.validate import validate_scene
 
     s = validate_scene(scene)
     (obj,) = s.objects
@@ -146,8 +146,8 @@ def sequence_case(frames: int, rounds: int, *, camera: bool = False) -> dict[str
     import tomllib
 
     import wgshade
-    from wgshade.animation import frame_scenes
-    from wgshade.camera import view_projection
+    from wgshade.scene.animation import frame_scenes
+    from wgshade.geometry.camera import view_projection
 
     s = wgshade.scene_from_dict(tomllib.loads(CAMERA_SEQUENCE if camera else SEQUENCE))
     renderer = _renderer()
@@ -340,7 +340,7 @@ def reference_times(repeat: int, size: int = 256) -> dict[str, list[float]]:
 
 def geometry_times(repeat: int) -> dict[str, list[float]]:
     import wgshade
-    from wgshade.geometry import object_mesh
+    from wgshade.geometry.objects import object_mesh
 
     cases = {
         "parametric 128×64": wgshade.Object(shape="parametric", x="sin(u) * cos(v)", y="sin(u) * sin(v)",

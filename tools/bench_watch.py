@@ -46,8 +46,8 @@ def main() -> int:
     p.add_argument("--saves", type=int, default=15, help="saves of each kind")
     args = p.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
-    from wgshade.compose import read_sources
-    from wgshade.watch import Watcher
+    from wgshade.shading.compose import read_sources
+    from wgshade.watch.watcher import Watcher
 
     folder = tempfile.mkdtemp(prefix="wgshade-bench-watch-")
     shaders = os.path.join(folder, "sh")

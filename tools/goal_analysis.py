@@ -80,7 +80,7 @@ def wgshade_normals(scene, folder: str) -> np.ndarray:
     import dataclasses
 
     import wgshade
-    from wgshade.compose import builtin_shader_dir
+    from wgshade.shading.compose import builtin_shader_dir
 
     for f in builtin_shader_dir().glob("*.wgsl"):
         shutil.copy(f, folder)
@@ -100,9 +100,9 @@ def wgshade_normals(scene, folder: str) -> np.ndarray:
 def main() -> int:
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     import wgshade
-    from wgshade.camera import render_space, view_projection
-    from wgshade.compare import GOAL
-    from wgshade.geometry import has_constant_normals
+    from wgshade.geometry.camera import render_space, view_projection
+    from wgshade.verify.compare import GOAL
+    from wgshade.geometry.objects import has_constant_normals
     from wgshade.reference.raster import raster_reference
 
     path = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "docs", "shapes.toml")

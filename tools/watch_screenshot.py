@@ -41,8 +41,8 @@ def main() -> int:
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.support.ui import WebDriverWait
 
-    from wgshade.compose import read_sources
-    from wgshade.watch import Watcher
+    from wgshade.shading.compose import read_sources
+    from wgshade.watch.watcher import Watcher
 
     folder = tempfile.mkdtemp(prefix="wgshade-shot-")
     os.mkdir(os.path.join(folder, "sh"))

@@ -13,13 +13,13 @@ LATER: dict[str, str] = {}  # commands of the contract not in this version
 
 def _scene(path: str | None):
     from .demo import demo_scene
-    from .validate import load_scene
+    from .scene.validate import load_scene
 
     return demo_scene() if path is None else load_scene(path)
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import run_sweep, sweep_scene, write_outputs
+    from .verify.sweep import run_sweep, sweep_scene, write_outputs
 
     folder = os.path.abspath(args.output)
     parent = os.path.dirname(folder)
@@ -33,7 +33,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_watch(args) -> int:
-    from .watch import Watcher, check_args
+    from .watch.watcher import Watcher, check_args
 
     check_args(args.scene, args.output, args.shaders)
     heat = os.path.splitext(args.output)[0] + ".diff.png" if args.heatmap else None
@@ -56,8 +56,8 @@ def cmd_watch(args) -> int:
 
 
 def cmd_stability(args) -> int:
-    from .gpu import Renderer
-    from .stability import HEADER, format_row, run_catalogue, write_outputs
+    from .gpu.renderer import Renderer
+    from .verify.stability import HEADER, format_row, run_catalogue, write_outputs
 
     folder = None
     if args.output is not None:
@@ -79,7 +79,7 @@ def cmd_stability(args) -> int:
 
 
 def cmd_shaders(args) -> int:
-    from .compose import export_sources
+    from .shading.compose import export_sources
 
     if not args.export:
         raise UsageError("needs --export DIR", option="--export", command="shaders")
@@ -92,7 +92,7 @@ def cmd_shaders(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .gpu import Renderer
+    from .gpu.renderer import Renderer
     from .output import check_output_path, write_image
 
     if args.output is None and not args.print_wgsl:
@@ -115,8 +115,8 @@ def cmd_render(args) -> int:
 
 
 def _render_frames(args) -> int:
-    from .animation import animation_of
-    from .gpu import Renderer
+    from .scene.animation import animation_of
+    from .gpu.renderer import Renderer
     from .output import check_sequence_path, progress_bar, write_sequence
 
     if args.output is None:
@@ -155,8 +155,8 @@ def cmd_reference(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .compare import check
-    from .gpu import Renderer
+    from .verify.compare import check
+    from .gpu.renderer import Renderer
 
     scene = _scene(args.scene)
     renderer = Renderer(shader_dir=args.shaders)
@@ -248,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # a wgpu error nothing above turned into a fault of the input: exit 3
         if not _is_wgpu_error(e):
             raise
-        from .gpu import wgpu_cause
+        from .gpu.device import wgpu_cause
 
         raw = str(getattr(e, "message", None) or e).strip() or type(e).__name__
         print(f"wgshade: wgpu error ({type(e).__name__}): {wgpu_cause(raw)}", file=sys.stderr)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SceneError
-from ..scene import Scene
-from ..validate import validate_scene
+from ..scene.model import Scene
+from ..scene.validate import validate_scene
 
 MODES = ("raster", "analytic")
 

@@ -24,10 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..camera import render_space
-from ..geometry import flat_attributes, has_constant_normals
-from ..scene import Light, Material, Scene
-from ..specialize import affine_interpolation
+from ..geometry.camera import render_space
+from ..geometry.objects import flat_attributes, has_constant_normals
+from ..scene.model import Light, Material, Scene
+from ..shading.features import affine_interpolation
 from .lighting import attenuation, dot, reflect_dir, safe_normalize, shade, spot_cos_cutoff
 
 EPS = 2.0 ** -23

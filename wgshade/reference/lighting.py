@@ -5,7 +5,7 @@ Arrays are vectorized over points: vectors are (N, 3), scalars (N,). Unlike the
 shader, this is never specialized: absent terms are evaluated with their zero
 values, which must give the same result as leaving them out.
 Nothing here is shared with the shader path (the GPU's uniforms are packed
-in wgshade/gpu.py); lights are read straight from the validated scene. As on
+in wgshade/gpu/records.py); lights are read straight from the validated scene. As on
 the GPU, the colour products ρ·I are formed first (light_colours) and the
 geometry-dependent factors applied to them.
 """
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene import Light, Material, Scene
+from ..scene.model import Light, Material, Scene
 
 ATT_MIN = 2.0 ** -60
 LEN2_MIN = 1e-30

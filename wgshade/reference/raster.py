@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import render_space, view_projection
-from ..geometry import flat_attributes, object_meshes
+from ..geometry.camera import render_space, view_projection
+from ..geometry.objects import flat_attributes, object_meshes
 from ..limits import check_memory
-from ..scene import Scene
-from ..setup import anchors
+from ..scene.model import Scene
+from ..gpu.setup import anchors
 from .lighting import safe_normalize, shade
 
 # Pixel centres closer than this to a triangle edge are don't-care (in pixels).

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import Camera
+from ..scene.model import Camera
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

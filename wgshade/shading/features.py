@@ -22,9 +22,9 @@ import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .geometry import has_constant_normals
+from ..geometry.objects import has_constant_normals
 from .layout import Struct
-from .scene import Scene
+from ..scene.model import Scene
 
 V3 = "vec3<f32>"
 
@@ -256,7 +256,7 @@ def every_feature(scene: Scene) -> tuple[Scene, Features]:
     two-sided lighting stay the scene's: they choose between formulas, not whether to
     evaluate one.
     """
-    from .scene import Light
+    from ..scene.model import Light
 
     dark = dict(ambient=(0.0, 0.0, 0.0), diffuse=(0.0, 0.0, 0.0), specular=(0.0, 0.0, 0.0))
     extra = []

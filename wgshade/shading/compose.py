@@ -11,8 +11,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import ShaderError
-from .specialize import PREPROCESSOR_NAMES, PipelineKey, prologue
+from ..errors import ShaderError
+from .features import PREPROCESSOR_NAMES, PipelineKey, prologue
 
 SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "interpolate.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
 _DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
@@ -20,12 +20,9 @@ _PLACEHOLDER = re.compile(r"\{\{(\w+)\}\}")
 
 
 def builtin_shader_dir() -> Path:
-    """The folder holding the shipped WGSL: ``wgshade/wgsl`` in a wheel, ``wgsl/`` in a checkout."""
-    here = Path(__file__).resolve().parent
-    for folder in (here.parent / "wgsl", here / "wgsl"):
-        if (folder / SHADER_FILES[0]).is_file():
-            return folder
-    raise FileNotFoundError(f"the WGSL sources are missing (looked in {here.parent / 'wgsl'} and {here / 'wgsl'})")
+    """The folder holding the shipped WGSL, ``wgshade/shading/wgsl`` (the checkout's top-level
+    ``wgsl/`` is a link to it)."""
+    return Path(__file__).resolve().parent / "wgsl"
 
 
 def read_sources(shader_dir: str | Path | None = None) -> dict[str, str]:
@@ -50,7 +47,7 @@ def read_sources(shader_dir: str | Path | None = None) -> dict[str, str]:
 
 def export_sources(folder: str | Path) -> list[Path]:
     """Write the built-in WGSL files into ``folder`` (created if needed), each atomically."""
-    from .output import atomic_open
+    from ..output import atomic_open
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

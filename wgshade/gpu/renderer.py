@@ -1,169 +1,32 @@
-"""The GPU side: one wgpu device, pipelines cached by specialization, float32 readback."""
+"""The renderer: one long-lived wgpu device, pipelines cached by specialization, a frame plan
+per scene, and float32 readback."""
 
 from __future__ import annotations
 
 import dataclasses
-import logging
 import math
 import os
-import re
-import tempfile
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
-
 import numpy as np
 import wgpu
-
-from .camera import render_space, view_projection
-from .compose import Composed, builtin_shader_dir, compose, read_sources
-from . import limits
-from .errors import DeviceError, SceneError, ShaderError
-from .geometry import flat_attributes, geometry_key, object_mesh
-from .scene import Object, Scene
-from .setup import attribute_planes, denominator_plane, weight_planes
-from .specialize import (KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings,
-                         every_feature, material_struct, pipeline_keys, scene_features)
-from .validate import validate_scene
-
-# Tiles of at most 4096² (256 MiB of rgba32float, as much again to read back): above that
-# lavapipe ran out of memory at 16384² ("Not enough memory left").
-MAX_TILE = 4096
+from ..geometry.camera import render_space, view_projection
+from ..shading.compose import builtin_shader_dir, compose, read_sources
+from ..errors import SceneError, ShaderError
+from ..geometry.objects import geometry_key, object_mesh
+from ..scene.model import Object, Scene
+from ..shading.features import KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings, every_feature, material_struct, pipeline_keys, scene_features
+from ..scene.validate import validate_scene
+from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
+from .records import colour_row, flat_corners, light_row, record_planes, records, vertex_buffers
+from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
 
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
+
+
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
-
-
-def ensure_environment() -> dict[str, str]:
-    """Settle the environment lavapipe reads when Vulkan loads (call before the first adapter).
-
-    - ``XDG_RUNTIME_DIR``: Mesa's window-system layer looks for it even headless and prints
-      ``error: XDG_RUNTIME_DIR is invalid or not set`` otherwise; where it is unset or not a
-      folder, a private one is made (0700, in the temporary folder).
-    - ``LP_NATIVE_VECTOR_WIDTH=128`` on a CPU with AVX: llvmpipe then emits AVX code for
-      128-bit vectors and corrupts its heap on indexed meshes (even a bare wgpu-py pipeline;
-      with AVX-512 on Mesa 22.3, with AVX2 too on Mesa 25.0; docs/portability.md). The CPUs
-      whose own path is 128 bits have no AVX: ``GALLIUM_OVERRIDE_CPU_CAPS=sse4.1`` gives their
-      code, which renders on both. A value the user set is left alone.
-
-    Returns
-    -------
-    changed : dict
-        The variables set, by name.
-    """
-    changed = {}
-    current = os.environ.get("XDG_RUNTIME_DIR", "")
-    if not (current and os.path.isdir(current)):
-        folder = os.path.join(tempfile.gettempdir(), f"wgshade-runtime-{os.getuid()}")
-        try:
-            os.makedirs(folder, mode=0o700, exist_ok=True)
-            changed["XDG_RUNTIME_DIR"] = folder
-        except OSError:  # only Mesa's warning is at stake: render anyway
-            pass
-    width = os.environ.get("LP_NATIVE_VECTOR_WIDTH", "").strip()
-    if width.isdigit() and int(width) < 256 and "GALLIUM_OVERRIDE_CPU_CAPS" not in os.environ \
-            and "avx" in cpu_flags():
-        changed["GALLIUM_OVERRIDE_CPU_CAPS"] = "sse4.1"
-    os.environ.update(changed)
-    return changed
-
-
-class _BenignDownlevel(logging.Filter):
-    """wgpu warns, in two log records, that the adapter lacks f16 arithmetic in shaders
-    (lavapipe without AVX: SHADER_F16_IN_F32 only). wgshade uses no f16, so that warning alone
-    says nothing to its users; a warning about any other missing capability still shows."""
-
-    def __init__(self):
-        super().__init__()
-        self._dropping = False
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        text = record.getMessage()
-        if text.startswith("Missing downlevel flags: DownlevelFlags(SHADER_F16_IN_F32)"):
-            self._dropping = True
-            return False
-        if self._dropping and text.startswith("DownlevelCapabilities {"):
-            self._dropping = False
-            return False
-        self._dropping = False
-        return True
-
-
-_DOWNLEVEL_FILTER = _BenignDownlevel()
-
-
-@lru_cache(maxsize=1)
-def cpu_flags() -> frozenset[str]:
-    """The CPU's feature flags as Linux reports them (empty where /proc/cpuinfo is absent)."""
-    try:
-        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
-            for line in f:
-                if line.startswith("flags"):
-                    return frozenset(line.split(":", 1)[1].split())
-    except OSError:
-        pass
-    return frozenset()
-
-
-def request_adapter() -> wgpu.GPUAdapter:
-    """The adapter wgpu picks (``WGPUPY_WGPU_ADAPTER_NAME=llvmpipe`` pins lavapipe).
-
-    Raises
-    ------
-    DeviceError
-        When there is none, with the fix (install the Vulkan loader and lavapipe).
-    """
-    ensure_environment()
-    logger = logging.getLogger("wgpu")
-    if _DOWNLEVEL_FILTER not in logger.filters:
-        logger.addFilter(_DOWNLEVEL_FILTER)
-    try:
-        adapter = wgpu.gpu.request_adapter_sync(power_preference="high-performance")
-    except Exception as e:  # wgpu raises RuntimeError/ValueError here
-        raise DeviceError(
-            f"no WebGPU adapter ({e}); install the Vulkan loader and Mesa's lavapipe: "
-            "apt-get install libvulkan1 mesa-vulkan-drivers") from None
-    if adapter is None:
-        raise DeviceError("no WebGPU adapter; apt-get install libvulkan1 mesa-vulkan-drivers")
-    return adapter
-
-
-def describe_adapter(adapter: wgpu.GPUAdapter) -> str:
-    info = adapter.info
-    return f"{info.get('device', '?')} [{info.get('adapter_type', '?')}, {info.get('backend_type', '?')}] " \
-           f"{info.get('description', '')}".strip()
-
-
-_WGSL_LOCATION = re.compile(r"wgsl:(\d+):(\d+)")
-
-
-def shader_error(composed: Composed, label: str, exc: Exception, folder: str | os.PathLike = "") -> ShaderError:
-    """Turn a wgpu validation error into ``FILE:LINE:COL: error: MESSAGE`` (the file in ``folder``)."""
-    raw = str(getattr(exc, "message", None) or exc)
-    # naga's own line ("Shader 'x' parsing error: ...") says what is wrong; wgpu's wrapper does not
-    naga = re.search(r"Shader '[^']*' [\w ]*error:\s*(.+)", raw)
-    first = naga.group(1).strip() if naga else next((l.strip() for l in raw.splitlines() if l.strip()), raw.strip())
-    m = _WGSL_LOCATION.search(raw)
-    if not m:
-        path = os.path.join(folder, label) if folder else label
-        return ShaderError(f"{path}: error: {wgpu_cause(raw) if not naga else first}", path=path, raw=raw)
-    line, col = int(m.group(1)), int(m.group(2))
-    name, src_line = composed.locate(line)
-    path = os.path.join(folder, name) if folder and name.endswith(".wgsl") else name
-    code = composed.code.splitlines()
-    code_line = code[line - 1] if line <= len(code) else ""
-    message = f"{path}:{src_line}:{col}: error: {first}\n    {code_line.strip()}"
-    return ShaderError(message, path=path, line=src_line, col=col, raw=raw)
-
-
-def wgpu_cause(raw: str) -> str:
-    """The innermost cause of a wgpu error chain ("Validation Error / Caused by: / In X / ...")
-    first, then the rest of the chain: the raw text, on one line."""
-    lines = [l.strip() for l in raw.splitlines() if l.strip() and l.strip() not in ("Caused by:",)]
-    if len(lines) <= 1:
-        return lines[0] if lines else raw.strip()
-    return f"{lines[-1]} ({'; '.join(lines[:-1])})"
 
 
 @dataclass
@@ -663,159 +526,7 @@ class Renderer:
         image : (H, W, 4) float32
             As :meth:`render`, one per frame.
         """
-        from .animation import frame_scenes
+        from ..scene.animation import frame_scenes
 
         for v in frame_scenes(scene, frames):  # validated there: not again here
             yield self._draw(self._new_plan(v))
-
-
-def tile_grid(width: int, height: int, tile: int) -> list[tuple[int, int, int, int]] | None:
-    """(x0, y0, width, height) of each tile in row order, or None when one pass will do."""
-    if width <= tile and height <= tile:
-        return None
-    return [(x0, y0, min(tile, width - x0), min(tile, height - y0))
-            for y0 in range(0, height, tile) for x0 in range(0, width, tile)]
-
-
-def tile_matrix(width: int, height: int, x0: int, y0: int, tw: int, th: int) -> np.ndarray:
-    """(4, 4) float64 T that maps the image's clip space to the tile's: the pixels [x0, x0 + tw)
-    × [y0, y0 + th) (rows from the top) fill the tile's NDC square; z and w are untouched, so
-    depth is the same in every tile."""
-    t = np.eye(4)
-    t[0, 0], t[0, 3] = width / tw, (width - 2.0 * x0) / tw - 1.0
-    t[1, 1], t[1, 3] = height / th, 1.0 - (height - 2.0 * y0) / th
-    return t
-
-
-def check_image_memory(width: int, height: int, source: str = "<scene>") -> None:
-    """A SceneError naming the size when the float32 image alone would not fit in memory."""
-    limits.check_memory(width * height * 16, f"{width} × {height} needs its float32 image", key="render.width",
-                        file=source)
-
-
-def flat_corners(mesh) -> np.ndarray:
-    """(3F, 9) float32: per triangle corner, its position, the face normal and the centroid."""
-    centroid, normal = flat_attributes(mesh)
-    parts = [mesh.positions[mesh.faces], np.repeat(normal[:, None], 3, 1), np.repeat(centroid[:, None], 3, 1)]
-    return np.ascontiguousarray(np.concatenate(parts, axis=2).reshape(-1, 9), dtype=np.float32)
-
-
-def records(mesh, shading: str, constant_normals: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Vertex records and indices for Gouraud and Phong, whose fragments read everything
-    flat, i.e. from each triangle's first (provoking) vertex.
-
-    Record t (t < F) is triangle t's first corner and carries what of the triangle does not
-    depend on the camera: for Gouraud its other two positions and its three normals, for
-    Phong with constant normals the one normal (:func:`record_planes` adds the rest). Its
-    index list is (t, r(b), r(c)), where r(v) is a record at vertex v: the first triangle
-    whose first corner is v, or an extra record for a vertex that is no triangle's first
-    corner. The winding is kept, and about F + V/2 vertices are shaded instead of 3F.
-
-    Returns
-    -------
-    data : (F + E, K) float32
-        Position (the triangle's first), then the payload (zeros in the E extras).
-    indices : (F, 3) uint32
-    """
-    faces = mesh.faces.astype(np.int64)
-    n_faces, n_vertices = len(faces), len(mesh.positions)
-    owner = np.full(n_vertices, -1, np.int64)
-    owner[faces[::-1, 0]] = np.arange(n_faces)[::-1]  # the first triangle starting at each vertex
-    extra = np.flatnonzero(owner < 0)
-    owner[extra] = n_faces + np.arange(len(extra))
-    if shading == "gouraud":
-        payload = np.concatenate([mesh.positions[faces[:, 1:]].reshape(n_faces, 6),
-                                  mesh.normals[faces].reshape(n_faces, 9)], axis=1)
-    elif constant_normals:
-        payload = mesh.normals[faces[:, 0]]
-    else:
-        payload = np.zeros((n_faces, 0))
-    data = np.zeros((n_faces + len(extra), 3 + payload.shape[1]), np.float32)
-    data[:n_faces, :3] = mesh.positions[faces[:, 0]]
-    data[:n_faces, 3:] = payload
-    data[n_faces:, :3] = mesh.positions[extra]
-    indices = np.stack([np.arange(n_faces), owner[faces[:, 1]], owner[faces[:, 2]]], axis=1).astype(np.uint32)
-    return data, indices
-
-
-def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int, *, linear: bool,
-                  affine: bool = False) -> np.ndarray:
-    """(F + E, K) float32: what each triangle's record needs of this camera (zeros in the extras).
-
-    Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`), K = 11.
-    Phong: the anchor, the plane of the weights' sum, and the planes of the position and,
-    unless constant, the normal (:func:`setup.attribute_planes`), K = 14 or 23; with
-    ``affine`` interpolation (:func:`specialize.affine_interpolation`) the attribute planes
-    are divided by the constant sum here and the sum is left out, K = 11 or 20. The set-up
-    runs in float64 from the float32 vertices, as the raster reference projects them.
-    """
-    clip = gb.positions.astype(np.float64) @ vp[:, :3].T + vp[:, 3]
-    planes = weight_planes(clip[gb.faces], width, height, linear=linear)
-    if gb.shading == "phong":
-        total = denominator_plane(planes)
-        if gb.corner_values is None:  # the same for every camera
-            values = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
-            gb.corner_values = [v.astype(np.float64)[gb.faces] for v in values]
-        attrs = [attribute_planes(planes, v).reshape(-1, 9) for v in gb.corner_values]
-        if affine:
-            attrs = [a / total[:, :1] for a in attrs]
-        columns = [planes[:, :2]] + ([] if affine else [total]) + attrs
-    else:
-        columns = [planes]
-    out = np.zeros((gb.n_records, sum(c.shape[1] for c in columns)), np.float32)
-    at = 0
-    for c in columns:  # straight into the float32 records, without a float64 copy of them all
-        out[: len(gb.faces), at: at + c.shape[1]] = c
-        at += c.shape[1]
-    return out
-
-
-def vertex_buffers(key: PipelineKey) -> list[dict]:
-    """The vertex buffer layouts that :func:`flat_corners`, or :func:`records` and
-    :func:`record_planes`, fill; each entry is (shader location, components)."""
-    if key.shading == "flat":
-        static, camera = [(0, 3), (1, 3), (2, 3)], []
-    elif key.shading == "gouraud":
-        static = [(0, 3), (2, 3), (3, 3), (4, 3), (5, 3), (6, 3)]
-        camera = [(7, 2), (8, 3), (9, 3), (10, 3)]
-    else:
-        static = [(0, 3)] + ([(4, 3)] if key.constant_normals else [])
-        camera = ([(7, 2)] + ([] if key.affine else [(8, 3)]) + [(9, 3), (10, 3), (11, 3)]
-                  + ([] if key.constant_normals else [(12, 3), (13, 3), (14, 3)]))
-    return [_layout(static)] + ([_layout(camera)] if camera else [])
-
-
-def _layout(entries: list[tuple[int, int]]) -> dict:
-    formats = {2: wgpu.VertexFormat.float32x2, 3: wgpu.VertexFormat.float32x3}
-    offsets = np.cumsum([0] + [4 * n for _, n in entries])
-    return {"array_stride": int(offsets[-1]),
-            "attributes": [{"format": formats[n], "offset": int(off), "shader_location": loc}
-                           for (loc, n), off in zip(entries, offsets)]}
-
-
-def colour_row(m, light, f: Features) -> dict:
-    """One object's colour products with one light, formed in float64 (rounded once on upload)."""
-    row = {"diffuse": np.multiply(m.diffuse, light.diffuse)}
-    if f.ambient:
-        row["ambient"] = np.multiply(m.ambient, light.ambient)
-    if f.specular:
-        row["specular"] = np.multiply(m.specular, light.specular)
-    return row
-
-
-def light_row(light, f: Features) -> dict:
-    """The geometric fields of one validated light (directions normalized in float64)."""
-    row = {}
-    if light.type == "directional":
-        d = np.asarray(light.direction, dtype=np.float64)
-        row["to_light"] = -d / np.linalg.norm(d)
-        return row
-    row["position"] = light.position
-    if f.attenuation:
-        row["attenuation"] = light.attenuation
-    if light.type == "spot":
-        d = np.asarray(light.direction, dtype=np.float64)
-        row["axis"] = d / np.linalg.norm(d)
-        row["cos_cutoff"] = -2.0 if light.cutoff == 180.0 else math.cos(math.radians(light.cutoff))
-        row["exponent"] = 0.0 if light.cutoff == 180.0 else light.exponent
-    return row

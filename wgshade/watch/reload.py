@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compose import SHADER_FILES
-from .errors import SceneError, ShaderError, WgshadeError
+from ..shading.compose import SHADER_FILES
+from ..errors import SceneError, ShaderError, WgshadeError
 
 READ_TRIES = 6  # an empty or still-growing file is read again, up to this many times
 READ_WAIT = 0.025  # seconds between tries: editors finish a save within a few ms
@@ -238,7 +238,7 @@ class ReloadSession:
     """
 
     def __init__(self, *, out: str, heatmap: str | None = None, renderer=None):
-        from .gpu import Renderer
+        from ..gpu.renderer import Renderer
 
         self.out, self.heatmap_path = out, heatmap
         self.renderer = renderer or Renderer()
@@ -248,7 +248,7 @@ class ReloadSession:
 
     def cycle(self, snap: Snapshot, changed: list[str]) -> Outcome:
         """Compile what changed, render, write OUT, compare with the reference."""
-        from .validate import loads_scene
+        from ..scene.validate import loads_scene
 
         if snap.fault:
             return Outcome(False, snap.fault)
@@ -276,7 +276,7 @@ class ReloadSession:
             return Outcome(False, scene_fault(e, snap.scene))
         except ShaderError as e:
             return Outcome(False, str(e))
-        from .output import atomic_open, srgb_encode, write_image
+        from ..output import atomic_open, srgb_encode, write_image
 
         png = _png(srgb_encode(image[..., :3]))
         if self.out.lower().endswith(".png"):  # the bytes write_image would make: encode once
@@ -301,9 +301,9 @@ class ReloadSession:
     def _compare(self, scene, snap: Snapshot, image: np.ndarray) -> tuple[dict, np.ndarray]:
         """Error figures against the raster reference (with the budget) and the exact surfaces,
         and the error / budget heatmap (H, W, 3) uint8."""
-        from .compare import compare_images, heatmap, pixel_verdicts
-        from .reference.budget import raster_budget
-        from .reference.raster import raster_reference
+        from ..verify.compare import compare_images, heatmap, pixel_verdicts
+        from ..reference.budget import raster_budget
+        from ..reference.raster import raster_reference
 
         key = _sha(repr(sorted(snap.files.items())).encode() + (snap.scene or b""))
         t0 = time.perf_counter()
@@ -311,7 +311,7 @@ class ReloadSession:
             result = raster_reference(scene)
             budget = raster_budget(scene, result.meshes, result.fragments)
             try:
-                from .reference.analytic import analytic_reference
+                from ..reference.analytic import analytic_reference
 
                 exact = analytic_reference(scene)
             except SceneError:  # meshes have no exact surface

@@ -1,7 +1,7 @@
 // Phong shading: positions and normals are interpolated, the normal renormalized, and the
 // lighting runs for every fragment. Each triangle's first (provoking) vertex carries the
 // plane equations of the triangle's positions and normals times its weights' sum, and of
-// that sum, set up on the host (wgshade/setup.py, attribute_planes), passed flat; the
+// that sum, set up on the host (wgshade/gpu/setup.py, attribute_planes), passed flat; the
 // fragment evaluates them at its offset from the anchor and divides (interpolate.wgsl); where
 // interpolation is affine (screen-linear, or an orthographic camera) the sum is constant and
 // the host has divided already.

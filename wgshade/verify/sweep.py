@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .output import progress_bar
-from .errors import SceneError
-from .scene import Scene
-from .validate import validate_scene
+from ..output import progress_bar
+from ..errors import SceneError
+from ..scene.model import Scene
+from ..scene.validate import validate_scene
 
 MODES = ("flat", "gouraud", "phong")
 LADDER = (8, 16, 32, 64, 128)  # segments around; a torus gets [n, n // 2]
@@ -39,7 +39,7 @@ class Row:
 
 def default_cases() -> dict[str, Scene]:
     """The lecture's case, a sharp highlight on a sphere, and a torus."""
-    from . import Camera, Light, Material, Object, RenderSettings
+    from .. import Camera, Light, Material, Object, RenderSettings
 
     light = [Light(type="point", position=(1.5, 2.0, 4.0), specular=(1, 1, 1))]
     shiny = dict(diffuse=(0.7, 0.3, 0.2), specular=(0.8, 0.8, 0.8), shininess=80.0)
@@ -75,9 +75,9 @@ def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
               ladder=LADDER, subdivide=SUBDIVIDE, progress=progress_bar) -> list[Row]:
     """Render every mode at every tessellation; time warm frames (median of ``repeat``) and
     measure against the analytic reference of each case (computed once: it is exact)."""
-    from .geometry import object_meshes
-    from .gpu import Renderer
-    from .reference import reference
+    from ..geometry.objects import object_meshes
+    from ..gpu.renderer import Renderer
+    from ..reference import reference
 
     renderer = renderer or Renderer()
     plan = [(name, mode, seg, 0) for name in cases for mode in MODES for seg in ladder]
@@ -121,7 +121,7 @@ def pareto(rows: list[Row]) -> set[int]:
 
 def write_outputs(rows: list[Row], folder: str) -> list[str]:
     """DIR/sweep.csv, DIR/sweep.md and (with matplotlib) DIR/sweep.png; each written atomically."""
-    from .output import atomic_open
+    from ..output import atomic_open
 
     os.makedirs(folder, exist_ok=True)
     front = pareto(rows)
@@ -188,7 +188,7 @@ def sweep_scene(path: str | None) -> dict[str, Scene]:
     """The cases of ``wgshade sweep [SCENE]``."""
     if path is None:
         return default_cases()
-    from .validate import load_scene
+    from ..scene.validate import load_scene
 
     s = load_scene(path)
     for i, o in enumerate(s.objects):

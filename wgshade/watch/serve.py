@@ -12,7 +12,7 @@ import threading
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-from .errors import UsageError
+from ..errors import UsageError
 
 PAGE = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>wgshade watch</title>

@@ -2,7 +2,7 @@
 // Flat lights every vertex of a triangle at its centroid with its geometric normal and
 // passes the colour with @interpolate(flat).
 // Gouraud: each triangle's first (provoking) vertex carries the whole triangle
-// (wgshade/gpu.py, records): it lights the triangle's three vertices and passes the colours
+// (wgshade/gpu/records.py, records): it lights the triangle's three vertices and passes the colours
 // flat with the triangle's weight planes; the fragment mixes them (interpolate.wgsl).
 
 struct VertexIn {

@@ -11,119 +11,53 @@ import math
 import os
 import tomllib
 from typing import Any
+from ..errors import SceneError
+from ..geometry.estimate import BYTES_PER_TRIANGLE, estimate_triangles
+from ..geometry.meshes import load_mesh, mesh_file_triangles
+from .model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
+from .paths import validate_animation
+from .fields import MAX_COLOUR, boolean, choice, colour, expression, integer, number, value_range, vec3
 
-from .errors import SceneError
-from .geometry import BYTES_PER_TRIANGLE, estimate_triangles, load_mesh, mesh_file_triangles
-from .scene import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
 
 SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
+
+
 MAX_RESOLUTION = 256  # 256³ samples of f: about 130 MB a grid
+
+
 _SHAPE_KEYS = {"torus": ("major", "minor"), "parametric": ("x", "y", "z", "u", "v"),
                "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals")}
+
+
 MAX_SUBDIVIDE = 6  # each round multiplies the triangles by 4
+
+
 MAX_TRIANGLES = 1 << 30  # max_triangles itself: 32-bit vertex indices address 3 per triangle
+
+
 SHADINGS = ("flat", "gouraud", "phong")
+
+
 INTERPOLATIONS = ("perspective", "screen")
+
+
 LIGHT_TYPES = ("point", "directional", "spot")
+
+
 MESH_NORMALS = ("file", "smooth", "face")
+
+
 MAX_SEGMENTS = 4096
-# Colours and intensities are bounded so that the largest product the lighting
-# equation forms (material · light / ATT_MIN, see wgsl/lighting.wgsl) stays
-# far below float32's 3.4e38.
-MAX_COLOUR = 1e8
-
-
-# --- field checks: each returns the canonical value or raises SceneError(key=...)
-
-def _number(value: Any, key: str, *, lo: float | None = None, hi: float | None = None,
-            lo_open: bool = False, hi_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(f"expected a number, got {type(value).__name__} {value!r}", key=key)
-    x = float(value)
-    if not math.isfinite(x):
-        raise SceneError(f"must be finite, got {value!r}", key=key)
-    if lo is not None and (x < lo or (lo_open and x == lo)):
-        raise SceneError(f"must be {'>' if lo_open else '≥'} {lo:g}, got {value!r}", key=key)
-    if hi is not None and (x > hi or (hi_open and x == hi)):
-        raise SceneError(f"must be {'<' if hi_open else '≤'} {hi:g}, got {value!r}", key=key)
-    return x
-
-
-def _integer(value: Any, key: str, *, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise SceneError(f"expected an integer, got {type(value).__name__} {value!r}", key=key)
-    if not lo <= value <= hi:
-        raise SceneError(f"must be in [{lo}, {hi}], got {value}", key=key)
-    return int(value)
-
-
-def _vec3(value: Any, key: str, *, nonzero: bool = False, lo: float | None = None,
-          bound: float | None = None) -> tuple[float, float, float]:
-    try:
-        items = list(value)
-    except TypeError:
-        raise SceneError(f"expected a list of 3 numbers, got {type(value).__name__} {value!r}", key=key) from None
-    if isinstance(value, (str, bytes)) or len(items) != 3:
-        raise SceneError(f"expected a list of 3 numbers, got {value!r}", key=key)
-    out = tuple(_number(v, f"{key}[{i}]", lo=lo) for i, v in enumerate(items))
-    if bound is not None and max(abs(v) for v in out) > bound:
-        raise SceneError(f"components must be within ±{bound:g}, got {list(out)}", key=key)
-    if nonzero and not any(out):
-        raise SceneError("must not be the zero vector", key=key)
-    return out  # type: ignore[return-value]
-
-
-def _colour(value: Any, key: str) -> tuple[float, float, float]:
-    return _vec3(value, key, bound=MAX_COLOUR)
-
-
-def _expression(value: Any, key: str, variables: tuple[str, ...]) -> str:
-    from .expr import ExprError, parse
-
-    if value is None:
-        raise SceneError("is required", key=key)
-    try:
-        parse(value, variables)
-    except ExprError as e:
-        raise SceneError(f"{e} in {value!r}" if isinstance(value, str) else str(e), key=key) from None
-    return value
-
-
-def _range(value: Any, key: str) -> tuple[float, float]:
-    if value is None:
-        raise SceneError("is required, as [start, end]", key=key)
-    try:
-        items = list(value)
-    except TypeError:
-        items = []
-    if isinstance(value, (str, bytes)) or len(items) != 2:
-        raise SceneError(f"expected [start, end], got {value!r}", key=key)
-    a, b = _number(items[0], f"{key}[0]"), _number(items[1], f"{key}[1]")
-    if a == b:
-        raise SceneError(f"has zero width: [{a:g}, {b:g}]", key=key)
-    return (a, b)
-
-
-def _choice(value: Any, key: str, choices: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in choices:
-        raise SceneError(f"must be one of {', '.join(map(repr, choices))}, got {value!r}", key=key)
-    return value
-
-
-def _boolean(value: Any, key: str) -> bool:
-    if not isinstance(value, bool):
-        raise SceneError(f"expected true or false, got {value!r}", key=key)
-    return value
 
 
 # --- sections
 
 def _render(r: RenderSettings) -> RenderSettings:
     return RenderSettings(
-        width=_integer(r.width, "width", lo=1, hi=1 << 16),
-        height=_integer(r.height, "height", lo=1, hi=1 << 16),
-        background=_colour(r.background, "background"),
-        max_triangles=_integer(r.max_triangles, "max_triangles", lo=1, hi=MAX_TRIANGLES),
+        width=integer(r.width, "width", lo=1, hi=1 << 16),
+        height=integer(r.height, "height", lo=1, hi=1 << 16),
+        background=colour(r.background, "background"),
+        max_triangles=integer(r.max_triangles, "max_triangles", lo=1, hi=MAX_TRIANGLES),
     )
 
 
@@ -151,8 +85,8 @@ def _check_triangles(o: Object, limit: int) -> int:
 
 
 def _camera(c: Camera) -> Camera:
-    eye, target = _vec3(c.eye, "eye"), _vec3(c.target, "target")
-    up = _vec3(c.up, "up", nonzero=True)
+    eye, target = vec3(c.eye, "eye"), vec3(c.target, "target")
+    up = vec3(c.up, "up", nonzero=True)
     forward = [t - e for t, e in zip(target, eye)]
     length = math.sqrt(sum(f * f for f in forward))
     if length <= 1e-12 * max(1.0, *map(abs, eye)):
@@ -162,14 +96,14 @@ def _camera(c: Camera) -> Camera:
     up_len = math.sqrt(sum(u * u for u in up))
     if math.sqrt(sum(x * x for x in cross)) <= 1e-9 * length * up_len:
         raise SceneError("up is parallel to the view direction", key="up")
-    projection = _choice(c.projection, "projection", ("perspective", "orthographic"))
-    fov_y = _number(c.fov_y, "fov_y", lo=0, hi=180, lo_open=True, hi_open=True)
-    height = _number(c.height, "height", lo=0, lo_open=True)
+    projection = choice(c.projection, "projection", ("perspective", "orthographic"))
+    fov_y = number(c.fov_y, "fov_y", lo=0, hi=180, lo_open=True, hi_open=True)
+    height = number(c.height, "height", lo=0, lo_open=True)
     if projection == "perspective":
-        near = _number(c.near, "near", lo=0, lo_open=True)
+        near = number(c.near, "near", lo=0, lo_open=True)
     else:
-        near = _number(c.near, "near")
-    far = _number(c.far, "far")
+        near = number(c.near, "near")
+    far = number(c.far, "far")
     if far <= near:
         raise SceneError(f"must be greater than near ({near:g}), got {far:g}", key="far")
     return Camera(eye=eye, target=target, up=up, projection=projection, fov_y=fov_y,
@@ -178,37 +112,37 @@ def _camera(c: Camera) -> Camera:
 
 def _lighting(g: Lighting) -> Lighting:
     return Lighting(
-        model=_choice(g.model, "model", ("phong", "blinn")),
-        viewer=_choice(g.viewer, "viewer", ("local", "infinite")),
-        global_ambient=_colour(g.global_ambient, "global_ambient"),
-        two_sided=_boolean(g.two_sided, "two_sided"),
+        model=choice(g.model, "model", ("phong", "blinn")),
+        viewer=choice(g.viewer, "viewer", ("local", "infinite")),
+        global_ambient=colour(g.global_ambient, "global_ambient"),
+        two_sided=boolean(g.two_sided, "two_sided"),
     )
 
 
 def _light(l: Light) -> Light:
-    kind = _choice(l.type, "type", LIGHT_TYPES)
+    kind = choice(l.type, "type", LIGHT_TYPES)
     position = direction = None
     if kind in ("point", "spot"):
         if l.position is None:
             raise SceneError(f"is required for a {kind} light", key="position")
-        position = _vec3(l.position, "position")
+        position = vec3(l.position, "position")
     elif l.position is not None:
-        _vec3(l.position, "position")
+        vec3(l.position, "position")
     if kind == "directional" and l.direction is None:
         raise SceneError("is required for a directional light", key="direction")
     if l.direction is not None or kind == "spot":
-        direction = _vec3((0.0, 0.0, -1.0) if l.direction is None else l.direction, "direction", nonzero=True)
-    attenuation = _vec3(l.attenuation, "attenuation", lo=0.0, bound=MAX_COLOUR)
+        direction = vec3((0.0, 0.0, -1.0) if l.direction is None else l.direction, "direction", nonzero=True)
+    attenuation = vec3(l.attenuation, "attenuation", lo=0.0, bound=MAX_COLOUR)
     if not any(attenuation):
         raise SceneError("a0, a1 and a2 are all 0: the light would be infinitely bright", key="attenuation")
-    cutoff = _number(l.cutoff, "cutoff")
+    cutoff = number(l.cutoff, "cutoff")
     if cutoff != 180.0 and not 0.0 < cutoff <= 90.0:
         raise SceneError(f"must be in (0, 90] or exactly 180, got {l.cutoff!r}", key="cutoff")
     return Light(
         type=kind, position=position, direction=direction,
-        ambient=_colour(l.ambient, "ambient"), diffuse=_colour(l.diffuse, "diffuse"),
-        specular=_colour(l.specular, "specular"), attenuation=attenuation, cutoff=cutoff,
-        exponent=_number(l.exponent, "exponent", lo=0.0),
+        ambient=colour(l.ambient, "ambient"), diffuse=colour(l.diffuse, "diffuse"),
+        specular=colour(l.specular, "specular"), attenuation=attenuation, cutoff=cutoff,
+        exponent=number(l.exponent, "exponent", lo=0.0),
     )
 
 
@@ -216,14 +150,14 @@ def _material(m: Material) -> Material:
     if not isinstance(m, Material):
         raise SceneError(f"expected a Material, got {type(m).__name__}")
     return Material(
-        ambient=_colour(m.ambient, "ambient"), diffuse=_colour(m.diffuse, "diffuse"),
-        specular=_colour(m.specular, "specular"), emission=_colour(m.emission, "emission"),
-        shininess=_number(m.shininess, "shininess", lo=0.0),
+        ambient=colour(m.ambient, "ambient"), diffuse=colour(m.diffuse, "diffuse"),
+        specular=colour(m.specular, "specular"), emission=colour(m.emission, "emission"),
+        shininess=number(m.shininess, "shininess", lo=0.0),
     )
 
 
 def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings.max_triangles) -> Object:
-    shape = _choice(o.shape, "shape", SHAPES)
+    shape = choice(o.shape, "shape", SHAPES)
     segments = o.segments
     if segments is None:
         segments = {"plane": 1, "sphere": 32, "torus": [48, 24], "parametric": [64, 32]}.get(shape)
@@ -234,18 +168,18 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
         segments = [segments, segments]
     if shape == "torus":
         if isinstance(segments, (int, float)) and not isinstance(segments, bool):
-            n = _integer(segments, "segments", lo=3, hi=MAX_SEGMENTS)
+            n = integer(segments, "segments", lo=3, hi=MAX_SEGMENTS)
             segments = [n, max(n // 2, 3)]
         if isinstance(segments, (str, bytes)) or not hasattr(segments, "__len__") or len(segments) != 2:
             raise SceneError(f"expected a number or [around the axis, around the tube], got {segments!r}",
                              key="segments")
-        segments = tuple(_integer(n, f"segments[{i}]", lo=3, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
+        segments = tuple(integer(n, f"segments[{i}]", lo=3, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
     elif shape == "parametric":
         if isinstance(segments, (str, bytes)) or not hasattr(segments, "__len__") or len(segments) != 2:
             raise SceneError(f"expected [nu, nv], got {segments!r}", key="segments")
-        segments = tuple(_integer(n, f"segments[{i}]", lo=1, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
+        segments = tuple(integer(n, f"segments[{i}]", lo=1, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
     elif segments is not None:
-        segments = _integer(segments, "segments", lo=3 if shape == "sphere" else 1, hi=MAX_SEGMENTS)
+        segments = integer(segments, "segments", lo=3 if shape == "sphere" else 1, hi=MAX_SEGMENTS)
     for other, keys in _SHAPE_KEYS.items():
         if other != shape:
             for k in keys:
@@ -253,19 +187,19 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
                     raise SceneError(f"applies to shape = {other!r} only", key=k)
     extra: dict[str, Any] = {}
     if shape == "torus":
-        extra["major"] = _number(1.0 if o.major is None else o.major, "major", lo=0.0, lo_open=True)
-        extra["minor"] = _number(0.25 if o.minor is None else o.minor, "minor", lo=0.0, lo_open=True)
+        extra["major"] = number(1.0 if o.major is None else o.major, "major", lo=0.0, lo_open=True)
+        extra["minor"] = number(0.25 if o.minor is None else o.minor, "minor", lo=0.0, lo_open=True)
         if extra["minor"] >= extra["major"]:
             raise SceneError(f"must be less than major ({extra['major']:g}) for a ring torus, "
                              f"got {extra['minor']:g}", key="minor")
     elif shape == "parametric":
         for k in ("x", "y", "z"):
-            extra[k] = _expression(getattr(o, k), k, ("u", "v"))
+            extra[k] = expression(getattr(o, k), k, ("u", "v"))
         for k in ("u", "v"):
-            r = _range(getattr(o, k), k)
+            r = value_range(getattr(o, k), k)
             extra[k] = r
     elif shape == "implicit":
-        extra["f"] = _expression(o.f, "f", ("x", "y", "z"))
+        extra["f"] = expression(o.f, "f", ("x", "y", "z"))
         if o.bounds is None:
             raise SceneError("is required for shape = 'implicit'", key="bounds")
         try:
@@ -274,19 +208,19 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
             lo_hi = []
         if isinstance(o.bounds, (str, bytes)) or len(lo_hi) != 2:
             raise SceneError(f"expected [[x0, y0, z0], [x1, y1, z1]], got {o.bounds!r}", key="bounds")
-        lo, hi = _vec3(lo_hi[0], "bounds[0]"), _vec3(lo_hi[1], "bounds[1]")
+        lo, hi = vec3(lo_hi[0], "bounds[0]"), vec3(lo_hi[1], "bounds[1]")
         for axis, a, b in zip("xyz", lo, hi):
             if not b > a:
                 raise SceneError(f"the {axis} range is empty or inverted: [{a:g}, {b:g}]", key="bounds")
         extra["bounds"] = (lo, hi)
-        extra["resolution"] = _integer(64 if o.resolution is None else o.resolution, "resolution",
+        extra["resolution"] = integer(64 if o.resolution is None else o.resolution, "resolution",
                                        lo=2, hi=MAX_RESOLUTION)
-    subdivide = _integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
+    subdivide = integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
     if isinstance(o.scale, (int, float)) and not isinstance(o.scale, bool):
-        s = _number(o.scale, "scale")
+        s = number(o.scale, "scale")
         scale = (s, s, s)
     else:
-        scale = _vec3(o.scale, "scale")
+        scale = vec3(o.scale, "scale")
     if any(abs(s) < 1e-30 for s in scale):
         raise SceneError(f"components must be non-zero (the normal matrix is singular), got {list(scale)}",
                          key="scale")
@@ -303,7 +237,7 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
                              key="subdivide" if subdivide and counted <= max_triangles else "path")
         mesh = load_mesh(path, key="path")  # here, so that a bad file is reported at load time
         normals = "file" if o.normals is None and mesh.has_file_normals else (o.normals or "smooth")
-        normals = _choice(normals, "normals", MESH_NORMALS)
+        normals = choice(normals, "normals", MESH_NORMALS)
         if normals == "file" and not mesh.has_file_normals:
             raise SceneError(f"is 'file' but {o.path} has no vertex normals", key="normals")
     try:
@@ -311,9 +245,9 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
     except SceneError as e:
         raise e.within("material") from None
     out = Object(
-        shape=shape, shading=_choice(o.shading, "shading", SHADINGS),
-        interpolation=_choice(o.interpolation, "interpolation", INTERPOLATIONS),
-        segments=segments, translate=_vec3(o.translate, "translate"), rotate=_vec3(o.rotate, "rotate"),
+        shape=shape, shading=choice(o.shading, "shading", SHADINGS),
+        interpolation=choice(o.interpolation, "interpolation", INTERPOLATIONS),
+        segments=segments, translate=vec3(o.translate, "translate"), rotate=vec3(o.rotate, "rotate"),
         scale=scale, material=material, path=path, normals=normals, subdivide=subdivide, **extra,
     )
     _check_triangles(out, max_triangles)
@@ -353,8 +287,6 @@ def validate_scene(scene: Scene) -> Scene:
         raise SceneError(f"the objects together would make {_over(total, render.max_triangles)}",
                          key="render.max_triangles", file=file)
     if scene.animation is not None:
-        from .animation import validate_animation
-
         out.animation = section("animation", validate_animation, scene.animation, out)
     return out
 
@@ -362,6 +294,8 @@ def validate_scene(scene: Scene) -> Scene:
 # --- TOML
 
 _TABLES = {"render": RenderSettings, "camera": Camera, "lighting": Lighting}
+
+
 _ARRAYS = {"light": Light, "object": Object}
 
 

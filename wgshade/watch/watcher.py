@@ -15,8 +15,8 @@ import threading
 import time
 from typing import Callable
 
-from .compose import SHADER_FILES
-from .errors import DeviceError, SceneError
+from ..shading.compose import SHADER_FILES
+from ..errors import DeviceError, SceneError
 from .reload import Outcome, referenced_files, take_snapshot, what_changed, worker_main
 
 DEBOUNCE_MS = 300  # the longest a burst of saves is gathered into one render
@@ -228,7 +228,7 @@ def _print(text: str, error: bool) -> None:
 
 def check_args(scene: str, out: str, shader_dir: str | None) -> None:
     """Usage faults that end ``wgshade watch`` at once (exit 2)."""
-    from .output import check_output_path
+    from ..output import check_output_path
 
     if not os.path.isfile(scene):
         raise SceneError("no such scene file", file=scene)

@@ -26,7 +26,7 @@ from typing import Callable
 
 import numpy as np
 
-from .scene import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
+from ..scene.model import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
 
 SIZE = 48  # render cases are small: the reference's cost, not the GPU's, sets the catalogue's time
 ORTHO = Camera(eye=(0.0, 0.0, 5.0), projection="orthographic", height=2.0)
@@ -154,9 +154,9 @@ RENDER_CASES: dict[str, tuple[str, Callable[[str], Scene]]] = {
 
 def render_case(renderer, name: str, tmp: str) -> Result:
     from .compare import compare_images
-    from .reference.budget import raster_budget
-    from .reference.raster import raster_reference
-    from .validate import validate_scene
+    from ..reference.budget import raster_budget
+    from ..reference.raster import raster_reference
+    from ..scene.validate import validate_scene
 
     what, build = RENDER_CASES[name]
     t0 = time.perf_counter()
@@ -169,7 +169,7 @@ def render_case(renderer, name: str, tmp: str) -> Result:
     passed = c.ok and nan == 0 and inf == 0 and c.compared > 0
     note = f"coverage mismatches {c.coverage_mismatches}" if c.coverage_mismatches else ""
     if name == "scene offset 10^6":  # render space must make it as accurate as at the origin
-        from .reference.analytic import analytic_reference
+        from ..reference.analytic import analytic_reference
 
         far = _exact_error(gpu, analytic_reference(s))
         near_scene = validate_scene(_offset_scene((0.0, 0.0, 0.0)))
@@ -214,9 +214,9 @@ def _tally(name, what, got, want, bound, extra_ok=True, note="", dont_care=None)
 
 
 def fn_pow(renderer, n: int, rng) -> Result:
-    from .harness import evaluate_wgsl
-    from .reference import lighting as ref
-    from .reference.budget import pow_rel_err
+    from ..gpu.harness import evaluate_wgsl
+    from ..reference import lighting as ref
+    from ..reference.budget import pow_rel_err
 
     k = n // 3
     x = _f32(np.concatenate([rng.uniform(0, 1, k), 1 - np.logspace(-7.5, -1, k), np.logspace(-38, 0, n - 2 * k - 5),
@@ -237,9 +237,9 @@ def fn_pow(renderer, n: int, rng) -> Result:
 
 
 def fn_normalize(renderer, n: int, rng) -> Result:
-    from .harness import evaluate_wgsl
-    from .reference import lighting as ref
-    from .reference.budget import NORMALIZE_ERR
+    from ..gpu.harness import evaluate_wgsl
+    from ..reference import lighting as ref
+    from ..reference.budget import NORMALIZE_ERR
 
     v = _f32(np.concatenate([rng.normal(size=(n - 6, 3)) * np.logspace(-18, 18, n - 6)[:, None], np.zeros((4, 3)),
                              [[1e-20, 0, 0], [0, 3e-38, 0]]]))
@@ -255,9 +255,9 @@ def fn_normalize(renderer, n: int, rng) -> Result:
 
 
 def fn_attenuation(renderer, n: int, rng) -> Result:
-    from .harness import evaluate_wgsl
-    from .reference import lighting as ref
-    from .reference.budget import EPS, ROUND
+    from ..gpu.harness import evaluate_wgsl
+    from ..reference import lighting as ref
+    from ..reference.budget import EPS, ROUND
 
     a = np.abs(rng.normal(size=(n, 3))) * np.logspace(-6, 6, n)[:, None]
     a[: n // 4, 0] = 0.0  # a0 = 0
@@ -276,9 +276,9 @@ def fn_attenuation(renderer, n: int, rng) -> Result:
 
 
 def fn_spot(renderer, n: int, rng) -> Result:
-    from .harness import evaluate_wgsl
-    from .reference import lighting as ref
-    from .reference.budget import DOT_ERR, pow_rel_err
+    from ..gpu.harness import evaluate_wgsl
+    from ..reference import lighting as ref
+    from ..reference.budget import DOT_ERR, pow_rel_err
 
     l, axis = _units(rng, n), _units(rng, n)
     # half of them within 1e-6 of the cone's edge
@@ -305,9 +305,9 @@ def fn_spot(renderer, n: int, rng) -> Result:
 
 
 def fn_lambert_reflect(renderer, n: int, rng) -> Result:
-    from .harness import evaluate_wgsl
-    from .reference import lighting as ref
-    from .reference.budget import DOT_ERR, EPS
+    from ..gpu.harness import evaluate_wgsl
+    from ..reference import lighting as ref
+    from ..reference.budget import DOT_ERR, EPS
 
     nn = _units(rng, n)
     third = n // 3
@@ -393,7 +393,7 @@ def write_outputs(results: list[Result], folder: str) -> list[str]:
     import csv
     import io
 
-    from .output import atomic_open
+    from ..output import atomic_open
 
     os.makedirs(folder, exist_ok=True)
     buf = io.StringIO()

@@ -1,7 +1,7 @@
 // The lecture's lighting model, one function per formula.
 // Mirrored one to one, same names and order of operations, by wgshade/reference/lighting.py.
 // Lines between `// #if FEATURE` and `// #endif` are kept only for scenes that use FEATURE
-// (see wgshade/specialize.py), so a scene's shader carries only the terms it needs.
+// (see wgshade/shading/features.py), so a scene's shader carries only the terms it needs.
 
 // Smallest a0 + a1·d + a2·d² divides by: 2^-60. With colours bounded by 1e8 the largest
 // term stays below 1e35, inside float32.

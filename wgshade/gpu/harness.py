@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
-from .compose import preprocess
-from .specialize import Features, light_colours_struct, surface_struct
+from ..shading.compose import preprocess
+from ..shading.features import Features, light_colours_struct, surface_struct
 
 # name -> (argument WGSL types, result type)
 FUNCTIONS = {

@@ -1,4 +1,4 @@
-// Interpolation across a triangle, from the host's float64 triangle set-up (wgshade/setup.py)
+// Interpolation across a triangle, from the host's float64 triangle set-up (wgshade/gpu/setup.py)
 // instead of the rasterizer's plane equations, which are anchored at the framebuffer origin
 // and lose up to EPS·|gradient|·(x + y) on slivers far from it. Each weight is a plane
 // equation (value at the anchor, d/dx, d/dy) anchored at a pixel centre next to its triangle,

@@ -1,0 +1,110 @@
+"""Mesh files: loaded with trimesh (keeping the file's vertex normals), cached by path, size and
+modification time, and counted before they are parsed."""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+import numpy as np
+from ..errors import SceneError
+from .shapes import unit
+
+
+@dataclass(frozen=True)
+class LoadedMesh:
+    vertices: np.ndarray  # (N, 3) float64
+    faces: np.ndarray  # (F, 3) int64
+    file_normals: np.ndarray | None  # (N, 3) float64 or None
+    smooth_normals: np.ndarray  # (N, 3) float64, trimesh's angle-weighted vertex normals
+
+    @property
+    def has_file_normals(self) -> bool:
+        return self.file_normals is not None
+
+
+@functools.lru_cache(maxsize=8)
+def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
+    # The scene's own geometry keeps the file's vertex normals; trimesh.load(force="mesh")
+    # and Scene.dump() drop them, so the graph's transforms are applied here.
+    import trimesh
+
+    scene = trimesh.load_scene(path, process=False)
+    vertices, faces, file_normals, smooth, offset = [], [], [], [], 0
+    for node in scene.graph.nodes_geometry:
+        transform, name = scene.graph[node]
+        g = scene.geometry[name]
+        if not isinstance(g, trimesh.Trimesh) or not len(g.faces):
+            continue
+        has_normals = "vertex_normals" in g._cache
+        normals = np.asarray(g.vertex_normals, dtype=np.float64) if has_normals else None
+        m3 = np.asarray(transform, dtype=np.float64)[:3, :3]
+        v = np.asarray(g.vertices, dtype=np.float64) @ m3.T + np.asarray(transform)[:3, 3]
+        f = np.asarray(g.faces, dtype=np.int64)
+        if np.linalg.det(m3) < 0:
+            f = f[:, ::-1]
+        if normals is not None:
+            normals = unit(normals @ np.linalg.inv(m3))  # M^-T n, as rows
+        vertices.append(v)
+        faces.append(f + offset)
+        file_normals.append(normals)
+        smooth.append(np.asarray(trimesh.Trimesh(v, f, process=False).vertex_normals))
+        offset += len(v)
+    if not faces:
+        raise ValueError("the file holds no triangles")
+    has_file = all(n is not None for n in file_normals)
+    arrays = [np.concatenate(vertices), np.concatenate(faces),
+              np.concatenate(file_normals) if has_file else None, np.concatenate(smooth)]
+    for a in arrays:  # shared by every caller of the cache
+        if a is not None:
+            a.setflags(write=False)
+    return LoadedMesh(*arrays)
+
+
+def load_mesh(path: str, *, key: str = "path") -> LoadedMesh:
+    """Load a mesh file trimesh can read (cached by path, size and modification time)."""
+    try:
+        st = os.stat(path)
+        with open(path, "rb"):
+            pass
+    except OSError as e:
+        raise SceneError(f"cannot read mesh {path}: {e.strerror or e}", key=key) from None
+    try:
+        mesh = _load_mesh_cached(os.path.abspath(path), st.st_mtime_ns, st.st_size)
+    except SceneError:
+        raise
+    except Exception as e:  # trimesh raises many types for unreadable files
+        raise SceneError(f"cannot load mesh {path}: {type(e).__name__}: {e}".split("\n")[0], key=key) from None
+    if not np.isfinite(mesh.vertices).all():
+        raise SceneError(f"mesh {path} has non-finite vertex coordinates", key=key)
+    return mesh
+
+
+def mesh_file_triangles(path: str) -> int | None:
+    """Triangles in a mesh file, counted without parsing it, so that a file far too large is
+    refused before it is loaded (None where the format needs a parse): a binary STL's record
+    count, an OBJ's face lines (a polygon of k corners makes k − 2), a PLY header's face count
+    (its polygons, each at least one triangle)."""
+    ext = os.path.splitext(path)[1].lower()
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as f:
+            head = f.read(4096)
+            if ext == ".stl" and not head.lstrip().lower().startswith(b"solid") and size >= 84:
+                return int.from_bytes(head[80:84], "little")
+            if ext == ".ply" and head.startswith(b"ply"):
+                for line in head.split(b"end_header")[0].splitlines():
+                    parts = line.split()
+                    if parts[:2] == [b"element", b"face"] and len(parts) == 3 and parts[2].isdigit():
+                        return int(parts[2])
+                return None
+            if ext == ".obj":
+                f.seek(0)
+                n = 0
+                for line in f:
+                    if line.startswith(b"f ") or line.startswith(b"f\t"):
+                        n += max(len(line.split()) - 3, 0)
+                return n
+    except OSError:
+        return None
+    return None

@@ -1,0 +1,1 @@
+wgshade/shading/wgsl
