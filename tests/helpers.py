@@ -9,9 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 
 import wgshade
-from wgshade.verify.compare import Comparison, compare_images
 from wgshade.reference.budget import raster_budget
 from wgshade.reference.raster import raster_reference
+from wgshade.verify.compare import Comparison, compare_images
 
 L, O, M = wgshade.Light, wgshade.Object, wgshade.Material
 

@@ -8,13 +8,12 @@ import os
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from helpers import assert_matches_reference, run_cli
 
 import wgshade
-from wgshade.scene.animation import frame_scenes
 from wgshade.errors import SceneError
+from wgshade.scene.animation import frame_scenes
 from wgshade.scene.validate import loads_scene
-
-from helpers import assert_matches_reference, run_cli
 
 SCENE = """
 [render]
@@ -61,8 +60,8 @@ def test_paths_move_their_keys():
 
 
 def test_object_transforms_and_a_single_frame():
-    s = _load(SCENE.replace('key = "light[0].position"', 'key = "object[0].scale"').replace("from = [2, 2, 3]", "from = [1, 1, 1]")
-              .replace("to = [-2, 2, 3]", "to = [2, 1, 1]"))
+    s = _load(SCENE.replace('key = "light[0].position"', 'key = "object[0].scale"')
+              .replace("from = [2, 2, 3]", "from = [1, 1, 1]").replace("to = [-2, 2, 3]", "to = [2, 1, 1]"))
     frames = frame_scenes(s, 1)
     assert frames[0].objects[0].scale == (1.0, 1.0, 1.0) and frames[0].camera.eye == pytest.approx((0.0, 1.0, 4.0))
 
@@ -87,8 +86,8 @@ def test_bad_animations_name_the_key(old, new, key, fault):
 
 
 def test_a_frame_that_is_not_a_valid_scene_is_named():
-    text = SCENE.replace('key = "light[0].position"', 'key = "camera.eye"\n').replace("from = [2, 2, 3]", "from = [0, 0, 4]") \
-        .replace("to = [-2, 2, 3]", "to = [0, 0, 0]")
+    text = SCENE.replace('key = "light[0].position"', 'key = "camera.eye"\n') \
+        .replace("from = [2, 2, 3]", "from = [0, 0, 4]").replace("to = [-2, 2, 3]", "to = [0, 0, 0]")
     text = text.replace('key = "camera.eye"\norbit = 360', 'key = "light[0].diffuse"\nfrom = [1, 1, 1]\nto = [0, 0, 0]')
     with pytest.raises(SceneError) as e:
         frame_scenes(_load(text))
@@ -112,7 +111,7 @@ def test_frames_reuse_the_first_frames_pipelines_and_match_the_reference(rendere
     assert len(rest) == 5 and renderer.stats["pipelines"] == before["pipelines"]
     assert renderer.stats["shader_modules"] == before["shader_modules"]
     frames = frame_scenes(s)
-    for f, image in zip(frames, [first, *rest]):
+    for f, image in zip(frames, [first, *rest], strict=False):
         assert np.array_equal(image, renderer.render(f))
     assert not np.array_equal(first, rest[2])
     assert_matches_reference(renderer, frames[2])

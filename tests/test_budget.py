@@ -9,13 +9,13 @@ import shutil
 import numpy as np
 import pytest
 import wgpu
+from helpers import L, O, scene, shiny
 
 import wgshade
-from helpers import L, O, scene, shiny
-from wgshade.verify.compare import compare_images
-from wgshade.shading.compose import builtin_shader_dir
 from wgshade.reference.budget import pow_rel_err, raster_budget
 from wgshade.reference.raster import raster_reference
+from wgshade.shading.compose import builtin_shader_dir
+from wgshade.verify.compare import compare_images
 
 # (file, exact text, replacement): each a small, plausible shader bug
 DEFECTS = [
@@ -86,7 +86,8 @@ def _count_fragments(renderer, positions, faces, size):
     pipe = device.create_render_pipeline(
         layout="auto",
         vertex={"module": module, "entry_point": "vs",
-                "buffers": [{"array_stride": 12, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]}]},
+                "buffers": [{"array_stride": 12,
+                             "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]}]},
         primitive={"topology": "triangle-list", "cull_mode": "none"},
         fragment={"module": module, "entry_point": "fs", "targets": [{"format": "rgba8unorm"}]})
     counts = device.create_buffer(size=4 * size * size, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)

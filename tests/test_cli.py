@@ -9,9 +9,9 @@ import sys
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from helpers import run_cli
 
 import wgshade
-from helpers import run_cli
 
 SCENE = """
 [render]
@@ -102,9 +102,9 @@ def test_print_wgsl(renderer, tmp_path):
 
 
 def test_png_matches_reference_through_quantization(renderer, tmp_path):
-    from wgshade.verify.compare import png_outside_budget
     from wgshade.reference.budget import raster_budget
     from wgshade.reference.raster import raster_reference
+    from wgshade.verify.compare import png_outside_budget
 
     path = tmp_path / "s.toml"
     path.write_text(SCENE)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import shutil
 
 import pytest
+from helpers import L, O, scene
 
 import wgshade
-from helpers import L, O, scene
-from wgshade.shading.compose import builtin_shader_dir, compose, preprocess
 from wgshade.errors import ShaderError
+from wgshade.shading.compose import builtin_shader_dir, compose, preprocess
 from wgshade.shading.features import Features, PipelineKey
 
 TEXT = """a

@@ -11,8 +11,8 @@ from wgshade.geometry.camera import projection_matrix, view_matrix
 from wgshade.geometry.meshes import load_mesh
 from wgshade.geometry.objects import model_matrix, object_mesh
 from wgshade.geometry.shapes import plane, sphere
-from wgshade.scene.validate import validate_scene
 from wgshade.scene.model import Scene
+from wgshade.scene.validate import validate_scene
 
 
 def _winding_normals(v, f):
@@ -110,7 +110,7 @@ def test_subdivide_splits_each_triangle_in_four_without_cracks():
     assert len(v2) == len(v) + len(edges)  # one shared midpoint per edge
     assert np.allclose(np.linalg.norm(n2, axis=1), 1.0)
     # a new vertex is its edge's midpoint; its normal the renormalized mean of the ends'
-    for k, (i, j) in enumerate(sorted(edges)[:20]):
+    for _k, (i, j) in enumerate(sorted(edges)[:20]):
         mid = (v[i] + v[j]) / 2
         hit = np.flatnonzero(np.all(np.isclose(v2, mid), axis=1))
         assert len(hit) == 1
@@ -208,7 +208,7 @@ def test_implicit_surfaces_raise_no_warning_even_under_numpy_2_5(monkeypatch):
     assert len(f) > 100 and np.array_equal(f, f2) and np.array_equal(v, v2)
     with pytest.warns(DeprecationWarning, match="something else"):  # only that message is silenced
         monkeypatch.setattr(skimage.measure, "marching_cubes", lambda *a, **k: (
-            warnings.warn("something else", DeprecationWarning), real(*a, **k))[1])
+            warnings.warn("something else", DeprecationWarning, stacklevel=2), real(*a, **k))[1])
         implicit(obj)
 
 def _exact_icosphere():

@@ -8,8 +8,18 @@ import numpy as np
 import pytest
 import wgpu
 
+from wgshade.shading.features import (
+    Features,
+    colours_binding,
+    directional_struct,
+    frame_struct,
+    light_bindings,
+    light_colours_struct,
+    material_struct,
+    point_struct,
+    spot_struct,
+)
 from wgshade.shading.layout import Struct
-from wgshade.shading.features import Features, colours_binding, directional_struct, frame_struct, light_bindings, light_colours_struct, material_struct, point_struct, spot_struct
 
 
 def test_vec3_aligns_to_16_and_scalars_pack_into_its_tail():

@@ -67,7 +67,7 @@ def test_the_128_bit_guard_leaves_out_avx_code_only_where_it_is_needed(monkeypat
     monkeypatch.setenv("GALLIUM_OVERRIDE_CPU_CAPS", "")  # records the value to restore: ensure_environment sets it
     monkeypatch.setenv("LP_NATIVE_VECTOR_WIDTH", "128")
     for flags in ({"avx", "avx2", "avx512f"}, {"avx", "avx2"}, {"avx"}):
-        monkeypatch.setattr("wgshade.gpu.device.cpu_flags", lambda: frozenset(flags))
+        monkeypatch.setattr("wgshade.gpu.device.cpu_flags", lambda flags=flags: frozenset(flags))
         monkeypatch.delenv("GALLIUM_OVERRIDE_CPU_CAPS", raising=False)
         assert ensure_environment() == {"GALLIUM_OVERRIDE_CPU_CAPS": "sse4.1"}, flags
         assert os.environ["GALLIUM_OVERRIDE_CPU_CAPS"] == "sse4.1"

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from helpers import L, M, O, scene
 
 import wgshade
-from helpers import L, M, O, scene
 from wgshade.reference import lighting as ref
 
 
@@ -174,8 +174,8 @@ def test_the_reference_mirrors_the_wgsl_function_by_function():
     import ast
     import re
 
-    from wgshade.shading.compose import read_sources
     from wgshade.reference import lighting
+    from wgshade.shading.compose import read_sources
 
     wgsl = []
     for name in ("lighting.wgsl", "lights.wgsl"):

@@ -7,13 +7,20 @@ import os
 import threading
 import time
 
-import numpy as np
 import pytest
 import wgpu
 
-from wgshade.shading.compose import read_sources
 from wgshade.errors import SceneError
-from wgshade.watch.reload import ReloadSession, locate_key, read_stable, referenced_files, scene_fault, take_snapshot, what_changed
+from wgshade.shading.compose import read_sources
+from wgshade.watch.reload import (
+    ReloadSession,
+    locate_key,
+    read_stable,
+    referenced_files,
+    scene_fault,
+    take_snapshot,
+    what_changed,
+)
 
 SCENE = """\
 [render]

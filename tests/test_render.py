@@ -8,9 +8,9 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import L, M, O, assert_matches_reference, scene, shiny
 
 import wgshade
-from helpers import L, M, O, assert_matches_reference, scene, shiny
 
 POINT = L(type="point", position=(1.5, 2.0, 3.0), diffuse=(0.9, 0.8, 0.7), specular=(1.0, 1.0, 0.9))
 SUN = L(type="directional", direction=(-0.5, -0.3, -1.0), diffuse=(0.3, 0.4, 0.5), specular=(0.5, 0.5, 0.5))
@@ -384,7 +384,7 @@ def test_subdivision_brings_gouraud_towards_the_highlight(renderer):
                                            material=shiny(60))], [L(position=(1.0, 1.5, 4.0))], size=96))
         both = (g[..., 3] == 1) & (phong[..., 3] == 1)
         errs.append(np.abs(g[..., :3] - phong[..., :3])[both].max())
-    assert errs[0] > 0.2 and all(b < a for a, b in zip(errs, errs[1:])), errs
+    assert errs[0] > 0.2 and all(b < a for a, b in zip(errs, errs[1:], strict=False)), errs
 
 
 PARAM_SPHERE = dict(shape="parametric", x="sin(u) * cos(v)", y="sin(u) * sin(v)", z="cos(u)",

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import socket
 import threading
 import time
@@ -14,13 +13,12 @@ import urllib.request
 import imageio.v3 as iio
 import numpy as np
 import pytest
-
 from conftest import IN_CI
-from wgshade.errors import UsageError
-from wgshade.watch.serve import LiveServer, LiveState
-
 from test_reload import SCENE
 from test_watch import Running, _fill, save
+
+from wgshade.errors import UsageError
+from wgshade.watch.serve import LiveServer, LiveState
 
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
 

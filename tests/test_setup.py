@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import L, O, scene
 
 import wgshade
-from helpers import L, O, scene
-from wgshade.reference.raster import rasterize
 from wgshade.gpu.setup import anchors, weight_planes
+from wgshade.reference.raster import rasterize
 
 W, H = 48, 40
 

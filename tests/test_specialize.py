@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import wgshade
 from helpers import L, M, O, scene, shiny
+
+import wgshade
 from wgshade.shading.features import pipeline_keys, scene_features
 
 

@@ -7,11 +7,10 @@ import csv
 import shutil
 
 import pytest
+from helpers import run_cli
 
 from wgshade.shading.compose import builtin_shader_dir
 from wgshade.verify.stability import FUNCTION_CASES, RENDER_CASES, run_catalogue
-
-from helpers import run_cli
 
 INPUTS = 20000  # per function case here; `wgshade stability` runs 10^6
 

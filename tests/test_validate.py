@@ -7,9 +7,9 @@ import subprocess
 import sys
 
 import pytest
+from helpers import L, O, scene
 
 import wgshade
-from helpers import L, O, scene
 
 GOOD = """
 [render]

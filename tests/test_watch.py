@@ -11,15 +11,13 @@ import time
 import imageio.v3 as iio
 import numpy as np
 import pytest
-
-from wgshade.shading.compose import read_sources
-from wgshade.output import srgb_encode
-from wgshade.watch.reload import worker_main
-from wgshade.scene.validate import load_scene
-from wgshade.watch.watcher import Watcher
-
 from helpers import run_cli
 from test_reload import SCENE
+
+from wgshade.output import srgb_encode
+from wgshade.scene.validate import load_scene
+from wgshade.shading.compose import read_sources
+from wgshade.watch.watcher import Watcher
 
 TIMEOUT = 20.0  # seconds a render may take to show up (worker start included)
 

@@ -146,8 +146,8 @@ def sequence_case(frames: int, rounds: int, *, camera: bool = False) -> dict[str
     import tomllib
 
     import wgshade
-    from wgshade.scene.animation import frame_scenes
     from wgshade.geometry.camera import view_projection
+    from wgshade.scene.animation import frame_scenes
 
     s = wgshade.scene_from_dict(tomllib.loads(CAMERA_SEQUENCE if camera else SEQUENCE))
     renderer = _renderer()
@@ -164,7 +164,7 @@ def sequence_case(frames: int, rounds: int, *, camera: bool = False) -> dict[str
     list(renderer.render_frames(s, 2))  # warm
     for _ in range(rounds):
         t = time.perf_counter()
-        for ours in renderer.render_frames(s, frames):
+        for ours in renderer.render_frames(s, frames):  # noqa: B007 (the last frame is checked below)
             pass
         out["wgshade"].append((time.perf_counter() - t) / frames)
         t = time.perf_counter()
@@ -225,7 +225,7 @@ def pygfx_case(repeat: int) -> dict[str, list[float]] | None:
             scene.add(light)
         camera = gfx.PerspectiveCamera(45, 1)
         camera.local.position = (0, 0, 5)
-        canvas.request_draw(lambda: renderer.render(scene, camera))
+        canvas.request_draw(lambda renderer=renderer, scene=scene, camera=camera: renderer.render(scene, camera))
         np.asarray(canvas.draw())
         out[name] = []
         for _ in range(repeat):

@@ -54,6 +54,7 @@ case "$cmd" in
     test)
         cd "$root"
         [ $# -gt 0 ] && exec "$venv/bin/python" -m pytest "$@"
+        "$venv/bin/ruff" check wgshade tests tools  # pyproject.toml's rule set
         "$venv/bin/python" -m pytest
         echo "--- again with LP_NATIVE_VECTOR_WIDTH=128" >&2
         exec env LP_NATIVE_VECTOR_WIDTH=128 "$venv/bin/python" -m pytest -q -p no:cacheprovider "${other_paths[@]}"

@@ -90,7 +90,8 @@ def wgshade_normals(scene, folder: str) -> np.ndarray:
     assert line in text
     with open(path, "w", encoding="utf-8") as f:
         f.write(text.replace(line, "// #if constant_normals\n    return vec4<f32>(in.normal, 1.0);\n// #else\n"
-                                   "// #if affine\n    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d), 1.0);\n"
+                                   "// #if affine\n"
+                                   "    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d), 1.0);\n"
                                    "// #else\n    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r, 1.0);\n"
                                    "// #endif\n// #endif"))
     probe = dataclasses.replace(scene, objects=[dataclasses.replace(o, shading="phong") for o in scene.objects])
@@ -101,9 +102,9 @@ def main() -> int:
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     import wgshade
     from wgshade.geometry.camera import render_space, view_projection
-    from wgshade.verify.compare import GOAL
     from wgshade.geometry.objects import has_constant_normals
     from wgshade.reference.raster import raster_reference
+    from wgshade.verify.compare import GOAL
 
     path = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "docs", "shapes.toml")
     s = wgshade.validate_scene(wgshade.load_scene(path))

@@ -3,13 +3,13 @@
 from importlib import metadata as _metadata
 
 from .errors import DeviceError, SceneError, ShaderError, UsageError, WgshadeError
-from .scene.model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
-from .scene.validate import load_scene, scene_from_dict, validate_scene
 from .gpu.renderer import Renderer
 from .reference import reference
+from .scene.animation import frame_scenes
+from .scene.model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
+from .scene.validate import load_scene, scene_from_dict, validate_scene
 from .verify.compare import Comparison, check
 from .watch.watcher import Watcher
-from .scene.animation import frame_scenes
 
 try:
     __version__ = _metadata.version("wgshade")

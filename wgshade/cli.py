@@ -5,36 +5,44 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from importlib.metadata import PackageNotFoundError, version
 
+import numpy as np
+import wgpu
+
+from .demo import demo_scene
 from .errors import SceneError, UsageError, WgshadeError
+from .gpu.device import wgpu_cause
+from .gpu.renderer import Renderer
+from .output import check_output_path, check_sequence_path, progress_bar, write_image, write_sequence
+from .reference import reference
+from .scene.animation import animation_of
+from .scene.validate import load_scene
+from .shading.compose import export_sources
+from .verify import stability, sweep
+from .verify.compare import check
+from .watch.watcher import Watcher, check_args
 
 LATER: dict[str, str] = {}  # commands of the contract not in this version
 
 
 def _scene(path: str | None):
-    from .demo import demo_scene
-    from .scene.validate import load_scene
-
     return demo_scene() if path is None else load_scene(path)
 
 
 def cmd_sweep(args) -> int:
-    from .verify.sweep import run_sweep, sweep_scene, write_outputs
-
     folder = os.path.abspath(args.output)
     parent = os.path.dirname(folder)
     if not os.path.isdir(parent):
         raise SceneError(f"folder {parent} does not exist", key="-o", file=args.output)
-    cases = sweep_scene(args.scene)
-    rows = run_sweep(cases, repeat=args.repeat)
-    for path in write_outputs(rows, folder):
+    cases = sweep.sweep_scene(args.scene)
+    rows = sweep.run_sweep(cases, repeat=args.repeat)
+    for path in sweep.write_outputs(rows, folder):
         print(path)
     return 0
 
 
 def cmd_watch(args) -> int:
-    from .watch.watcher import Watcher, check_args
-
     check_args(args.scene, args.output, args.shaders)
     heat = os.path.splitext(args.output)[0] + ".diff.png" if args.heatmap else None
     watcher = Watcher(args.scene, args.output, shader_dir=args.shaders, heatmap=heat, serve=args.serve)
@@ -56,9 +64,6 @@ def cmd_watch(args) -> int:
 
 
 def cmd_stability(args) -> int:
-    from .gpu.renderer import Renderer
-    from .verify.stability import HEADER, format_row, run_catalogue, write_outputs
-
     folder = None
     if args.output is not None:
         folder = os.path.abspath(args.output)
@@ -68,19 +73,18 @@ def cmd_stability(args) -> int:
         raise UsageError(f"must be at least 1, got {args.inputs}", option="--inputs", command="stability")
     renderer = Renderer(shader_dir=args.shaders)
     print(f"adapter: {renderer.adapter_description}")
-    print(HEADER, flush=True)
-    results = run_catalogue(renderer, inputs=args.inputs, progress=lambda r: print(format_row(r), flush=True))
+    print(stability.HEADER, flush=True)
+    results = stability.run_catalogue(renderer, inputs=args.inputs,
+                                      progress=lambda r: print(stability.format_row(r), flush=True))
     failed = [r.name for r in results if not r.passed]
     if folder is not None:
-        for path in write_outputs(results, folder):
+        for path in stability.write_outputs(results, folder):
             print(path)
     print(f"{len(results)} cases: " + (f"{len(failed)} FAILED: {', '.join(failed)}" if failed else "all PASS"))
     return 1 if failed else 0
 
 
 def cmd_shaders(args) -> int:
-    from .shading.compose import export_sources
-
     if not args.export:
         raise UsageError("needs --export DIR", option="--export", command="shaders")
     try:
@@ -92,9 +96,6 @@ def cmd_shaders(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .gpu.renderer import Renderer
-    from .output import check_output_path, write_image
-
     if args.output is None and not args.print_wgsl:
         raise UsageError("needs -o OUT (.npy or .png) or --print-wgsl", option="-o", command="render")
     if args.frames is not None:
@@ -115,10 +116,6 @@ def cmd_render(args) -> int:
 
 
 def _render_frames(args) -> int:
-    from .scene.animation import animation_of
-    from .gpu.renderer import Renderer
-    from .output import check_sequence_path, progress_bar, write_sequence
-
     if args.output is None:
         raise UsageError("--frames needs -o OUT (.png, .gif, .mp4 or .npy)", option="-o", command="render")
     check_sequence_path(args.output)
@@ -142,11 +139,6 @@ def _render_frames(args) -> int:
 
 
 def cmd_reference(args) -> int:
-    import numpy as np
-
-    from .output import check_output_path, write_image
-    from .reference import reference
-
     check_output_path(args.output)
     scene = _scene(args.scene)
     image = reference(scene, mode=args.mode)
@@ -155,9 +147,6 @@ def cmd_reference(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .verify.compare import check
-    from .gpu.renderer import Renderer
-
     scene = _scene(args.scene)
     renderer = Renderer(shader_dir=args.shaders)
     print(f"adapter: {renderer.adapter_description}")
@@ -169,10 +158,8 @@ def cmd_check(args) -> int:
 
 def version_line() -> str:
     """``wgshade 0.1.0 (wgpu-py 0.32.0, wgpu-native 29.0.1.1)``."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    import wgpu
-    from wgpu.backends.wgpu_native import __version__ as native
+    # the native backend's cffi set-up costs 0.2 s: only for --version, not every --help
+    from wgpu.backends.wgpu_native import __version__ as native  # noqa: PLC0415
 
     try:
         own = version("wgshade")
@@ -181,9 +168,17 @@ def version_line() -> str:
     return f"wgshade {own} (wgpu-py {wgpu.__version__}, wgpu-native {native})"
 
 
+class _Version(argparse.Action):
+    """``--version``, its line made only when asked for."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_line())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="wgshade", description="Headless WGSL shading proved against a NumPy reference.")
-    p.add_argument("--version", action="version", version=version_line())
+    p.add_argument("--version", action=_Version, nargs=0, help="print the wgshade, wgpu-py and wgpu-native versions")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a scene (or the built-in demo) to .npy or .png")
     r.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
@@ -248,7 +243,6 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # a wgpu error nothing above turned into a fault of the input: exit 3
         if not _is_wgpu_error(e):
             raise
-        from .gpu.device import wgpu_cause
 
         raw = str(getattr(e, "message", None) or e).strip() or type(e).__name__
         print(f"wgshade: wgpu error ({type(e).__name__}): {wgpu_cause(raw)}", file=sys.stderr)
@@ -257,7 +251,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def _is_wgpu_error(e: BaseException) -> bool:
     """A wgpu.GPUError, or an exception raised from inside the wgpu package."""
-    import wgpu
 
     if isinstance(e, wgpu.GPUError):
         return True

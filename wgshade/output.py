@@ -76,7 +76,7 @@ def write_image(path: str, image: np.ndarray, *, dtype=np.float32) -> None:
 
     ``.npy`` keeps RGBA as ``dtype``; ``.png`` stores clamped sRGB RGB.
     """
-    import imageio.v3 as iio
+    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
 
     ext = check_output_path(path)
     with atomic_open(path, "wb") as f:
@@ -121,7 +121,7 @@ def check_sequence_path(path: str) -> str:
         raise SceneError(f"folder {folder} does not exist", key="-o", file=path)
     if ext == ".mp4":
         try:
-            import imageio_ffmpeg  # noqa: F401
+            import imageio_ffmpeg  # noqa: F401, PLC0415 (optional: only whether it is there)
         except ImportError:
             raise SceneError("MP4 needs imageio-ffmpeg: pip install 'wgshade[video]'", key="-o", file=path) from None
     return ext
@@ -134,7 +134,7 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None) 
     ``.gif`` / ``.mp4``: one animation at ``fps``; ``.npy``: one (N, H, W, 4) float32
     array. Single-file outputs appear only once every frame is in.
     """
-    import imageio.v3 as iio
+    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
 
     ext = check_sequence_path(path)
     paths = sequence_paths(path, count)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..scene.model import Camera
@@ -77,7 +79,6 @@ def render_origin(scene) -> np.ndarray:
 def render_space(scene):
     """``scene`` translated by −render_origin(scene) in float64: the scene the GPU and the
     raster reference draw (the same one, so their float32 triangles agree). Idempotent."""
-    import dataclasses
 
     o = render_origin(scene)
     if not o.any():

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import functools
+
 import numpy as np
+
+from ..scene.expr import evaluate, parse
 from ..scene.model import Object
 from .meshes import load_mesh
-
 
 # Host memory per triangle while a scene is rendered and checked, measured on Phong spheres of
 # 1 M and 4 M triangles at 256² (1.35 and 4.7 GB peak RSS to render, about 1.1 KB a triangle)
@@ -43,8 +45,6 @@ def estimate_triangles(obj: Object) -> int:
 
 @functools.lru_cache(maxsize=32)
 def _implicit_estimate(f: str, bounds, resolution: int) -> int:
-    from ..scene.expr import evaluate, parse
-
     lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
     coarse = min(resolution, IMPLICIT_SAMPLE)
     h = (hi - lo).max() / coarse

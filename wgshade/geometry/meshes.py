@@ -6,7 +6,9 @@ from __future__ import annotations
 import functools
 import os
 from dataclasses import dataclass
+
 import numpy as np
+
 from ..errors import SceneError
 from .shapes import unit
 
@@ -27,7 +29,7 @@ class LoadedMesh:
 def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
     # The scene's own geometry keeps the file's vertex normals; trimesh.load(force="mesh")
     # and Scene.dump() drop them, so the graph's transforms are applied here.
-    import trimesh
+    import trimesh  # noqa: PLC0415 (heavy: imported where first needed)
 
     scene = trimesh.load_scene(path, process=False)
     vertices, faces, file_normals, smooth, offset = [], [], [], [], 0

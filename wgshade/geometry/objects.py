@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+
 import numpy as np
+
 from ..errors import SceneError
 from ..scene.model import Object
-from .shapes import face_normals, implicit, parametric, plane, sphere, subdivide, torus, unit
 from .meshes import load_mesh
+from .shapes import face_normals, implicit, parametric, plane, sphere, subdivide, torus, unit
 
 
 @dataclass(frozen=True)

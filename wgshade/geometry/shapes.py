@@ -6,8 +6,11 @@ Everything here is float64 in object space."""
 from __future__ import annotations
 
 import warnings
+
 import numpy as np
+
 from ..errors import SceneError
+from ..scene.expr import derivative, evaluate, parse
 from ..scene.model import Object
 
 
@@ -26,7 +29,7 @@ def plane(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """trimesh's UV sphere, ``segments`` around and ``segments // 2`` (at least 3) from pole to pole."""
-    import trimesh  # imported on first use: it costs a third of a second
+    import trimesh  # noqa: PLC0415 (heavy, 0.3 s: imported where first needed)
 
     # trimesh returns no triangles for 2 rows, which segments 3-5 used to ask for
     m = trimesh.creation.uv_sphere(radius=1.0, count=[max(segments // 2, 3), segments])
@@ -94,7 +97,6 @@ def parametric(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     δ = 1e-7 of the range, normalized; where even that vanishes, the mean of the adjacent
     grid-quad normals; where that vanishes too, 0 (lit by the base colour only), never NaN.
     Triangles wind with m, so front faces are where m points."""
-    from ..scene.expr import derivative, evaluate, parse
 
     nu, nv = obj.segments
     (u0, u1), (v0, v1) = obj.u, obj.v
@@ -144,9 +146,8 @@ def implicit(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ``resolution`` cells along the longest side. Vertex normals are ∇f (exact derivatives),
     normalized, towards increasing f; where ∇f vanishes, the mesh's own angle-weighted normal;
     triangles wind with the normals."""
-    from skimage.measure import marching_cubes
+    from skimage.measure import marching_cubes  # noqa: PLC0415 (heavy: imported where first needed)
 
-    from ..scene.expr import derivative, evaluate, parse
 
     lo, hi = (np.asarray(b, dtype=np.float64) for b in obj.bounds)
     h = (hi - lo).max() / obj.resolution
@@ -181,7 +182,7 @@ def subdivide(vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray,
               rounds: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``rounds`` of midpoint subdivision (trimesh's: shared edges get one midpoint, so no
     cracks); a new vertex's normal is the renormalized mean of its edge's two normals."""
-    import trimesh
+    import trimesh  # noqa: PLC0415 (heavy: imported where first needed)
 
     for _ in range(rounds):
         vertices, faces, attrs = trimesh.remesh.subdivide(vertices, faces, vertex_attributes={"normal": normals})

@@ -8,9 +8,11 @@ import os
 import re
 import tempfile
 from functools import lru_cache
+
 import wgpu
-from ..shading.compose import Composed
+
 from ..errors import DeviceError, ShaderError
+from ..shading.compose import Composed
 
 
 def ensure_environment() -> dict[str, str]:

@@ -89,7 +89,7 @@ def evaluate_wgsl(renderer, name: str, *args: np.ndarray, max_elements: int | No
 def _dispatch(device, pipe, types, result: str, args: list[np.ndarray]) -> np.ndarray:
     n = len(args[0])
     entries = []
-    for i, (a, t) in enumerate(zip(args, types)):
+    for i, (a, t) in enumerate(zip(args, types, strict=False)):
         packed = np.zeros((n, 4), np.float32)
         packed[:, : (1 if t == "f32" else 3)] = np.asarray(a, dtype=np.float32).reshape(n, -1)
         buf = device.create_buffer_with_data(data=packed, usage=wgpu.BufferUsage.STORAGE)

@@ -4,14 +4,15 @@ formed on the host."""
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
-import math
 import numpy as np
 import wgpu
+
 from ..geometry.objects import flat_attributes
-from .setup import attribute_planes, denominator_plane, weight_planes
 from ..shading.features import Features, PipelineKey
+from .setup import attribute_planes, denominator_plane, weight_planes
 
 if TYPE_CHECKING:  # the renderer imports this module
     from .renderer import _GeometryBuffers
@@ -114,7 +115,7 @@ def _layout(entries: list[tuple[int, int]]) -> dict:
     offsets = np.cumsum([0] + [4 * n for _, n in entries])
     return {"array_stride": int(offsets[-1]),
             "attributes": [{"format": formats[n], "offset": int(off), "shader_location": loc}
-                           for (loc, n), off in zip(entries, offsets)]}
+                           for (loc, n), off in zip(entries, offsets, strict=False)]}
 
 
 def colour_row(m, light, f: Features) -> dict:

@@ -9,19 +9,33 @@ import os
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
+
 import numpy as np
 import wgpu
-from ..geometry.camera import render_space, view_projection
-from ..shading.compose import builtin_shader_dir, compose, read_sources
-from ..errors import SceneError, ShaderError
-from ..geometry.objects import geometry_key, object_mesh
-from ..scene.model import Object, Scene
-from ..shading.features import KINDS, Binding, Features, PipelineKey, colours_binding, frame_struct, light_bindings, every_feature, material_struct, pipeline_keys, scene_features
-from ..scene.validate import validate_scene
-from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
-from .records import colour_row, flat_corners, light_row, record_planes, records, vertex_buffers
-from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
 
+from ..errors import SceneError, ShaderError
+from ..geometry.camera import render_space, view_projection
+from ..geometry.objects import geometry_key, object_mesh
+from ..scene.animation import frame_scenes
+from ..scene.model import Object, Scene
+from ..scene.validate import validate_scene
+from ..shading.compose import builtin_shader_dir, compose, read_sources
+from ..shading.features import (
+    KINDS,
+    Binding,
+    Features,
+    PipelineKey,
+    colours_binding,
+    every_feature,
+    frame_struct,
+    light_bindings,
+    material_struct,
+    pipeline_keys,
+    scene_features,
+)
+from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
+from .records import colour_row, flat_corners, light_row, record_planes, records, vertex_buffers
+from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
 
@@ -48,7 +62,7 @@ def same_values(a, b) -> bool:
     if dataclasses.is_dataclass(a):
         return all(same_values(getattr(a, name), getattr(b, name)) for name in _field_names(type(a)))
     if isinstance(a, (tuple, list)):
-        return len(a) == len(b) and all(same_values(x, y) for x, y in zip(a, b))
+        return len(a) == len(b) and all(same_values(x, y) for x, y in zip(a, b, strict=False))
     return a == b  # NaN is never equal: such a scene goes through validation, which rejects it
 
 
@@ -161,7 +175,8 @@ class Renderer:
         Pipelines that differ only in the ``SHININESS`` override share a module.
         """
         s, f = self._plan(validate_scene(scene))
-        return {k: compose(k, self.sources, self.shader_dir).code for k in dict.fromkeys(k.module_key() for k in pipeline_keys(s, f))}
+        modules = dict.fromkeys(k.module_key() for k in pipeline_keys(s, f))
+        return {k: compose(k, self.sources, self.shader_dir).code for k in modules}
 
     def _plan(self, s: Scene) -> tuple[Scene, Features]:
         """The scene as drawn and its features: specialized, or every feature (debug)."""
@@ -413,7 +428,7 @@ class Renderer:
         vp = view_projection(s.camera, w, h)
         frame_group, frame = self._frame_bind_group(s, f, vp)
         draws = []
-        for i, (obj, key, pipeline) in enumerate(zip(s.objects, keys, pipelines)):
+        for i, (obj, key, pipeline) in enumerate(zip(s.objects, keys, pipelines, strict=False)):
             try:
                 gb = self._geometry_buffers(obj, key.constant_normals)
             except SceneError as e:
@@ -526,7 +541,6 @@ class Renderer:
         image : (H, W, 4) float32
             As :meth:`render`, one per frame.
         """
-        from ..scene.animation import frame_scenes
 
         for v in frame_scenes(scene, frames):  # validated there: not again here
             yield self._draw(self._new_plan(v))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+
 def anchors(clip: np.ndarray, width: int, height: int) -> np.ndarray:
     """(T, 2) anchor of each triangle: the pixel centre under its screen centroid, kept
     inside the image; the image centre for a triangle with a vertex at or behind the eye.

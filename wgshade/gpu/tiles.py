@@ -4,8 +4,8 @@ memory an image needs."""
 from __future__ import annotations
 
 import numpy as np
-from .. import limits
 
+from .. import limits
 
 # Tiles of at most 4096² (256 MiB of rgba32float, as much again to read back): above that
 # lavapipe ran out of memory at 16384² ("Not enough memory left").

@@ -7,6 +7,8 @@ import numpy as np
 from ..errors import SceneError
 from ..scene.model import Scene
 from ..scene.validate import validate_scene
+from .analytic import analytic_reference
+from .raster import raster_reference
 
 MODES = ("raster", "analytic")
 
@@ -30,9 +32,7 @@ def reference(scene: Scene, *, mode: str = "raster") -> np.ndarray:
         raise SceneError(f"mode must be one of {', '.join(map(repr, MODES))}, got {mode!r}", key="mode")
     s = validate_scene(scene)
     if mode == "raster":
-        from .raster import raster_reference
 
         return raster_reference(s).image
-    from .analytic import analytic_reference
 
     return analytic_reference(s)

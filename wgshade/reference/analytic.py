@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import SceneError
 from ..geometry.camera import pixel_centres_ndc, view_matrix
 from ..geometry.objects import model_matrix
+from ..scene.expr import derivative, evaluate, parse
 from ..scene.model import Scene
 from .lighting import safe_normalize, shade
 
@@ -106,7 +108,6 @@ def implicit_roots(obj, o: np.ndarray, d: np.ndarray) -> np.ndarray:
     change bracketed and bisected to float64 precision. Zeros closer together than the
     sampling step along a ray (grazing, thin features) can be missed: at silhouettes.
     """
-    from ..scene.expr import evaluate, parse
 
     tree = parse(obj.f, ("x", "y", "z"))
     lo, hi = (np.asarray(b, dtype=np.float64) for b in obj.bounds)
@@ -146,7 +147,6 @@ def implicit_roots(obj, o: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 def implicit_gradient(obj, p: np.ndarray) -> np.ndarray:
     """∇f at points p (N, 3), from exact derivatives."""
-    from ..scene.expr import derivative, evaluate, parse
 
     tree = parse(obj.f, ("x", "y", "z"))
     env = {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}
@@ -167,7 +167,6 @@ def analytic_reference(scene: Scene) -> np.ndarray:
     Objects without an exact form (meshes) are rejected: the raster reference
     covers them.
     """
-    from ..errors import SceneError
 
     w, h = scene.render.width, scene.render.height
     origins, dirs, depth_per_t = camera_rays(scene)

@@ -234,7 +234,7 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
     h, w = frags.covered.shape
     out = np.zeros((h, w, 3))
     two_sided = scene.lighting.two_sided
-    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes)):
+    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes, strict=False)):
         sel = frags.obj == k
         if not sel.any():
             continue

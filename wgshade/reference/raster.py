@@ -15,9 +15,9 @@ import numpy as np
 
 from ..geometry.camera import render_space, view_projection
 from ..geometry.objects import flat_attributes, object_meshes
+from ..gpu.setup import anchors
 from ..limits import check_memory
 from ..scene.model import Scene
-from ..gpu.setup import anchors
 from .lighting import safe_normalize, shade
 
 # Pixel centres closer than this to a triangle edge are don't-care (in pixels).
@@ -219,7 +219,7 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     screen_linear : list of bool
         Per object: interpolate linearly in screen space instead of perspective-correct.
     """
-    clip_tri = np.concatenate([c[f] for c, f in zip(clips, faces)]) if clips else np.zeros((0, 3, 4))
+    clip_tri = np.concatenate([c[f] for c, f in zip(clips, faces, strict=False)]) if clips else np.zeros((0, 3, 4))
     obj_of = np.concatenate([np.full(len(f), k) for k, f in enumerate(faces)]) if faces else np.zeros(0, int)
     first = np.cumsum([0] + [len(f) for f in faces])
     linear_of = np.asarray(screen_linear, dtype=bool)[obj_of] if len(obj_of) else np.zeros(0, bool)
@@ -312,7 +312,7 @@ def raster_reference(scene: Scene) -> RasterResult:
     image = np.zeros((h, w, 4))
     image[..., :3] = scene.render.background
     two_sided = scene.lighting.two_sided
-    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes)):
+    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes, strict=False)):
         sel = frags.obj == k
         if not sel.any():
             continue

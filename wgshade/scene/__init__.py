@@ -1,9 +1,11 @@
 """The scene: its model (dataclasses), the field checks and validation that hold files and
-Python-built scenes to one set of rules, expressions, and frame sequences."""
+Python-built scenes to one set of rules (``validate``), expressions (``expr``), and frame
+sequences (``paths``, ``animation``).
 
-from .animation import frame_scenes
+Only the model is imported here: validation needs geometry (triangle estimates, mesh files),
+which needs the model, so the package's import stays free of cycles.
+"""
+
 from .model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
-from .validate import load_scene, loads_scene, scene_from_dict, validate_scene
 
-__all__ = ["Animation", "Camera", "Light", "Lighting", "Material", "Object", "Path", "RenderSettings", "Scene",
-           "frame_scenes", "load_scene", "loads_scene", "scene_from_dict", "validate_scene"]
+__all__ = ["Animation", "Camera", "Light", "Lighting", "Material", "Object", "Path", "RenderSettings", "Scene"]

@@ -17,6 +17,7 @@ from .model import Animation, Path, Scene
 from .paths import MAX_FRAMES, parse_key
 from .validate import validate_scene
 
+
 def _rotate(v, axis, centre, degrees: float) -> tuple[float, float, float]:
     """``v`` turned about ``axis`` through ``centre`` (Rodrigues), in float64."""
     k = np.asarray(axis, dtype=np.float64)
@@ -32,7 +33,7 @@ def _value(p: Path, base, i: int, n: int):
     if p.orbit is not None:
         return _rotate(base, p.axis, p.centre, p.orbit * i / n)
     t = i / (n - 1) if n > 1 else 0.0
-    return tuple(float(s + t * (e - s)) for s, e in zip(p.start, p.end))
+    return tuple(float(s + t * (e - s)) for s, e in zip(p.start, p.end, strict=False))
 
 
 def _apply(scene: Scene, p: Path, i: int, n: int) -> Scene:

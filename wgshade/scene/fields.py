@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import math
 from typing import Any
-from ..errors import SceneError
 
+from ..errors import SceneError
+from .expr import ExprError, parse
 
 # Colours and intensities are bounded so that the largest product the lighting
 # equation forms (material · light / ATT_MIN, see wgsl/lighting.wgsl) stays
@@ -59,8 +60,6 @@ def colour(value: Any, key: str) -> tuple[float, float, float]:
 
 
 def expression(value: Any, key: str, variables: tuple[str, ...]) -> str:
-    from .expr import ExprError, parse
-
     if value is None:
         raise SceneError("is required", key=key)
     try:

@@ -11,13 +11,13 @@ import math
 import os
 import tomllib
 from typing import Any
+
 from ..errors import SceneError
 from ..geometry.estimate import BYTES_PER_TRIANGLE, estimate_triangles
 from ..geometry.meshes import load_mesh, mesh_file_triangles
+from .fields import MAX_COLOUR, boolean, choice, colour, expression, integer, number, value_range, vec3
 from .model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
 from .paths import validate_animation
-from .fields import MAX_COLOUR, boolean, choice, colour, expression, integer, number, value_range, vec3
-
 
 SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
 
@@ -87,7 +87,7 @@ def _check_triangles(o: Object, limit: int) -> int:
 def _camera(c: Camera) -> Camera:
     eye, target = vec3(c.eye, "eye"), vec3(c.target, "target")
     up = vec3(c.up, "up", nonzero=True)
-    forward = [t - e for t, e in zip(target, eye)]
+    forward = [t - e for t, e in zip(target, eye, strict=False)]
     length = math.sqrt(sum(f * f for f in forward))
     if length <= 1e-12 * max(1.0, *map(abs, eye)):
         raise SceneError(f"eye equals target ({list(eye)}): the view direction is undefined", key="target")
@@ -209,7 +209,7 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
         if isinstance(o.bounds, (str, bytes)) or len(lo_hi) != 2:
             raise SceneError(f"expected [[x0, y0, z0], [x1, y1, z1]], got {o.bounds!r}", key="bounds")
         lo, hi = vec3(lo_hi[0], "bounds[0]"), vec3(lo_hi[1], "bounds[1]")
-        for axis, a, b in zip("xyz", lo, hi):
+        for axis, a, b in zip("xyz", lo, hi, strict=False):
             if not b > a:
                 raise SceneError(f"the {axis} range is empty or inverted: [{a:g}, {b:g}]", key="bounds")
         extra["bounds"] = (lo, hi)

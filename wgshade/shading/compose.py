@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ShaderError
-from .features import PREPROCESSOR_NAMES, PipelineKey, prologue
+from ..output import atomic_open
+from .features import KINDS, PREPROCESSOR_NAMES, PipelineKey, prologue
 
 SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "interpolate.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
 _DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
@@ -47,7 +48,6 @@ def read_sources(shader_dir: str | Path | None = None) -> dict[str, str]:
 
 def export_sources(folder: str | Path) -> list[Path]:
     """Write the built-in WGSL files into ``folder`` (created if needed), each atomically."""
-    from ..output import atomic_open
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -145,7 +145,7 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None, folder: str
     """The WGSL module of one pipeline key (``folder``: where the sources are, for errors)."""
     sources = sources if sources is not None else read_sources()
     names = key.names()
-    values = {f"{kind}_count": str(n) for kind, n in zip(("point", "directional", "spot"), key.features.counts)}
+    values = {f"{kind}_count": str(n) for kind, n in zip(KINDS, key.features.counts, strict=True)}
     lines: list[tuple[str, tuple[str, int]]] = []
     for i, line in enumerate(prologue(key.features).splitlines(), start=1):
         lines.append((line, ("<generated prologue>", i)))

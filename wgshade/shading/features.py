@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 from ..geometry.objects import has_constant_normals
+from ..scene.model import Light, Scene
 from .layout import Struct
-from ..scene.model import Scene
 
 V3 = "vec3<f32>"
 
@@ -218,7 +218,7 @@ _LIGHT_STRUCTS = {"point": point_struct, "directional": directional_struct, "spo
 def light_bindings(f: Features) -> dict[str, Binding]:
     """Group 0, bindings 1–3: the lights of each kind present."""
     return {kind: Binding(0, 1 + i, f"{kind}_lights", _LIGHT_STRUCTS[kind](f), n)
-            for i, (kind, n) in enumerate(zip(KINDS, f.counts)) if n}
+            for i, (kind, n) in enumerate(zip(KINDS, f.counts, strict=False)) if n}
 
 
 @lru_cache(maxsize=None)
@@ -256,7 +256,6 @@ def every_feature(scene: Scene) -> tuple[Scene, Features]:
     two-sided lighting stay the scene's: they choose between formulas, not whether to
     evaluate one.
     """
-    from ..scene.model import Light
 
     dark = dict(ambient=(0.0, 0.0, 0.0), diffuse=(0.0, 0.0, 0.0), specular=(0.0, 0.0, 0.0))
     extra = []

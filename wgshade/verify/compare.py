@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..gpu.renderer import Renderer
+from ..output import srgb_encode
 from ..reference.budget import raster_budget
 from ..reference.raster import raster_reference
 from ..scene.model import Scene
@@ -133,7 +135,6 @@ def png_outside_budget(png: np.ndarray, ref: np.ndarray, budget: np.ndarray, don
     [ref − budget, ref + budget] must land in [q(ref − budget), q(ref + budget)]: the
     quantization error needs no tolerance of its own.
     """
-    from ..output import srgb_encode
 
     care = ~dont_care & (ref[..., 3] == 1.0)
     lo = srgb_encode(ref[..., :3] - budget)
@@ -144,7 +145,6 @@ def png_outside_budget(png: np.ndarray, ref: np.ndarray, budget: np.ndarray, don
 
 def check(scene: Scene, renderer=None) -> Comparison:
     """Render ``scene`` on the GPU and compare it with the raster reference."""
-    from ..gpu.renderer import Renderer
 
     s = validate_scene(scene)
     renderer = renderer or Renderer()

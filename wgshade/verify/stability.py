@@ -17,6 +17,8 @@ cases) no pixel's coverage differs.
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import re
 import tempfile
@@ -26,7 +28,15 @@ from typing import Callable
 
 import numpy as np
 
+from ..gpu.harness import evaluate_wgsl
+from ..output import atomic_open
+from ..reference import lighting as ref
+from ..reference.analytic import analytic_reference
+from ..reference.budget import DOT_ERR, EPS, NORMALIZE_ERR, ROUND, pow_rel_err, raster_budget
+from ..reference.raster import raster_reference
 from ..scene.model import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
+from ..scene.validate import validate_scene
+from .compare import compare_images
 
 SIZE = 48  # render cases are small: the reference's cost, not the GPU's, sets the catalogue's time
 ORTHO = Camera(eye=(0.0, 0.0, 5.0), projection="orthographic", height=2.0)
@@ -153,11 +163,6 @@ RENDER_CASES: dict[str, tuple[str, Callable[[str], Scene]]] = {
 
 
 def render_case(renderer, name: str, tmp: str) -> Result:
-    from .compare import compare_images
-    from ..reference.budget import raster_budget
-    from ..reference.raster import raster_reference
-    from ..scene.validate import validate_scene
-
     what, build = RENDER_CASES[name]
     t0 = time.perf_counter()
     s = validate_scene(build(tmp))
@@ -169,7 +174,6 @@ def render_case(renderer, name: str, tmp: str) -> Result:
     passed = c.ok and nan == 0 and inf == 0 and c.compared > 0
     note = f"coverage mismatches {c.coverage_mismatches}" if c.coverage_mismatches else ""
     if name == "scene offset 10^6":  # render space must make it as accurate as at the origin
-        from ..reference.analytic import analytic_reference
 
         far = _exact_error(gpu, analytic_reference(s))
         near_scene = validate_scene(_offset_scene((0.0, 0.0, 0.0)))
@@ -214,10 +218,6 @@ def _tally(name, what, got, want, bound, extra_ok=True, note="", dont_care=None)
 
 
 def fn_pow(renderer, n: int, rng) -> Result:
-    from ..gpu.harness import evaluate_wgsl
-    from ..reference import lighting as ref
-    from ..reference.budget import pow_rel_err
-
     k = n // 3
     x = _f32(np.concatenate([rng.uniform(0, 1, k), 1 - np.logspace(-7.5, -1, k), np.logspace(-38, 0, n - 2 * k - 5),
                              [0.0, 1.0, 0.5, -0.5, -1e-30]]))
@@ -237,10 +237,6 @@ def fn_pow(renderer, n: int, rng) -> Result:
 
 
 def fn_normalize(renderer, n: int, rng) -> Result:
-    from ..gpu.harness import evaluate_wgsl
-    from ..reference import lighting as ref
-    from ..reference.budget import NORMALIZE_ERR
-
     v = _f32(np.concatenate([rng.normal(size=(n - 6, 3)) * np.logspace(-18, 18, n - 6)[:, None], np.zeros((4, 3)),
                              [[1e-20, 0, 0], [0, 3e-38, 0]]]))
     got = evaluate_wgsl(renderer, "safe_normalize", v).astype(np.float64)
@@ -255,10 +251,6 @@ def fn_normalize(renderer, n: int, rng) -> Result:
 
 
 def fn_attenuation(renderer, n: int, rng) -> Result:
-    from ..gpu.harness import evaluate_wgsl
-    from ..reference import lighting as ref
-    from ..reference.budget import EPS, ROUND
-
     a = np.abs(rng.normal(size=(n, 3))) * np.logspace(-6, 6, n)[:, None]
     a[: n // 4, 0] = 0.0  # a0 = 0
     a[: n // 100] = [1e-30, 0.0, 0.0]
@@ -269,17 +261,14 @@ def fn_attenuation(renderer, n: int, rng) -> Result:
     den = a[:, 0] + a[:, 1] * d + a[:, 2] * d * d
     # the denominator's float32 terms can flush or overflow at the extremes; the bound covers
     # the 3 roundings and the division where every term is a normal float32
-    normal = (den > 2.0 ** -126) & (den < 1e37) & ((a[:, 1:] * np.c_[d, d * d] == 0) | (a[:, 1:] * np.c_[d, d * d] > 2.0 ** -126)).all(axis=1)
+    terms = a[:, 1:] * np.c_[d, d * d]
+    normal = (den > 2.0 ** -126) & (den < 1e37) & ((terms == 0) | (terms > 2.0 ** -126)).all(axis=1)
     bound = np.where(normal, want * (2.5 * EPS + 6 * ROUND), np.abs(want) + 1.0 / ref.ATT_MIN)
     return _tally("attenuation(a, d), a0 = 0, d = 0 … 10^6", "1/(a0 + a1·d + a2·d²) at its pole: the ATT_MIN clamp",
                   got, want, bound)
 
 
 def fn_spot(renderer, n: int, rng) -> Result:
-    from ..gpu.harness import evaluate_wgsl
-    from ..reference import lighting as ref
-    from ..reference.budget import DOT_ERR, pow_rel_err
-
     l, axis = _units(rng, n), _units(rng, n)
     # half of them within 1e-6 of the cone's edge
     cos_cut = float(np.float32(np.cos(np.radians(40.0))))
@@ -298,17 +287,13 @@ def fn_spot(renderer, n: int, rng) -> Result:
         bound = want * rel + 2.0 ** -126
         in_range = bool(((got >= 0) & (got <= 1)).all())
         results.append((got, want, bound, edge, in_range))
-    got, want, bound, edge = (np.concatenate(x) for x in list(zip(*results))[:4])
+    got, want, bound, edge = (np.concatenate(x) for x in list(zip(*results, strict=False))[:4])
     return _tally("spot_factor(l, ŝ, cos ψ0, p), ψ at ψ0 ± 10^-6", "the cone's edge and p = 0, 8, 10^4",
                   got, want, bound, all(r[4] for r in results), dont_care=edge,
                   note=f"{int(edge.sum())} values on the edge (within 2 dot-product errors): either side is right")
 
 
 def fn_lambert_reflect(renderer, n: int, rng) -> Result:
-    from ..gpu.harness import evaluate_wgsl
-    from ..reference import lighting as ref
-    from ..reference.budget import DOT_ERR, EPS
-
     nn = _units(rng, n)
     third = n // 3
     side = np.cross(nn[:third], _units(rng, third))
@@ -390,10 +375,7 @@ HEADER = ("| case | kind | what is stiff | values compared | max abs error | max
 
 def write_outputs(results: list[Result], folder: str) -> list[str]:
     """DIR/stability.csv and DIR/stability.md, each written atomically."""
-    import csv
-    import io
 
-    from ..output import atomic_open
 
     os.makedirs(folder, exist_ok=True)
     buf = io.StringIO()

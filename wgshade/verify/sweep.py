@@ -13,10 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..output import progress_bar
+from .. import Camera, Light, Material, Object, RenderSettings
 from ..errors import SceneError
+from ..geometry.objects import object_meshes
+from ..gpu.renderer import Renderer
+from ..output import atomic_open, progress_bar
+from ..reference import reference
 from ..scene.model import Scene
-from ..scene.validate import validate_scene
+from ..scene.validate import load_scene, validate_scene
 
 MODES = ("flat", "gouraud", "phong")
 LADDER = (8, 16, 32, 64, 128)  # segments around; a torus gets [n, n // 2]
@@ -39,7 +43,6 @@ class Row:
 
 def default_cases() -> dict[str, Scene]:
     """The lecture's case, a sharp highlight on a sphere, and a torus."""
-    from .. import Camera, Light, Material, Object, RenderSettings
 
     light = [Light(type="point", position=(1.5, 2.0, 4.0), specular=(1, 1, 1))]
     shiny = dict(diffuse=(0.7, 0.3, 0.2), specular=(0.8, 0.8, 0.8), shininess=80.0)
@@ -75,9 +78,6 @@ def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
               ladder=LADDER, subdivide=SUBDIVIDE, progress=progress_bar) -> list[Row]:
     """Render every mode at every tessellation; time warm frames (median of ``repeat``) and
     measure against the analytic reference of each case (computed once: it is exact)."""
-    from ..geometry.objects import object_meshes
-    from ..gpu.renderer import Renderer
-    from ..reference import reference
 
     renderer = renderer or Renderer()
     plan = [(name, mode, seg, 0) for name in cases for mode in MODES for seg in ladder]
@@ -121,7 +121,6 @@ def pareto(rows: list[Row]) -> set[int]:
 
 def write_outputs(rows: list[Row], folder: str) -> list[str]:
     """DIR/sweep.csv, DIR/sweep.md and (with matplotlib) DIR/sweep.png; each written atomically."""
-    from ..output import atomic_open
 
     os.makedirs(folder, exist_ok=True)
     front = pareto(rows)
@@ -143,10 +142,10 @@ def write_outputs(rows: list[Row], folder: str) -> list[str]:
                     f"{r.rmse:.2e} | {r.max_abs:.2e} | {r.peak_error:.2e} | {'●' if i in front else ''} |\n")
     paths.append(md_path)
     try:
-        import matplotlib
+        import matplotlib  # noqa: PLC0415 (heavy: imported where first needed)
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # noqa: PLC0415 (heavy: imported where first needed)
     except ImportError:
         print("wgshade sweep: matplotlib is not installed (pip install 'wgshade[plot]'): no plot",
               file=sys.stderr)
@@ -154,20 +153,20 @@ def write_outputs(rows: list[Row], folder: str) -> list[str]:
     cases = list(dict.fromkeys(r.case for r in rows))
     fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4.5), squeeze=False)
     colours = {"flat": "#c0392b", "gouraud": "#2980b9", "phong": "#27ae60"}
-    for ax, case in zip(axes[0], cases):
+    for ax, case in zip(axes[0], cases, strict=False):
         for mode in MODES:
             sel = [(i, r) for i, r in enumerate(rows) if r.case == case and r.shading == mode]
             ladder = [(r.time_ms, r.rmse) for _, r in sel if r.subdivide == 0]
             sub = [(r.time_ms, r.rmse) for _, r in sel if r.subdivide > 0]
-            ax.plot(*zip(*ladder), "o-", color=colours[mode], label=f"{mode} (segments)")
+            ax.plot(*zip(*ladder, strict=False), "o-", color=colours[mode], label=f"{mode} (segments)")
             if sub:
-                ax.plot(*zip(*sub), "s--", color=colours[mode], mfc="none", label=f"{mode} (subdivide)")
-            for i, r in sel:
+                ax.plot(*zip(*sub, strict=False), "s--", color=colours[mode], mfc="none", label=f"{mode} (subdivide)")
+            for _, r in sel:
                 if r.subdivide == 0:
                     ax.annotate(str(r.segments), (r.time_ms, r.rmse), fontsize=7, xytext=(3, 3),
                                 textcoords="offset points")
         fr = sorted((rows[i].time_ms, rows[i].rmse) for i in front if rows[i].case == case)
-        ax.plot(*zip(*fr), "-", color="black", lw=4, alpha=0.15, label="Pareto front")
+        ax.plot(*zip(*fr, strict=False), "-", color="black", lw=4, alpha=0.15, label="Pareto front")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("warm frame time, render + readback (ms)")
@@ -188,7 +187,6 @@ def sweep_scene(path: str | None) -> dict[str, Scene]:
     """The cases of ``wgshade sweep [SCENE]``."""
     if path is None:
         return default_cases()
-    from ..scene.validate import load_scene
 
     s = load_scene(path)
     for i, o in enumerate(s.objects):

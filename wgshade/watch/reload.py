@@ -9,14 +9,22 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import signal
 import time
 import tomllib
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..shading.compose import SHADER_FILES
 from ..errors import SceneError, ShaderError, WgshadeError
+from ..gpu.renderer import Renderer
+from ..output import atomic_open, srgb_encode, write_image
+from ..reference.analytic import analytic_reference
+from ..reference.budget import raster_budget
+from ..reference.raster import raster_reference
+from ..scene.validate import loads_scene
+from ..shading.compose import SHADER_FILES
+from ..verify.compare import compare_images, heatmap, pixel_verdicts
 
 READ_TRIES = 6  # an empty or still-growing file is read again, up to this many times
 READ_WAIT = 0.025  # seconds between tries: editors finish a save within a few ms
@@ -183,7 +191,7 @@ def locate_key(text: str, key: str) -> tuple[int, int] | None:
             here = path + [(n, None) for n in names]
             col = line.index(names[0]) + 1
         n = 0
-        for a, b in zip(here, want):
+        for a, b in zip(here, want, strict=False):
             if a[0] != b[0] or (b[1] is not None and a[1] != b[1]):
                 break
             n += 1
@@ -221,7 +229,7 @@ class Outcome:
 
 
 def _png(rgb: np.ndarray) -> bytes:
-    import imageio.v3 as iio
+    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
 
     return iio.imwrite("<bytes>", rgb, extension=".png")
 
@@ -238,8 +246,6 @@ class ReloadSession:
     """
 
     def __init__(self, *, out: str, heatmap: str | None = None, renderer=None):
-        from ..gpu.renderer import Renderer
-
         self.out, self.heatmap_path = out, heatmap
         self.renderer = renderer or Renderer()
         self._builtin, self._builtin_dir = dict(self.renderer.sources), self.renderer.shader_dir
@@ -248,7 +254,6 @@ class ReloadSession:
 
     def cycle(self, snap: Snapshot, changed: list[str]) -> Outcome:
         """Compile what changed, render, write OUT, compare with the reference."""
-        from ..scene.validate import loads_scene
 
         if snap.fault:
             return Outcome(False, snap.fault)
@@ -276,7 +281,6 @@ class ReloadSession:
             return Outcome(False, scene_fault(e, snap.scene))
         except ShaderError as e:
             return Outcome(False, str(e))
-        from ..output import atomic_open, srgb_encode, write_image
 
         png = _png(srgb_encode(image[..., :3]))
         if self.out.lower().endswith(".png"):  # the bytes write_image would make: encode once
@@ -301,9 +305,6 @@ class ReloadSession:
     def _compare(self, scene, snap: Snapshot, image: np.ndarray) -> tuple[dict, np.ndarray]:
         """Error figures against the raster reference (with the budget) and the exact surfaces,
         and the error / budget heatmap (H, W, 3) uint8."""
-        from ..verify.compare import compare_images, heatmap, pixel_verdicts
-        from ..reference.budget import raster_budget
-        from ..reference.raster import raster_reference
 
         key = _sha(repr(sorted(snap.files.items())).encode() + (snap.scene or b""))
         t0 = time.perf_counter()
@@ -311,7 +312,6 @@ class ReloadSession:
             result = raster_reference(scene)
             budget = raster_budget(scene, result.meshes, result.fragments)
             try:
-                from ..reference.analytic import analytic_reference
 
                 exact = analytic_reference(scene)
             except SceneError:  # meshes have no exact surface
@@ -354,7 +354,6 @@ def status_line(changed: list[str], f: dict, out: str) -> str:
 
 def worker_main(conn, out: str, heatmap: str | None) -> None:
     """The worker process: one ReloadSession, one (snapshot, changed) job at a time."""
-    import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the watcher's to handle
     try:

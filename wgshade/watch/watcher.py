@@ -11,13 +11,16 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 from typing import Callable
 
-from ..shading.compose import SHADER_FILES
 from ..errors import DeviceError, SceneError
+from ..output import check_output_path
+from ..shading.compose import SHADER_FILES
 from .reload import Outcome, referenced_files, take_snapshot, what_changed, worker_main
+from .serve import LiveServer, LiveState
 
 DEBOUNCE_MS = 300  # the longest a burst of saves is gathered into one render
 STEP_MS = 30  # quiet time that ends a burst
@@ -114,7 +117,6 @@ class Watcher:
         self.last: Outcome | None = None
         self.live = self.server = None
         if serve is not None:
-            from .serve import LiveServer, LiveState
 
             self.live = LiveState()
             self.server = LiveServer(self.live, serve)
@@ -191,7 +193,7 @@ class Watcher:
 
     def run(self, stop: threading.Event | None = None) -> None:
         """Render, then re-render on every change until ``stop`` is set (or Ctrl-C)."""
-        import watchfiles
+        import watchfiles  # noqa: PLC0415 (heavy: imported where first needed)
 
         self.start()
         self.refresh()
@@ -200,7 +202,7 @@ class Watcher:
             # yield_on_timeout: a quiet spell also refreshes (which costs a read and a hash when
             # nothing changed), so a save between the first render and the watch's start, or
             # one the OS failed to report, still shows within POLL_MS
-            for _changes in watchfiles.watch(*folders, watch_filter=lambda _c, p: os.path.realpath(p) in files,
+            for _changes in watchfiles.watch(*folders, watch_filter=lambda _c, p, files=files: os.path.realpath(p) in files,
                                              debounce=self.debounce_ms, step=self.step_ms, stop_event=stop,
                                              rust_timeout=POLL_MS, yield_on_timeout=True, raise_interrupt=True):
                 self.refresh()
@@ -220,15 +222,12 @@ class Watcher:
 
 
 def _print(text: str, error: bool) -> None:
-    import sys
-
     stamp = time.strftime("%H:%M:%S")
     print(f"{stamp} {text}", file=sys.stderr if error else sys.stdout, flush=True)
 
 
 def check_args(scene: str, out: str, shader_dir: str | None) -> None:
     """Usage faults that end ``wgshade watch`` at once (exit 2)."""
-    from ..output import check_output_path
 
     if not os.path.isfile(scene):
         raise SceneError("no such scene file", file=scene)
