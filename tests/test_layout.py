@@ -138,3 +138,70 @@ def test_light_arrays_are_uniform_when_they_fit_else_storage():
     assert colours_binding(big).space == "storage"
     assert colours_binding(big).wgsl().endswith("var<storage, read> light_colours: array<LightColours>;")
     assert colours_binding(Features()) is None
+
+
+# --- vertex layouts ------------------------------------------------------------------------------
+
+def _keys():
+    from wgshade.shading.features import Features, PipelineKey
+
+    f = Features(point=True)
+    yield PipelineKey(f, "flat")
+    yield PipelineKey(f, "gouraud")
+    for constant in (False, True):
+        for affine in (False, True):
+            yield PipelineKey(f, "phong", constant_normals=constant, affine=affine)
+
+
+@pytest.mark.parametrize("key", list(_keys()), ids=lambda k: f"{k.shading}-{k.constant_normals}-{k.affine}")
+def test_a_vertex_layout_and_its_wgsl_agree(key):
+    """The one declaration (features.vertex_layout) gives the composed shader's VertexIn, the
+    wgpu buffer layouts and the widths the host's records fill; each is checked against it."""
+    import re
+
+    import numpy as np
+
+    from wgshade.geometry.shapes import sphere
+    from wgshade.gpu.records import flat_corners, record_planes, records
+    from wgshade.gpu.renderer import _GeometryBuffers
+    from wgshade.shading.compose import compose
+    from wgshade.shading.features import vertex_layout
+
+    layout = vertex_layout(key)
+    code = compose(key).code
+    body = re.search(r"struct VertexIn \{(.*?)\}", code, re.S).group(1)
+    declared = re.findall(r"@location\((\d+)\) (\w+): ([\w<>]+)", body)
+    assert [(int(loc), name, typ) for loc, name, typ in declared] == \
+        [(layout.locations[n], n, t) for fields in layout.groups for n, t in fields]
+    assert code.count("struct VertexIn") == 1
+    for name in layout.locations:  # every input is read by the stage
+        assert f"in.{name}" in code, name
+    for b, buf in enumerate(layout.buffers()):
+        cols = layout.columns(b)
+        assert buf["array_stride"] == 4 * layout.width(b)
+        for attr, (name, typ) in zip(buf["attributes"], layout.groups[b], strict=True):
+            assert attr["shader_location"] == layout.locations[name] and attr["offset"] == 4 * cols[name].start
+            assert attr["format"] == {"vec2<f32>": "float32x2", "vec3<f32>": "float32x3"}[typ]
+    v, n, f = sphere(8)
+    from wgshade.geometry.objects import Mesh
+
+    mesh = Mesh(v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32))
+    if key.shading == "flat":
+        assert flat_corners(mesh).shape[1] == layout.width(0)
+        return
+    data, index = records(mesh, key.shading, key.constant_normals)
+    assert data.shape[1] == layout.width(0)
+    gb = _GeometryBuffers(None, None, index.size, mesh.positions, mesh.normals, mesh.faces, key.shading,
+                          key.constant_normals, len(data))
+    vp = np.diag([0.5, 0.5, -0.1, 1.0])
+    vp[2, 3], vp[3, 2], vp[3, 3] = 0.5, 0.0, 1.0
+    assert record_planes(gb, vp, 32, 32, linear=False, affine=key.affine).shape[1] == layout.width(1)
+
+
+def test_vertex_layout_errors():
+    from wgshade.shading.layout import VertexLayout
+
+    with pytest.raises(ValueError, match="unsupported type"):
+        VertexLayout(((("a", "mat4x4<f32>"),),))
+    with pytest.raises(ValueError, match="repeat"):
+        VertexLayout(((("a", "f32"),), (("a", "f32"),))).locations

@@ -8,10 +8,9 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-import wgpu
 
 from ..geometry.objects import flat_attributes
-from ..shading.features import Features, PipelineKey
+from ..shading.features import Features
 from .setup import attribute_planes, denominator_plane, weight_planes
 
 if TYPE_CHECKING:  # the renderer imports this module
@@ -93,29 +92,6 @@ def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int,
         out[: len(gb.faces), at: at + c.shape[1]] = c
         at += c.shape[1]
     return out
-
-
-def vertex_buffers(key: PipelineKey) -> list[dict]:
-    """The vertex buffer layouts that :func:`flat_corners`, or :func:`records` and
-    :func:`record_planes`, fill; each entry is (shader location, components)."""
-    if key.shading == "flat":
-        static, camera = [(0, 3), (1, 3), (2, 3)], []
-    elif key.shading == "gouraud":
-        static = [(0, 3), (2, 3), (3, 3), (4, 3), (5, 3), (6, 3)]
-        camera = [(7, 2), (8, 3), (9, 3), (10, 3)]
-    else:
-        static = [(0, 3)] + ([(4, 3)] if key.constant_normals else [])
-        camera = ([(7, 2)] + ([] if key.affine else [(8, 3)]) + [(9, 3), (10, 3), (11, 3)]
-                  + ([] if key.constant_normals else [(12, 3), (13, 3), (14, 3)]))
-    return [_layout(static)] + ([_layout(camera)] if camera else [])
-
-
-def _layout(entries: list[tuple[int, int]]) -> dict:
-    formats = {2: wgpu.VertexFormat.float32x2, 3: wgpu.VertexFormat.float32x3}
-    offsets = np.cumsum([0] + [4 * n for _, n in entries])
-    return {"array_stride": int(offsets[-1]),
-            "attributes": [{"format": formats[n], "offset": int(off), "shader_location": loc}
-                           for (loc, n), off in zip(entries, offsets, strict=False)]}
 
 
 def colour_row(m, light, f: Features) -> dict:

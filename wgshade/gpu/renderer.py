@@ -32,9 +32,10 @@ from ..shading.features import (
     material_struct,
     pipeline_keys,
     scene_features,
+    vertex_layout,
 )
 from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
-from .records import colour_row, flat_corners, light_row, record_planes, records, vertex_buffers
+from .records import colour_row, flat_corners, light_row, record_planes, records
 from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
@@ -259,7 +260,7 @@ class Renderer:
             self.stats["shader_modules"] += 1
         constants = {"SHININESS": key.shininess} if key.features.specular else {}
         try:
-            pipeline = self._create_render_pipeline(key, module, constants, vertex_buffers(key))
+            pipeline = self._create_render_pipeline(key, module, constants, vertex_layout(key).buffers())
         except wgpu.GPUError as e:  # e.g. an edited shader lost an entry point or changed a binding
             raw = str(getattr(e, "message", None) or e).strip()
             path = os.path.join(self.shader_dir, key.stage_file)
@@ -303,20 +304,24 @@ class Renderer:
             self._uploaded[name] = content
         return buf
 
-    def _geometry_buffers(self, obj: Object, constant_normals: bool) -> _GeometryBuffers:
+    def _geometry_buffers(self, obj: Object, pipeline: PipelineKey) -> _GeometryBuffers:
         # the planes buffer depends on the interpolation; flat shading has none
+        constant_normals = pipeline.constant_normals
         key = (*geometry_key(obj), obj.shading, constant_normals, obj.interpolation if obj.shading != "flat" else None)
         if key in self._geometry:
             self._geometry.move_to_end(key)
             return self._geometry[key]
         mesh = object_mesh(obj)
         usage = wgpu.BufferUsage.VERTEX
+        width = vertex_layout(pipeline).width(0)
         if obj.shading == "flat":
             corners = flat_corners(mesh)
+            assert corners.shape[1] == width, "flat_corners and vertex_layout disagree"
             gb = _GeometryBuffers(self.device.create_buffer_with_data(data=corners, usage=usage), None,
                                   len(corners), mesh.positions, mesh.normals, mesh.faces, "flat", False)
         else:
             data, index = records(mesh, obj.shading, constant_normals)
+            assert data.shape[1] == width, "records and vertex_layout disagree"
             gb = _GeometryBuffers(self.device.create_buffer_with_data(data=data, usage=usage),
                                   self.device.create_buffer_with_data(data=index, usage=wgpu.BufferUsage.INDEX),
                                   index.size, mesh.positions, mesh.normals, mesh.faces, obj.shading, constant_normals,
@@ -430,7 +435,7 @@ class Renderer:
         draws = []
         for i, (obj, key, pipeline) in enumerate(zip(s.objects, keys, pipelines, strict=False)):
             try:
-                gb = self._geometry_buffers(obj, key.constant_normals)
+                gb = self._geometry_buffers(obj, key)
             except SceneError as e:
                 raise e.within(f"object[{i}]", s.source) from None
             if not gb.count:
@@ -438,6 +443,7 @@ class Renderer:
             planes = None
             if obj.shading != "flat":
                 planes = self._planes(gb, vp, w, h, obj.interpolation == "screen", key.affine)
+                assert gb.planes_data.shape[1] == vertex_layout(key).width(1), "record_planes and vertex_layout disagree"
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), bool(keys and keys[0].depth),

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import ShaderError
 from ..output import atomic_open
-from .features import KINDS, PREPROCESSOR_NAMES, PipelineKey, prologue
+from .features import KINDS, PREPROCESSOR_NAMES, PipelineKey, prologue, vertex_layout
 
 SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "interpolate.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
 _DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
@@ -147,7 +147,8 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None, folder: str
     names = key.names()
     values = {f"{kind}_count": str(n) for kind, n in zip(KINDS, key.features.counts, strict=True)}
     lines: list[tuple[str, tuple[str, int]]] = []
-    for i, line in enumerate(prologue(key.features).splitlines(), start=1):
+    generated = prologue(key.features) + "\n" + vertex_layout(key).wgsl() + "\n"
+    for i, line in enumerate(generated.splitlines(), start=1):
         lines.append((line, ("<generated prologue>", i)))
     interpolation = ("interpolate.wgsl",) if key.shading != "flat" else ()
     for name in ("lighting.wgsl", "lights.wgsl", *interpolation, key.stage_file):

@@ -24,7 +24,7 @@ from functools import lru_cache
 
 from ..geometry.objects import has_constant_normals
 from ..scene.model import Light, Scene
-from .layout import Struct
+from .layout import Struct, VertexLayout
 
 V3 = "vec3<f32>"
 
@@ -226,6 +226,34 @@ def colours_binding(f: Features) -> Binding | None:
     """Group 1, binding 1: the object's colour products, lights in point, directional, spot order."""
     total = sum(f.counts)
     return Binding(1, 1, "light_colours", light_colours_struct(f), total) if total else None
+
+
+# --- vertex inputs ---------------------------------------------------------------------------
+
+V3, V2 = "vec3<f32>", "vec2<f32>"
+
+
+def vertex_layout(key: PipelineKey) -> VertexLayout:
+    """The vertex inputs of a pipeline, declared once: the WGSL ``VertexIn`` struct and the
+    wgpu buffer layouts come from here, and :mod:`wgshade.gpu.records` fills the columns in
+    this order.
+
+    Flat: one buffer of triangle corners (position, face normal, centroid). Gouraud and Phong:
+    the records of each triangle's first vertex, which carry the triangle (buffer 0), and the
+    camera's interpolation planes beside them (buffer 1, rewritten when the camera moves):
+    the anchor pixel, then per weight or attribute a plane (value, d/dx, d/dy).
+    """
+    if key.shading == "flat":
+        return VertexLayout(((("position", V3), ("normal", V3), ("centroid", V3)),))
+    if key.shading == "gouraud":
+        static = (("position", V3), ("p1", V3), ("p2", V3), ("n0", V3), ("n1", V3), ("n2", V3))
+        camera = (("anchor", V2), ("w0", V3), ("w1", V3), ("w2", V3))
+        return VertexLayout((static, camera))
+    static = (("position", V3),) + ((("normal", V3),) if key.constant_normals else ())
+    camera = ((("anchor", V2),) + (() if key.affine else (("sum", V3),))
+              + (("p_value", V3), ("p_ddx", V3), ("p_ddy", V3))
+              + (() if key.constant_normals else (("n_value", V3), ("n_ddx", V3), ("n_ddy", V3))))
+    return VertexLayout((static, camera))
 
 
 def prologue(f: Features) -> str:

@@ -103,3 +103,65 @@ class Struct:
             for key, value in row.items():
                 arr[i][key] = value
         return arr
+
+
+# WGSL vertex attribute type -> (float32 components, wgpu vertex format)
+_VERTEX_TYPES = {"f32": (1, "float32"), "vec2<f32>": (2, "float32x2"), "vec3<f32>": (3, "float32x3"),
+                 "vec4<f32>": (4, "float32x4")}
+
+
+@dataclass(frozen=True)
+class VertexLayout:
+    """The vertex inputs of a pipeline declared once, as ordered ``(name, wgsl_type)`` fields
+    in one or more buffers; the WGSL ``VertexIn`` struct (shader locations in order) and
+    the wgpu vertex buffer layouts (tightly packed float32 columns) both come from it.
+
+    Examples
+    --------
+    >>> v = VertexLayout(((("position", "vec3<f32>"),), (("anchor", "vec2<f32>"), ("w0", "vec3<f32>"))))
+    >>> [b["array_stride"] for b in v.buffers()], v.columns(1)
+    ([12, 20], {'anchor': slice(0, 2, None), 'w0': slice(2, 5, None)})
+    """
+
+    groups: tuple[tuple[tuple[str, str], ...], ...]  # per buffer: its fields
+
+    def __post_init__(self):
+        for fields in self.groups:
+            for name, typ in fields:
+                if typ not in _VERTEX_TYPES:
+                    raise ValueError(f"vertex input {name} has unsupported type {typ}")
+
+    @cached_property
+    def locations(self) -> dict[str, int]:
+        """Shader location of each field, numbered across the buffers in order."""
+        names = [name for fields in self.groups for name, _ in fields]
+        if len(set(names)) != len(names):
+            raise ValueError(f"vertex inputs repeat a name: {names}")
+        return {name: i for i, name in enumerate(names)}
+
+    def width(self, buffer: int) -> int:
+        """float32 columns of one vertex in ``buffer``."""
+        return sum(_VERTEX_TYPES[t][0] for _, t in self.groups[buffer])
+
+    def columns(self, buffer: int) -> dict[str, slice]:
+        """Each field's columns in ``buffer``'s (vertices, width) float32 array."""
+        out, at = {}, 0
+        for name, typ in self.groups[buffer]:
+            n = _VERTEX_TYPES[typ][0]
+            out[name] = slice(at, at + n)
+            at += n
+        return out
+
+    def buffers(self) -> list[dict]:
+        """wgpu vertex buffer layouts, one per buffer."""
+        out = []
+        for b, fields in enumerate(self.groups):
+            cols = self.columns(b)
+            out.append({"array_stride": 4 * self.width(b), "attributes": [
+                {"format": _VERTEX_TYPES[t][1], "offset": 4 * cols[name].start, "shader_location": self.locations[name]}
+                for name, t in fields]})
+        return out
+
+    def wgsl(self, name: str = "VertexIn") -> str:
+        lines = [f"    @location({self.locations[n]}) {n}: {t}," for fields in self.groups for n, t in fields]
+        return f"struct {name} {{\n" + "\n".join(lines) + "\n}"

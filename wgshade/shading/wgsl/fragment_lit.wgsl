@@ -8,24 +8,9 @@
 // Where every triangle's vertex normals are equal (a plane, face normals) interpolating them
 // is the identity: the one normal is passed, exactly.
 
-struct VertexIn {
-    @location(0) position: vec3<f32>,
-// #if constant_normals
-    @location(4) normal: vec3<f32>,
-// #endif
-    @location(7) anchor: vec2<f32>,
-// #if !affine
-    @location(8) sum: vec3<f32>,
-// #endif
-    @location(9) p_value: vec3<f32>,
-    @location(10) p_ddx: vec3<f32>,
-    @location(11) p_ddy: vec3<f32>,
-// #if !constant_normals
-    @location(12) n_value: vec3<f32>,
-    @location(13) n_ddx: vec3<f32>,
-    @location(14) n_ddy: vec3<f32>,
-// #endif
-}
+// VertexIn is generated from its one declaration (wgshade/shading/features.py, vertex_layout):
+// the position, the constant normal where there is one, the anchor, the plane of the weights'
+// sum unless interpolation is affine, and the planes of the position and of the normal.
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,

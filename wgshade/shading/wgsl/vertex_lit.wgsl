@@ -5,23 +5,9 @@
 // (wgshade/gpu/records.py, records): it lights the triangle's three vertices and passes the colours
 // flat with the triangle's weight planes; the fragment mixes them (interpolate.wgsl).
 
-struct VertexIn {
-    @location(0) position: vec3<f32>,  // unless flat: also the triangle's first vertex
-// #if flat
-    @location(1) normal: vec3<f32>,
-    @location(2) centroid: vec3<f32>,
-// #else
-    @location(2) p1: vec3<f32>,
-    @location(3) p2: vec3<f32>,
-    @location(4) n0: vec3<f32>,
-    @location(5) n1: vec3<f32>,
-    @location(6) n2: vec3<f32>,
-    @location(7) anchor: vec2<f32>,
-    @location(8) w0: vec3<f32>,
-    @location(9) w1: vec3<f32>,
-    @location(10) w2: vec3<f32>,
-// #endif
-}
+// VertexIn is generated from its one declaration (wgshade/shading/features.py, vertex_layout):
+// flat has each corner's position, the face normal and the centroid; Gouraud the triangle's
+// three positions and normals, the anchor and the three weight planes.
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
