@@ -204,4 +204,4 @@ def test_vertex_layout_errors():
     with pytest.raises(ValueError, match="unsupported type"):
         VertexLayout(((("a", "mat4x4<f32>"),),))
     with pytest.raises(ValueError, match="repeat"):
-        VertexLayout(((("a", "f32"),), (("a", "f32"),))).locations
+        VertexLayout(((("a", "f32"),), (("a", "f32"),))).wgsl()
