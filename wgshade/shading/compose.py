@@ -154,5 +154,11 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None, folder: str
     for name in ("lighting.wgsl", "lights.wgsl", *interpolation, key.stage_file):
         lines.append(("", ("<generated>", 0)))
         path = os.path.join(folder, name) if folder else name
-        lines.extend((text, (name, n)) for text, n in preprocess(sources[name], names, values, path))
+        kept = preprocess(sources[name], names, values, path)
+        for text, n in kept:
+            if re.match(r"\s*struct\s+VertexIn\b", text):  # a folder exported by an earlier version
+                raise ShaderError(f"{path}:{n}:1: error: VertexIn is generated from its declaration now "
+                                  "(wgshade/shading/features.py, vertex_layout): delete this struct, or export "
+                                  "the current files with wgshade shaders --export", path=path, line=n, col=1)
+        lines.extend((text, (name, n)) for text, n in kept)
     return Composed("\n".join(t for t, _ in lines) + "\n", tuple(loc for _, loc in lines))
