@@ -156,90 +156,123 @@ def _material(m: Material) -> Material:
     )
 
 
-def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings.max_triangles) -> Object:
-    shape = choice(o.shape, "shape", SHAPES)
+_DEFAULT_SEGMENTS = {"plane": 1, "sphere": 32, "torus": [48, 24], "parametric": [64, 32]}
+
+
+def _pair(value: Any, key: str, lo: int, what: str) -> tuple[int, int]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise SceneError(f"expected {what}, got {value!r}", key=key)
+    return tuple(integer(n, f"{key}[{i}]", lo=lo, hi=MAX_SEGMENTS) for i, n in enumerate(value))
+
+
+def _segments(o: Object, shape: str):
+    """``segments``: an integer for a plane or sphere, a pair for a torus or parametric surface
+    (one number n means [n, max(n // 2, 3)] and [n, n]); none for meshes and implicit ones."""
     segments = o.segments
     if segments is None:
-        segments = {"plane": 1, "sphere": 32, "torus": [48, 24], "parametric": [64, 32]}.get(shape)
+        segments = _DEFAULT_SEGMENTS.get(shape)
     elif shape in ("mesh", "implicit"):
         raise SceneError(f"does not apply to shape = {shape!r}"
                          + (" (use resolution)" if shape == "implicit" else ""), key="segments")
-    if shape == "parametric" and isinstance(segments, (int, float)) and not isinstance(segments, bool):
-        segments = [segments, segments]
+    one_number = isinstance(segments, (int, float)) and not isinstance(segments, bool)
     if shape == "torus":
-        if isinstance(segments, (int, float)) and not isinstance(segments, bool):
+        if one_number:
             n = integer(segments, "segments", lo=3, hi=MAX_SEGMENTS)
             segments = [n, max(n // 2, 3)]
-        if isinstance(segments, (str, bytes)) or not hasattr(segments, "__len__") or len(segments) != 2:
-            raise SceneError(f"expected a number or [around the axis, around the tube], got {segments!r}",
-                             key="segments")
-        segments = tuple(integer(n, f"segments[{i}]", lo=3, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
-    elif shape == "parametric":
-        if isinstance(segments, (str, bytes)) or not hasattr(segments, "__len__") or len(segments) != 2:
-            raise SceneError(f"expected [nu, nv], got {segments!r}", key="segments")
-        segments = tuple(integer(n, f"segments[{i}]", lo=1, hi=MAX_SEGMENTS) for i, n in enumerate(segments))
-    elif segments is not None:
-        segments = integer(segments, "segments", lo=3 if shape == "sphere" else 1, hi=MAX_SEGMENTS)
+        return _pair(segments, "segments", 3, "a number or [around the axis, around the tube]")
+    if shape == "parametric":
+        return _pair([segments, segments] if one_number else segments, "segments", 1, "[nu, nv]")
+    if segments is None:
+        return None
+    return integer(segments, "segments", lo=3 if shape == "sphere" else 1, hi=MAX_SEGMENTS)
+
+
+def _no_keys_of_other_shapes(o: Object, shape: str) -> None:
     for other, keys in _SHAPE_KEYS.items():
         if other != shape:
             for k in keys:
                 if getattr(o, k) is not None:
                     raise SceneError(f"applies to shape = {other!r} only", key=k)
-    extra: dict[str, Any] = {}
-    if shape == "torus":
-        extra["major"] = number(1.0 if o.major is None else o.major, "major", lo=0.0, lo_open=True)
-        extra["minor"] = number(0.25 if o.minor is None else o.minor, "minor", lo=0.0, lo_open=True)
-        if extra["minor"] >= extra["major"]:
-            raise SceneError(f"must be less than major ({extra['major']:g}) for a ring torus, "
-                             f"got {extra['minor']:g}", key="minor")
-    elif shape == "parametric":
-        for k in ("x", "y", "z"):
-            extra[k] = expression(getattr(o, k), k, ("u", "v"))
-        for k in ("u", "v"):
-            r = value_range(getattr(o, k), k)
-            extra[k] = r
-    elif shape == "implicit":
-        extra["f"] = expression(o.f, "f", ("x", "y", "z"))
-        if o.bounds is None:
-            raise SceneError("is required for shape = 'implicit'", key="bounds")
-        try:
-            lo_hi = list(o.bounds)
-        except TypeError:
-            lo_hi = []
-        if isinstance(o.bounds, (str, bytes)) or len(lo_hi) != 2:
-            raise SceneError(f"expected [[x0, y0, z0], [x1, y1, z1]], got {o.bounds!r}", key="bounds")
-        lo, hi = vec3(lo_hi[0], "bounds[0]"), vec3(lo_hi[1], "bounds[1]")
-        for axis, a, b in zip("xyz", lo, hi, strict=False):
-            if not b > a:
-                raise SceneError(f"the {axis} range is empty or inverted: [{a:g}, {b:g}]", key="bounds")
-        extra["bounds"] = (lo, hi)
-        extra["resolution"] = integer(64 if o.resolution is None else o.resolution, "resolution",
-                                       lo=2, hi=MAX_RESOLUTION)
-    subdivide = integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
-    if isinstance(o.scale, (int, float)) and not isinstance(o.scale, bool):
-        s = number(o.scale, "scale")
+
+
+def _torus(o: Object) -> dict[str, Any]:
+    major = number(1.0 if o.major is None else o.major, "major", lo=0.0, lo_open=True)
+    minor = number(0.25 if o.minor is None else o.minor, "minor", lo=0.0, lo_open=True)
+    if minor >= major:
+        raise SceneError(f"must be less than major ({major:g}) for a ring torus, got {minor:g}", key="minor")
+    return {"major": major, "minor": minor}
+
+
+def _parametric(o: Object) -> dict[str, Any]:
+    out: dict[str, Any] = {k: expression(getattr(o, k), k, ("u", "v")) for k in ("x", "y", "z")}
+    out.update({k: value_range(getattr(o, k), k) for k in ("u", "v")})
+    return out
+
+
+def _implicit(o: Object) -> dict[str, Any]:
+    f = expression(o.f, "f", ("x", "y", "z"))
+    if o.bounds is None:
+        raise SceneError("is required for shape = 'implicit'", key="bounds")
+    try:
+        lo_hi = list(o.bounds)
+    except TypeError:
+        lo_hi = []
+    if isinstance(o.bounds, (str, bytes)) or len(lo_hi) != 2:
+        raise SceneError(f"expected [[x0, y0, z0], [x1, y1, z1]], got {o.bounds!r}", key="bounds")
+    lo, hi = vec3(lo_hi[0], "bounds[0]"), vec3(lo_hi[1], "bounds[1]")
+    for axis, a, b in zip("xyz", lo, hi, strict=True):
+        if not b > a:
+            raise SceneError(f"the {axis} range is empty or inverted: [{a:g}, {b:g}]", key="bounds")
+    resolution = integer(64 if o.resolution is None else o.resolution, "resolution", lo=2, hi=MAX_RESOLUTION)
+    return {"f": f, "bounds": (lo, hi), "resolution": resolution}
+
+
+# the keys of each shape beyond the common ones, checked
+_SHAPE_FIELDS = {"torus": _torus, "parametric": _parametric, "implicit": _implicit}
+
+
+def _scale(value: Any) -> tuple[float, float, float]:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        s = number(value, "scale")
         scale = (s, s, s)
     else:
-        scale = vec3(o.scale, "scale")
+        scale = vec3(value, "scale")
     if any(abs(s) < 1e-30 for s in scale):
         raise SceneError(f"components must be non-zero (the normal matrix is singular), got {list(scale)}",
                          key="scale")
-    path = normals = None
-    if shape == "mesh":
-        if o.path is None:
-            raise SceneError("is required for shape = 'mesh'", key="path")
-        if not isinstance(o.path, str) or not o.path:
-            raise SceneError(f"expected a file path, got {o.path!r}", key="path")
-        path = o.path if os.path.isabs(o.path) else os.path.join(base_dir or os.getcwd(), o.path)
-        counted = mesh_file_triangles(path)
-        if counted is not None and counted * 4 ** subdivide > max_triangles:  # before parsing it
-            raise SceneError(f"{o.path} would make {_over(counted * 4 ** subdivide, max_triangles)}",
-                             key="subdivide" if subdivide and counted <= max_triangles else "path")
-        mesh = load_mesh(path, key="path")  # here, so that a bad file is reported at load time
-        normals = "file" if o.normals is None and mesh.has_file_normals else (o.normals or "smooth")
-        normals = choice(normals, "normals", MESH_NORMALS)
-        if normals == "file" and not mesh.has_file_normals:
-            raise SceneError(f"is 'file' but {o.path} has no vertex normals", key="normals")
+    return scale
+
+
+def _mesh_file(o: Object, base_dir: str | None, subdivide: int, max_triangles: int) -> tuple[str, str]:
+    """The mesh's absolute path and normals; the file is counted (before it is parsed, where its
+    format allows) and loaded here, so that a bad file is reported at load time."""
+    if o.path is None:
+        raise SceneError("is required for shape = 'mesh'", key="path")
+    if not isinstance(o.path, str) or not o.path:
+        raise SceneError(f"expected a file path, got {o.path!r}", key="path")
+    path = o.path if os.path.isabs(o.path) else os.path.join(base_dir or os.getcwd(), o.path)
+    counted = mesh_file_triangles(path)
+    if counted is not None and counted * 4 ** subdivide > max_triangles:
+        raise SceneError(f"{o.path} would make {_over(counted * 4 ** subdivide, max_triangles)}",
+                         key="subdivide" if subdivide and counted <= max_triangles else "path")
+    mesh = load_mesh(path, key="path")
+    normals = "file" if o.normals is None and mesh.has_file_normals else (o.normals or "smooth")
+    normals = choice(normals, "normals", MESH_NORMALS)
+    if normals == "file" and not mesh.has_file_normals:
+        raise SceneError(f"is 'file' but {o.path} has no vertex normals", key="normals")
+    return path, normals
+
+
+def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings.max_triangles) -> Object:
+    """One object, step by step: its shape and that shape's keys, the transform, the mesh
+    file, the material; then its triangles against the budget."""
+    shape = choice(o.shape, "shape", SHAPES)
+    segments = _segments(o, shape)
+    _no_keys_of_other_shapes(o, shape)
+    extra = _SHAPE_FIELDS[shape](o) if shape in _SHAPE_FIELDS else {}
+    subdivide = integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
+    scale = _scale(o.scale)
+    path, normals = _mesh_file(o, base_dir, subdivide, max_triangles) if shape == "mesh" else (None, None)
     try:
         material = _material(o.material)
     except SceneError as e:
