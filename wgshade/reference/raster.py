@@ -288,6 +288,39 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
                      linear.reshape(shape), anchor.reshape(shape + (2,)))
 
 
+# --- one function per shading mode: the colour of each covered pixel ----------------------
+# Each takes the object's float32 mesh, the winning triangle and weights of each pixel, whether
+# that pixel sees the triangle's back (two-sided lighting) and the material; returns (N, 3).
+
+def shade_flat(mesh, tri, b, back, material, scene) -> np.ndarray:
+    """One colour per face: the centroid lit with the face normal (−n from behind)."""
+    centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
+    n = safe_normalize(normal)
+    return np.where(back, shade(centroid[tri], -n[tri], material, scene), shade(centroid[tri], n[tri], material, scene))
+
+
+def shade_gouraud(mesh, tri, b, back, material, scene) -> np.ndarray:
+    """Light the vertices, mix the colours with the weights."""
+    P = mesh.positions.astype(np.float64)
+    n = safe_normalize(mesh.normals.astype(np.float64))
+    colours = np.einsum("ni,nic->nc", b, shade(P, n, material, scene)[mesh.faces[tri]])
+    if back.any():
+        behind = np.einsum("ni,nic->nc", b, shade(P, -n, material, scene)[mesh.faces[tri]])
+        colours = np.where(back, behind, colours)
+    return colours
+
+
+def shade_phong(mesh, tri, b, back, material, scene) -> np.ndarray:
+    """Mix the positions and normals with the weights, renormalize, light every pixel."""
+    idx = mesh.faces[tri]
+    P = np.einsum("ni,nic->nc", b, mesh.positions.astype(np.float64)[idx])
+    n = safe_normalize(np.einsum("ni,nic->nc", b, mesh.normals.astype(np.float64)[idx]))
+    return shade(P, np.where(back, -n, n), material, scene)
+
+
+SHADE = {"flat": shade_flat, "gouraud": shade_gouraud, "phong": shade_phong}
+
+
 @dataclass
 class RasterResult:
     image: np.ndarray  # (H, W, 4) float64
@@ -311,33 +344,12 @@ def raster_reference(scene: Scene) -> RasterResult:
                       [o.interpolation == "screen" and o.shading != "flat" for o in scene.objects], w, h)
     image = np.zeros((h, w, 4))
     image[..., :3] = scene.render.background
-    two_sided = scene.lighting.two_sided
-    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes, strict=False)):
+    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes, strict=True)):
         sel = frags.obj == k
         if not sel.any():
             continue
-        tri = frags.tri[sel]
-        b = frags.bary[sel]
-        flip = (~frags.front[sel] if two_sided else np.zeros(len(tri), bool))[:, None]
-        if obj.shading == "flat":
-            centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
-            n = safe_normalize(normal)
-            colours = np.where(flip, shade(centroid[tri], -n[tri], obj.material, scene),
-                               shade(centroid[tri], n[tri], obj.material, scene))
-        elif obj.shading == "gouraud":
-            P = mesh.positions.astype(np.float64)
-            n = safe_normalize(mesh.normals.astype(np.float64))
-            vert_front = shade(P, n, obj.material, scene)[mesh.faces[tri]]  # (N, 3 vertices, 3)
-            colours = np.einsum("ni,nic->nc", b, vert_front)
-            if two_sided and flip.any():
-                vert_back = shade(P, -n, obj.material, scene)[mesh.faces[tri]]
-                colours = np.where(flip, np.einsum("ni,nic->nc", b, vert_back), colours)
-        else:
-            idx = mesh.faces[tri]
-            P = np.einsum("ni,nic->nc", b, mesh.positions.astype(np.float64)[idx])
-            n = safe_normalize(np.einsum("ni,nic->nc", b, mesh.normals.astype(np.float64)[idx]))
-            n = np.where(flip, -n, n)
-            colours = shade(P, n, obj.material, scene)
-        image[sel, :3] = colours
+        tri, b = frags.tri[sel], frags.bary[sel]
+        back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
+        image[sel, :3] = SHADE[obj.shading](mesh, tri, b, back, obj.material, scene)
         image[sel, 3] = 1.0
     return RasterResult(image, frags, meshes)
