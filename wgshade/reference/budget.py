@@ -228,55 +228,70 @@ def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bo
     return np.nan_to_num(err, nan=np.inf)
 
 
+# --- one function per shading mode, as the reference's (raster.SHADE) -----------------------
+# Each takes the object, its float32 mesh, the winning triangle and weights of each pixel,
+# whether the pixel sees the back, the rasterizer's plane data and the pixel centres; returns
+# the (N, 3) bound.
+
+def flat_budget(obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
+    """The face's colour, lit at its centroid: the lighting's own error, the normal normalized."""
+    centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
+    nn = safe_normalize(normal)[tri]
+    zeros = np.zeros(len(tri))
+    return shade_budget(centroid[tri], np.where(back, -nn, nn), obj.material, scene, zeros, zeros + NORMALIZE_ERR)[1]
+
+
+def gouraud_budget(obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
+    """The vertices' bounds mixed with |weights|, plus the interpolation of their colours."""
+    m, two_sided = obj.material, scene.lighting.two_sided
+    P = mesh.positions.astype(np.float64)
+    n = safe_normalize(mesh.normals.astype(np.float64))
+    zeros = np.zeros(len(P))
+    bnd_f = shade_budget(P, n, m, scene, zeros, zeros + NORMALIZE_ERR)[1]
+    bnd_b = shade_budget(P, -n, m, scene, zeros, zeros + NORMALIZE_ERR)[1] if two_sided else bnd_f
+    idx = mesh.faces[tri]
+    ref_f = shade(P, n, m, scene)
+    ref_b = shade(P, -n, m, scene) if two_sided else ref_f
+    bnd = np.where(back, np.einsum("ni,nic->nc", np.abs(b), bnd_b[idx]), np.einsum("ni,nic->nc", np.abs(b), bnd_f[idx]))
+    colours = np.where(back[..., None], ref_b[idx], ref_f[idx])
+    return bnd + interp_err(colours, frag, xy)
+
+
+def phong_budget(obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
+    """The lighting's error at the pixel, fed the interpolated position's and normal's."""
+    idx = mesh.faces[tri]
+    Pv = mesh.positions.astype(np.float64)[idx]
+    nv = mesh.normals.astype(np.float64)[idx]
+    P = np.einsum("ni,nic->nc", b, Pv)
+    n_raw = np.einsum("ni,nic->nc", b, nv)
+    n_len = np.linalg.norm(n_raw, axis=1)
+    n = safe_normalize(n_raw)
+    n = np.where(back, -n, n)
+    dP = np.linalg.norm(attribute_err(Pv, frag, xy, affine=affine_interpolation(obj, scene)), axis=1)
+    if has_constant_normals(obj):  # passed flat: the vertex normal itself
+        dn = np.full(len(tri), NORMALIZE_ERR)
+    else:
+        dn = np.minimum(np.linalg.norm(attribute_err(nv, frag, xy, divided=False), axis=1)
+                        / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
+    return shade_budget(P, n, obj.material, scene, dP, dn)[1]
+
+
+BUDGET = {"flat": flat_budget, "gouraud": gouraud_budget, "phong": phong_budget}
+
+
 def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
     """(H, W, 3) error bound of the GPU against the raster reference."""
     scene = render_space(scene)  # the coordinates the GPU rounds to float32
     h, w = frags.covered.shape
     out = np.zeros((h, w, 3))
-    two_sided = scene.lighting.two_sided
-    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes, strict=False)):
+    for k, (obj, mesh) in enumerate(zip(scene.objects, meshes, strict=True)):
         sel = frags.obj == k
         if not sel.any():
             continue
         tri, b = frags.tri[sel], frags.bary[sel]
         rows, cols = np.nonzero(sel)
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-        frag = {k: getattr(frags, k)[sel] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}
-        flip = (~frags.front[sel] if two_sided else np.zeros(len(tri), bool))[:, None]
-        m = obj.material
-        if obj.shading == "flat":
-            centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
-            nn = safe_normalize(normal)[tri]
-            nn = np.where(flip, -nn, nn)
-            zeros = np.zeros(len(tri))
-            out[sel] = shade_budget(centroid[tri], nn, m, scene, zeros, zeros + NORMALIZE_ERR)[1]
-        elif obj.shading == "gouraud":
-            P = mesh.positions.astype(np.float64)
-            n = safe_normalize(mesh.normals.astype(np.float64))
-            zeros = np.zeros(len(P))
-            bnd_f = shade_budget(P, n, m, scene, zeros, zeros + NORMALIZE_ERR)[1]
-            bnd_b = shade_budget(P, -n, m, scene, zeros, zeros + NORMALIZE_ERR)[1] if two_sided else bnd_f
-            idx = mesh.faces[tri]
-            ref_f = shade(P, n, m, scene)
-            ref_b = shade(P, -n, m, scene) if two_sided else ref_f
-            bnd = np.where(flip, np.einsum("ni,nic->nc", np.abs(b), bnd_b[idx]),
-                           np.einsum("ni,nic->nc", np.abs(b), bnd_f[idx]))
-            colours = np.where(flip[..., None], ref_b[idx], ref_f[idx])
-            out[sel] = bnd + interp_err(colours, frag, xy)
-        else:
-            idx = mesh.faces[tri]
-            Pv = mesh.positions.astype(np.float64)[idx]
-            nv = mesh.normals.astype(np.float64)[idx]
-            P = np.einsum("ni,nic->nc", b, Pv)
-            n_raw = np.einsum("ni,nic->nc", b, nv)
-            n_len = np.linalg.norm(n_raw, axis=1)
-            n = safe_normalize(n_raw)
-            n = np.where(flip, -n, n)
-            dP = np.linalg.norm(attribute_err(Pv, frag, xy, affine=affine_interpolation(obj, scene)), axis=1)
-            if has_constant_normals(obj):  # passed flat: the vertex normal itself
-                dn = np.full(len(tri), NORMALIZE_ERR)
-            else:
-                dn = np.minimum(np.linalg.norm(attribute_err(nv, frag, xy, divided=False), axis=1)
-                                / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
-            out[sel] = shade_budget(P, n, m, scene, dP, dn)[1]
+        frag = {name: getattr(frags, name)[sel] for name in ("plane", "plane_grad", "clip_w", "linear", "anchor")}
+        back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
+        out[sel] = BUDGET[obj.shading](obj, mesh, tri, b, back, frag, xy, scene)
     return out
