@@ -187,15 +187,15 @@ def test_a_vertex_layout_and_its_wgsl_agree(key):
 
     mesh = Mesh(v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32))
     if key.shading == "flat":
-        assert flat_corners(mesh).shape[1] == layout.width(0)
+        assert flat_corners(mesh, key).shape[1] == layout.width(0)
         return
-    data, index = records(mesh, key.shading, key.constant_normals)
+    data, index = records(mesh, key)
     assert data.shape[1] == layout.width(0)
     gb = _GeometryBuffers(None, None, index.size, mesh.positions, mesh.normals, mesh.faces, key.shading,
                           key.constant_normals, len(data))
     vp = np.diag([0.5, 0.5, -0.1, 1.0])
     vp[2, 3], vp[3, 2], vp[3, 3] = 0.5, 0.0, 1.0
-    assert record_planes(gb, vp, 32, 32, linear=False, affine=key.affine).shape[1] == layout.width(1)
+    assert record_planes(gb, key, vp, 32, 32, linear=False).shape[1] == layout.width(1)
 
 
 def test_vertex_layout_errors():

@@ -10,21 +10,37 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..geometry.objects import flat_attributes
-from ..shading.features import Features
+from ..shading.features import Features, PipelineKey, vertex_layout
+from ..shading.layout import VertexLayout
 from .setup import attribute_planes, denominator_plane, weight_planes
 
 if TYPE_CHECKING:  # the renderer imports this module
     from .renderer import _GeometryBuffers
 
 
-def flat_corners(mesh) -> np.ndarray:
-    """(3F, 9) float32: per triangle corner, its position, the face normal and the centroid."""
+def flat_corners(mesh, key: PipelineKey) -> np.ndarray:
+    """(3F, 9) float32: per triangle corner, its position, the face normal and the centroid, in
+    the flat vertex layout (:func:`wgshade.shading.features.vertex_layout`)."""
+    layout = vertex_layout(key)
     centroid, normal = flat_attributes(mesh)
-    parts = [mesh.positions[mesh.faces], np.repeat(normal[:, None], 3, 1), np.repeat(centroid[:, None], 3, 1)]
-    return np.ascontiguousarray(np.concatenate(parts, axis=2).reshape(-1, 9), dtype=np.float32)
+    out = np.zeros((3 * len(mesh.faces), layout.width(0)), np.float32)
+    _fill(out, layout, 0, len(out), {"position": mesh.positions[mesh.faces].reshape(-1, 3),
+                                     "normal": np.repeat(normal, 3, axis=0), "centroid": np.repeat(centroid, 3, axis=0)})
+    return out
 
 
-def records(mesh, shading: str, constant_normals: bool) -> tuple[np.ndarray, np.ndarray]:
+def _fill(out: np.ndarray, layout: VertexLayout, buffer: int, rows: int, values: dict[str, np.ndarray]) -> None:
+    """Write each named value into its columns (from the layout) of ``out``'s first ``rows``;
+    every field of the buffer but the position of extra records must be given."""
+    columns = layout.columns(buffer)
+    missing = set(columns) - set(values)
+    if missing:
+        raise ValueError(f"no values for the vertex inputs {sorted(missing)}")
+    for name, value in values.items():
+        out[:rows, columns[name]] = value
+
+
+def records(mesh, key: PipelineKey) -> tuple[np.ndarray, np.ndarray]:
     """Vertex records and indices for Gouraud and Phong, whose fragments read everything
     flat, i.e. from each triangle's first (provoking) vertex.
 
@@ -33,64 +49,67 @@ def records(mesh, shading: str, constant_normals: bool) -> tuple[np.ndarray, np.
     Phong with constant normals the one normal (:func:`record_planes` adds the rest). Its
     index list is (t, r(b), r(c)), where r(v) is a record at vertex v: the first triangle
     whose first corner is v, or an extra record for a vertex that is no triangle's first
-    corner. The winding is kept, and about F + V/2 vertices are shaded instead of 3F.
+    corner. The winding is kept, and about F + V/2 vertices are shaded instead of 3F. The
+    columns are the vertex layout's buffer 0 (:func:`wgshade.shading.features.vertex_layout`).
 
     Returns
     -------
     data : (F + E, K) float32
-        Position (the triangle's first), then the payload (zeros in the E extras).
+        The triangle's first position, then the rest (zeros in the E extras).
     indices : (F, 3) uint32
     """
+    layout = vertex_layout(key)
     faces = mesh.faces.astype(np.int64)
     n_faces, n_vertices = len(faces), len(mesh.positions)
     owner = np.full(n_vertices, -1, np.int64)
     owner[faces[::-1, 0]] = np.arange(n_faces)[::-1]  # the first triangle starting at each vertex
     extra = np.flatnonzero(owner < 0)
     owner[extra] = n_faces + np.arange(len(extra))
-    if shading == "gouraud":
-        payload = np.concatenate([mesh.positions[faces[:, 1:]].reshape(n_faces, 6),
-                                  mesh.normals[faces].reshape(n_faces, 9)], axis=1)
-    elif constant_normals:
-        payload = mesh.normals[faces[:, 0]]
-    else:
-        payload = np.zeros((n_faces, 0))
-    data = np.zeros((n_faces + len(extra), 3 + payload.shape[1]), np.float32)
-    data[:n_faces, :3] = mesh.positions[faces[:, 0]]
-    data[:n_faces, 3:] = payload
-    data[n_faces:, :3] = mesh.positions[extra]
+    values = {"position": mesh.positions[faces[:, 0]]}
+    if key.shading == "gouraud":
+        values.update(p1=mesh.positions[faces[:, 1]], p2=mesh.positions[faces[:, 2]],
+                      **{f"n{i}": mesh.normals[faces[:, i]] for i in range(3)})
+    elif key.constant_normals:
+        values["normal"] = mesh.normals[faces[:, 0]]
+    data = np.zeros((n_faces + len(extra), layout.width(0)), np.float32)
+    _fill(data, layout, 0, n_faces, values)
+    data[n_faces:, layout.columns(0)["position"]] = mesh.positions[extra]
     indices = np.stack([np.arange(n_faces), owner[faces[:, 1]], owner[faces[:, 2]]], axis=1).astype(np.uint32)
     return data, indices
 
 
-def record_planes(gb: _GeometryBuffers, vp: np.ndarray, width: int, height: int, *, linear: bool,
-                  affine: bool = False) -> np.ndarray:
-    """(F + E, K) float32: what each triangle's record needs of this camera (zeros in the extras).
+def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
+                  linear: bool) -> np.ndarray:
+    """(F + E, K) float32: what each triangle's record needs of this camera (zeros in the
+    extras), in the vertex layout's buffer 1.
 
-    Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`), K = 11.
-    Phong: the anchor, the plane of the weights' sum, and the planes of the position and,
-    unless constant, the normal (:func:`setup.attribute_planes`), K = 14 or 23; with
-    ``affine`` interpolation (:func:`specialize.affine_interpolation`) the attribute planes
-    are divided by the constant sum here and the sum is left out, K = 11 or 20. The set-up
-    runs in float64 from the float32 vertices, as the raster reference projects them.
+    Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`). Phong: the
+    anchor, the plane of the weights' sum, and the planes of the position and, unless
+    constant, the normal (:func:`setup.attribute_planes`); with ``key.affine`` interpolation
+    (:func:`wgshade.shading.features.affine_interpolation`) the attribute planes are divided by
+    the constant sum here and the sum is left out. The set-up runs in float64 from the float32
+    vertices, as the raster reference projects them.
     """
+    layout = vertex_layout(key)
     clip = gb.positions.astype(np.float64) @ vp[:, :3].T + vp[:, 3]
     planes = weight_planes(clip[gb.faces], width, height, linear=linear)
-    if gb.shading == "phong":
+    values = {"anchor": planes[:, :2]}
+    if key.shading == "phong":
         total = denominator_plane(planes)
         if gb.corner_values is None:  # the same for every camera
-            values = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
-            gb.corner_values = [v.astype(np.float64)[gb.faces] for v in values]
-        attrs = [attribute_planes(planes, v).reshape(-1, 9) for v in gb.corner_values]
-        if affine:
-            attrs = [a / total[:, :1] for a in attrs]
-        columns = [planes[:, :2]] + ([] if affine else [total]) + attrs
+            corners = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
+            gb.corner_values = [v.astype(np.float64)[gb.faces] for v in corners]
+        for prefix, corner in zip(("p", "n"), gb.corner_values, strict=False):
+            plane = attribute_planes(planes, corner)  # (F, [value, ddx, ddy], xyz)
+            if key.affine:
+                plane = plane / total[:, :1, None]
+            values.update({f"{prefix}_value": plane[:, 0], f"{prefix}_ddx": plane[:, 1], f"{prefix}_ddy": plane[:, 2]})
+        if not key.affine:
+            values["sum"] = total
     else:
-        columns = [planes]
-    out = np.zeros((gb.n_records, sum(c.shape[1] for c in columns)), np.float32)
-    at = 0
-    for c in columns:  # straight into the float32 records, without a float64 copy of them all
-        out[: len(gb.faces), at: at + c.shape[1]] = c
-        at += c.shape[1]
+        values.update({f"w{i}": planes[:, 2 + 3 * i: 5 + 3 * i] for i in range(3)})
+    out = np.zeros((gb.n_records, layout.width(1)), np.float32)
+    _fill(out, layout, 1, len(gb.faces), values)  # straight into float32, without a float64 copy of them all
     return out
 
 

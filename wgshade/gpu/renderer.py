@@ -313,15 +313,12 @@ class Renderer:
             return self._geometry[key]
         mesh = object_mesh(obj)
         usage = wgpu.BufferUsage.VERTEX
-        width = vertex_layout(pipeline).width(0)
         if obj.shading == "flat":
-            corners = flat_corners(mesh)
-            assert corners.shape[1] == width, "flat_corners and vertex_layout disagree"
+            corners = flat_corners(mesh, pipeline)
             gb = _GeometryBuffers(self.device.create_buffer_with_data(data=corners, usage=usage), None,
                                   len(corners), mesh.positions, mesh.normals, mesh.faces, "flat", False)
         else:
-            data, index = records(mesh, obj.shading, constant_normals)
-            assert data.shape[1] == width, "records and vertex_layout disagree"
+            data, index = records(mesh, pipeline)
             gb = _GeometryBuffers(self.device.create_buffer_with_data(data=data, usage=usage),
                                   self.device.create_buffer_with_data(data=index, usage=wgpu.BufferUsage.INDEX),
                                   index.size, mesh.positions, mesh.normals, mesh.faces, obj.shading, constant_normals,
@@ -331,12 +328,12 @@ class Renderer:
             self._geometry.popitem(last=False)
         return gb
 
-    def _planes(self, gb: _GeometryBuffers, vp: np.ndarray, w: int, h: int, linear: bool,
-                affine: bool) -> wgpu.GPUBuffer:
+    def _planes(self, gb: _GeometryBuffers, pipeline: PipelineKey, vp: np.ndarray, w: int, h: int,
+                linear: bool) -> wgpu.GPUBuffer:
         """The geometry's interpolation planes for this camera: set up again only when it moved."""
-        key = (vp.tobytes(), w, h, linear, affine)
+        key = (vp.tobytes(), w, h, linear, pipeline.affine)
         if gb.planes_for != key:
-            data = record_planes(gb, vp, w, h, linear=linear, affine=affine)
+            data = record_planes(gb, pipeline, vp, w, h, linear=linear)
             if gb.planes is None or gb.planes.size != data.nbytes:
                 gb.planes = self.device.create_buffer(size=max(data.nbytes, 16),
                                                       usage=wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.COPY_DST)
@@ -442,8 +439,7 @@ class Renderer:
                 continue
             planes = None
             if obj.shading != "flat":
-                planes = self._planes(gb, vp, w, h, obj.interpolation == "screen", key.affine)
-                assert gb.planes_data.shape[1] == vertex_layout(key).width(1), "record_planes and vertex_layout disagree"
+                planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen")
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), bool(keys and keys[0].depth),
