@@ -202,13 +202,86 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, b
     return _PairValues(tri, rows * width + cols, lam, total, z, inside, near_edge)
 
 
+def _depth_test(t: _Triangles, chunks: list, only, width: int, height: int) -> np.ndarray:
+    """(H·W,) the nearest inside pair's depth at each pixel (inf where none covers it)."""
+    best_z = np.full(width * height, np.inf)
+    for chunk in chunks:
+        v = only or _pair_values(t, chunk, width, height, band=False)
+        np.minimum.at(best_z, v.pix[v.inside], v.z[v.inside])
+    return best_z
+
+
+@dataclass
+class _Winners:
+    tri: np.ndarray  # (H·W,) global triangle index, −1 where none
+    lam: np.ndarray  # (H·W, 3) its homogeneous barycentrics
+    bary: np.ndarray  # (H·W, 3) its interpolation weights
+    dont_care: np.ndarray  # (H·W,) bool
+
+
+def _winners(t: _Triangles, chunks: list, only, best_z: np.ndarray, obj_of: np.ndarray, linear_of: np.ndarray,
+             width: int, height: int) -> _Winners:
+    """The visible pair of each pixel (the last of equal depths, in triangle order) and its
+    weights, perspective-correct or screen-linear; don't-care where an edge that is not hidden
+    behind the winner passes within EDGE_MARGIN_PX, or where another object's surface lies
+    within DEPTH_MARGIN of the winner (z-fighting: marked once every winner is known)."""
+    n_pix = width * height
+    w = _Winners(np.full(n_pix, -1), np.zeros((n_pix, 3)), np.zeros((n_pix, 3)), np.zeros(n_pix, bool))
+    near_pix, near_obj = [], []
+    for chunk in chunks:
+        v = only or _pair_values(t, chunk, width, height)
+        near = v.z <= best_z[v.pix] + DEPTH_MARGIN
+        w.dont_care[v.pix[v.band & near]] = True
+        close = v.inside & near
+        near_pix.append(v.pix[close])
+        near_obj.append(obj_of[v.tri[close]])
+        best = np.flatnonzero(v.inside & (v.z == best_z[v.pix]))
+        pix, tri, lam = v.pix[best], v.tri[best], v.lam[best]
+        w.tri[pix] = tri
+        w.lam[pix] = lam
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w.bary[pix] = np.where(linear_of[tri][:, None], lam * t.clip[tri][..., 3], lam / v.total[best][:, None])
+    covered = w.tri >= 0
+    wobj = np.where(covered, obj_of[np.maximum(w.tri, 0)] if len(obj_of) else -1, -1)
+    if near_pix:
+        pix, obj = np.concatenate(near_pix), np.concatenate(near_obj)
+        w.dont_care[pix[obj != wobj[pix]]] = True
+    w.bary[~covered] = 0.0
+    return w
+
+
+def _payload(w: _Winners, t: _Triangles, det: np.ndarray, obj_of, first, linear_of, width: int,
+             height: int) -> Fragments:
+    """What the shading and the budget read of each pixel's winner, as (H, W, ...) arrays."""
+    n_pix, shape = width * height, (height, width)
+    covered = w.tri >= 0
+    tw = w.tri[covered]
+
+    def per_pixel(values, fill, dtype=None):
+        out = np.full((n_pix,) + np.shape(values)[1:], fill, dtype=dtype or np.asarray(values).dtype)
+        out[covered] = values
+        return out.reshape(shape + out.shape[1:])
+
+    # the budget needs the winner's plane equations (lambda' and its gradient, vertex w) and
+    # where the GPU's set-up anchors them
+    return Fragments(
+        covered=covered.reshape(shape), dont_care=w.dont_care.reshape(shape),
+        obj=per_pixel(obj_of[tw], -1), tri=per_pixel(tw - first[obj_of[tw]], -1),
+        bary=w.bary.reshape(shape + (3,)), front=per_pixel(det[tw] > 0, False),
+        plane=per_pixel(w.lam[covered], 0.0), plane_grad=per_pixel(t.lgrad[tw], 0.0),
+        clip_w=per_pixel(t.clip[tw][..., 3], 0.0), linear=per_pixel(linear_of[tw], False),
+        anchor=per_pixel(anchors(t.clip[tw], width, height), 0.0))
+
+
 def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: list[bool],
               width: int, height: int, *, pairs_per_chunk: int = PAIRS_PER_CHUNK) -> Fragments:
     """Coverage, depth test and interpolation weights for several objects' triangles.
 
-    The (triangle, pixel) pairs are processed in chunks of at most ``pairs_per_chunk``
-    (bounded memory; the result does not depend on it): a first pass finds each pixel's
-    nearest depth, a second picks the winners and marks the don't-care pixels.
+    Step by step: the triangles' barycentric set-up, the pixel boxes they may cover, the depth
+    test over the (triangle, pixel) pairs, the winners with their weights and the don't-care
+    marks, and each pixel's payload. The pairs are processed in chunks of at most
+    ``pairs_per_chunk`` (bounded memory; the result does not depend on it); one chunk is
+    computed once, more are computed again for the second pass.
 
     Parameters
     ----------
@@ -219,73 +292,16 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     screen_linear : list of bool
         Per object: interpolate linearly in screen space instead of perspective-correct.
     """
-    clip_tri = np.concatenate([c[f] for c, f in zip(clips, faces, strict=False)]) if clips else np.zeros((0, 3, 4))
+    clip_tri = np.concatenate([c[f] for c, f in zip(clips, faces, strict=True)]) if clips else np.zeros((0, 3, 4))
     obj_of = np.concatenate([np.full(len(f), k) for k, f in enumerate(faces)]) if faces else np.zeros(0, int)
     first = np.cumsum([0] + [len(f) for f in faces])
     linear_of = np.asarray(screen_linear, dtype=bool)[obj_of] if len(obj_of) else np.zeros(0, bool)
     t, det = _triangles(clip_tri, width, height)
-    boxes = _boxes(clip_tri, width, height, pairs_per_chunk)
-    n_pix = width * height
-
-    # pass 1, the depth test: the nearest inside pair's depth per pixel (one chunk: computed once)
-    chunks = list(_chunks(boxes, pairs_per_chunk))
+    chunks = list(_chunks(_boxes(clip_tri, width, height, pairs_per_chunk), pairs_per_chunk))
     only = _pair_values(t, chunks[0], width, height) if len(chunks) == 1 else None
-    best_z = np.full(n_pix, np.inf)
-    for chunk in chunks:
-        v = only or _pair_values(t, chunk, width, height, band=False)
-        np.minimum.at(best_z, v.pix[v.inside], v.z[v.inside])
-
-    # pass 2: the winners (the last of equal depths, in triangle order), their weights, and
-    # edges not hidden behind the winner; another object's surface within DEPTH_MARGIN of the
-    # winner (z-fighting) is marked once every winner is known
-    winner = np.full(n_pix, -1)  # global triangle index
-    lam_w = np.zeros((n_pix, 3))
-    bary = np.zeros((n_pix, 3))
-    dont_care = np.zeros(n_pix, bool)
-    near_pix, near_obj = [], []
-    for chunk in chunks:
-        v = only or _pair_values(t, chunk, width, height)
-        near = v.z <= best_z[v.pix] + DEPTH_MARGIN
-        dont_care[v.pix[v.band & near]] = True
-        close = v.inside & near
-        near_pix.append(v.pix[close])
-        near_obj.append(obj_of[v.tri[close]])
-        best = np.flatnonzero(v.inside & (v.z == best_z[v.pix]))
-        pix, tri, lam = v.pix[best], v.tri[best], v.lam[best]
-        winner[pix] = tri
-        lam_w[pix] = lam
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bary[pix] = np.where(linear_of[tri][:, None], lam * t.clip[tri][..., 3], lam / v.total[best][:, None])
-    covered = winner >= 0
-    wobj = np.full(n_pix, -1)
-    wobj[covered] = obj_of[winner[covered]]
-    if near_pix:
-        pix, obj = np.concatenate(near_pix), np.concatenate(near_obj)
-        dont_care[pix[obj != wobj[pix]]] = True
-
-    tw = winner[covered]
-    bary[~covered] = 0.0
-    obj = np.where(covered, wobj, -1)
-    tri_local = np.full(n_pix, -1)
-    tri_local[covered] = tw - first[obj_of[tw]]
-    front = np.zeros(n_pix, bool)
-    front[covered] = det[tw] > 0
-    # the budget needs the winner's plane equations (lambda' and its gradient, vertex w) and
-    # where the GPU's set-up anchors them
-    plane = np.where(covered[:, None], lam_w, 0.0)
-    plane_grad = np.zeros((n_pix, 3, 2))
-    plane_grad[covered] = t.lgrad[tw]
-    clip_w = np.zeros((n_pix, 3))
-    clip_w[covered] = clip_tri[tw][..., 3]
-    linear = np.zeros(n_pix, bool)
-    linear[covered] = linear_of[tw]
-    anchor = np.zeros((n_pix, 2))
-    anchor[covered] = anchors(clip_tri[tw], width, height)
-    shape = (height, width)
-    return Fragments(covered.reshape(shape), dont_care.reshape(shape), obj.reshape(shape),
-                     tri_local.reshape(shape), bary.reshape(shape + (3,)), front.reshape(shape),
-                     plane.reshape(shape + (3,)), plane_grad.reshape(shape + (3, 2)), clip_w.reshape(shape + (3,)),
-                     linear.reshape(shape), anchor.reshape(shape + (2,)))
+    best_z = _depth_test(t, chunks, only, width, height)
+    winners = _winners(t, chunks, only, best_z, obj_of, linear_of, width, height)
+    return _payload(winners, t, det, obj_of, first, linear_of, width, height)
 
 
 # --- one function per shading mode: the colour of each covered pixel ----------------------
