@@ -7,6 +7,8 @@ import os
 
 import pytest
 
+pytest_plugins = ["pytester"]  # tests/test_testing.py runs users' test files
+
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 if IN_CI:
     os.environ.setdefault("WGPUPY_WGPU_ADAPTER_NAME", "llvmpipe")

@@ -1,0 +1,187 @@
+"""Assertions for users' own tests: a render against the float64 reference within the
+derived budget, with a message that points at the pixel, the term and the artifacts."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..gpu.renderer import Renderer
+from ..output import atomic_open, srgb_encode, write_image
+from ..reference import reference as analytic_or_raster
+from ..reference.budget import raster_budget
+from ..reference.raster import SHADE, raster_reference
+from ..scene.model import Material, Scene
+from ..scene.validate import load_scene, validate_scene
+from ..verify.compare import compare_images, heatmap, pixel_verdicts
+
+# Where artifact folders go: the plugin sets it from --wgshade-artifacts or pytest's basetemp.
+ARTIFACT_ROOT: Path | None = None
+_RENDERERS: dict[str | None, Renderer] = {}  # one device per process (and per shader folder)
+
+
+def renderer_for(shaders: str | os.PathLike | None = None) -> Renderer:
+    """This process's renderer for a shader folder (None: the built-in WGSL), made once."""
+    key = None if shaders is None else os.path.abspath(shaders)
+    if key not in _RENDERERS:
+        _RENDERERS[key] = Renderer(shader_dir=key)
+    return _RENDERERS[key]
+
+
+def artifact_folder() -> Path:
+    """A folder for the current test's artifacts: ROOT/<test id>, made empty."""
+    root = ARTIFACT_ROOT or Path(tempfile.gettempdir()) / "wgshade-artifacts"
+    test = os.environ.get("PYTEST_CURRENT_TEST", "outside-pytest").rsplit(" ", 1)[0]
+    folder = root / re.sub(r"[^\w.-]+", "_", test).strip("_")[:150]
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.iterdir():
+        if old.is_file():
+            old.unlink()
+    return folder
+
+
+def _scene(scene) -> Scene:
+    return validate_scene(load_scene(scene) if isinstance(scene, (str, os.PathLike)) else scene)
+
+
+def _only(material: Material, **keep) -> Material:
+    zero = (0.0, 0.0, 0.0)
+    return dataclasses.replace(material, emission=keep.get("emission", zero), ambient=keep.get("ambient", zero),
+                               diffuse=keep.get("diffuse", zero), specular=keep.get("specular", zero))
+
+
+def pixel_terms(scene: Scene, res, row: int, col: int) -> list[tuple[str, np.ndarray]]:
+    """The reference's terms at a covered pixel: emission plus global ambient, then each light's
+    ambient, diffuse and specular (3 floats each), in the scene's light order. They add up to
+    the reference's colour there: each shading mode's colour is linear in the lighting, so a
+    term is that mode's colour with only that term's material colour and that one light."""
+    s = scene
+    k, tri, b = res.fragments.obj[row, col], res.fragments.tri[row, col:col + 1], res.fragments.bary[row, col][None]
+    back = np.array([[s.lighting.two_sided and not res.fragments.front[row, col]]])
+    obj, mesh = s.objects[k], res.meshes[k]
+    m, shade = obj.material, SHADE[obj.shading]
+    dark = dataclasses.replace(s.lighting, global_ambient=(0.0, 0.0, 0.0))
+    terms = [("emission + global ambient", shade(mesh, tri, b, back, _only(m, emission=m.emission, ambient=m.ambient),
+                                                 dataclasses.replace(s, lights=[]))[0])]
+    for i, light in enumerate(s.lights):
+        alone = dataclasses.replace(s, lights=[light], lighting=dark)
+        for name in ("ambient", "diffuse", "specular"):
+            value = shade(mesh, tri, b, back, _only(m, **{name: getattr(m, name)}), alone)[0]
+            terms.append((f"light[{i}] ({light.type}) {name}", value))
+    return terms
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in np.asarray(v, dtype=np.float64)) + ")"
+
+
+def assert_matches_reference(scene, *, renderer: Renderer | None = None, shaders: str | os.PathLike | None = None,
+                             mode: str = "raster", rmse: float | None = None, max_abs: float | None = None) -> None:
+    """Render ``scene`` and assert it matches the float64 reference.
+
+    Parameters
+    ----------
+    scene : str, os.PathLike or wgshade.Scene
+        A TOML scene file or a scene built in Python.
+    renderer : wgshade.Renderer, optional
+        Default: this process's (the ``wgshade_renderer`` fixture's) for ``shaders``.
+    shaders : str or os.PathLike, optional
+        A folder of WGSL laid out like ``wgshade shaders --export``.
+    mode : {"raster", "analytic"}
+        "raster": every compared pixel within the derived error budget (docs/error-budget.md)
+        and no coverage mismatch. "analytic": against the exact surfaces (planes, spheres),
+        within the tessellation tolerances ``rmse`` and ``max_abs`` (at least one is needed).
+
+    Raises
+    ------
+    AssertionError
+        With the pixels over budget, the worst pixel (row, col, channel) and its GPU value,
+        reference value and budget, the reference's terms there, max err/budget and the
+        artifact folder (render PNG and float32, reference, error/budget heatmap).
+    """
+    s = _scene(scene)
+    r = renderer or renderer_for(shaders)
+    if renderer is not None and shaders is not None:
+        raise ValueError("give renderer or shaders, not both")
+    image = r.render(s)
+    if mode == "analytic":
+        _analytic(s, image, rmse, max_abs)
+        return
+    if mode != "raster":
+        raise ValueError(f"mode must be 'raster' or 'analytic', got {mode!r}")
+    res = raster_reference(s)
+    budget = raster_budget(s, res.meshes, res.fragments)
+    dont_care = res.fragments.dont_care
+    c = compare_images(image, res.image, budget, dont_care)
+    if c.over_budget == 0 and c.coverage_mismatches == 0:
+        return
+    folder = _artifacts(image, res.image, budget, dont_care)
+    lines = [f"{c.over_budget} pixel channels over budget and {c.coverage_mismatches} coverage mismatches "
+             f"of {c.compared} compared pixels (max err/budget {c.max_budget_ratio:.3g})"]
+    care = ~dont_care & (res.image[..., 3] == 1.0) & (image[..., 3] == 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(care[..., None], np.abs(image[..., :3] - res.image[..., :3]) / budget, 0.0)
+    ratio = np.nan_to_num(ratio, nan=np.inf)
+    if care.any() and ratio.max() > 1.0:
+        row, col, ch = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        lines.append(f"worst pixel (row {row}, col {col}) channel {'RGB'[ch]}: GPU {image[row, col, ch]:.7g}, "
+                     f"reference {res.image[row, col, ch]:.7g}, budget {budget[row, col, ch]:.3g} "
+                     f"({ratio[row, col, ch]:.3g}× the budget)")
+        lines.append(f"reference terms at (row {row}, col {col}), RGB:")
+        lines.extend(f"  {name}: {_fmt(v)}" for name, v in pixel_terms(s, res, row, col))
+    else:
+        bad = np.argwhere(~dont_care & (image[..., 3] != res.image[..., 3]))
+        if len(bad):
+            row, col = bad[0]
+            lines.append(f"first coverage mismatch (row {row}, col {col}): GPU alpha {image[row, col, 3]:g}, "
+                         f"reference {res.image[row, col, 3]:g}")
+    lines.append(f"artifacts: {folder}")
+    raise AssertionError("\n".join(lines))
+
+
+def _analytic(s: Scene, image: np.ndarray, rmse: float | None, max_abs: float | None) -> None:
+    if rmse is None and max_abs is None:
+        raise ValueError("mode='analytic' compares with the exact surfaces: give rmse= and/or max_abs=")
+    exact = analytic_or_raster(s, mode="analytic")
+    both = (exact[..., 3] == 1.0) & (image[..., 3] == 1.0)
+    err = np.abs(image[..., :3].astype(np.float64) - exact[..., :3])[both]
+    got_rmse = float(np.sqrt(np.mean(err ** 2))) if err.size else 0.0
+    got_max = float(err.max()) if err.size else 0.0
+    faults = []
+    if rmse is not None and got_rmse > rmse:
+        faults.append(f"rmse {got_rmse:.3g} > {rmse:.3g}")
+    if max_abs is not None and got_max > max_abs:
+        faults.append(f"max abs {got_max:.3g} > {max_abs:.3g}")
+    if faults:
+        folder = artifact_folder()
+        write_image(str(folder / "render.png"), image)
+        write_image(str(folder / "render.npy"), image)
+        with atomic_open(str(folder / "reference.npy"), "wb") as f:
+            np.save(f, exact)
+        raise AssertionError(f"against the exact surfaces, {both.sum()} pixels: {', '.join(faults)}\n"
+                             f"artifacts: {folder}")
+
+
+def _artifacts(image: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray) -> Path:
+    """render.png, render.npy (float32), reference.npy (float64) and heatmap.png."""
+    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
+
+    folder = artifact_folder()
+    write_image(str(folder / "render.png"), image)
+    write_image(str(folder / "render.npy"), image)
+    with atomic_open(str(folder / "reference.npy"), "wb") as f:
+        np.save(f, ref)
+    with atomic_open(str(folder / "reference.png"), "wb") as f:
+        f.write(iio.imwrite("<bytes>", srgb_encode(ref[..., :3]), extension=".png"))
+    ratio, bad = pixel_verdicts(image, ref, budget, dont_care)
+    with atomic_open(str(folder / "heatmap.png"), "wb") as f:
+        f.write(iio.imwrite("<bytes>", heatmap(ratio, bad, dont_care), extension=".png"))
+    return folder
+
+
+__all__ = ["assert_matches_reference", "pixel_terms", "renderer_for"]
