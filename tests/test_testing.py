@@ -162,3 +162,77 @@ def test_a_coverage_mismatch_is_reported(wgshade_renderer, monkeypatch):
     monkeypatch.setattr(type(wgshade_renderer), "render", shifted)
     with pytest.raises(AssertionError, match=r"[1-9]\d* coverage mismatches(.|\n)*first coverage mismatch \(row"):
         assert_matches_reference(s)
+
+
+GOLDEN_TEST = """
+from wgshade.testing import assert_matches_golden
+
+def test_torus(wgshade_renderer):
+    assert_matches_golden("scene.toml", "torus", atol={atol}, rtol=0.0)
+"""
+
+
+def _golden_project(pytester, atol="1e-6"):
+    pytester.makefile(".toml", scene=SCENE.replace('shape = "sphere"\nsegments = 16', 'shape = "torus"'))
+    pytester.makepyfile(test_gold=GOLDEN_TEST.format(atol=atol))
+    return pytester.path / "test_gold" / "torus.npy"
+
+
+def test_a_missing_golden_is_written_and_the_test_fails(pytester):
+    golden = _golden_project(pytester)
+    result = pytester.runpytest("-q")
+    result.assert_outcomes(failed=1)
+    assert f"golden {golden} did not exist: written from this run" in result.stdout.str()
+    assert golden.exists() and np.load(golden).dtype == np.float32
+    made = __import__("json").loads(golden.with_suffix(".json").read_text())
+    for key in ("adapter", "driver", "vector_width", "cpu_vendor", "wgshade", "wgpu_py", "wgpu_native"):
+        assert made[key], key
+    pytester.runpytest("-q").assert_outcomes(passed=1)  # the second run compares with it
+
+
+def test_a_golden_mismatch_names_the_pixel_and_where_the_golden_came_from(pytester):
+    golden = _golden_project(pytester)
+    pytester.runpytest("-q")
+    image = np.load(golden)
+    image[10, 20, 1] += 0.5
+    np.save(golden, image)
+    made = golden.with_suffix(".json")
+    record = __import__("json").loads(made.read_text())
+    record["vector_width"], record["driver"] = "128", "Mesa 25.0.7 (LLVM 19.1.7)"
+    made.write_text(__import__("json").dumps(record))
+    result = pytester.runpytest("-q")
+    result.assert_outcomes(failed=1)
+    text = result.stdout.str()
+    assert "1 of 2304 pixels (0.043%) differ from golden" in text
+    assert "worst pixel (row 10, col 20) channel G" in text
+    assert "the golden came from another driver or CPU than this run: driver 'Mesa 25.0.7 (LLVM 19.1.7)' there" in text
+    assert "vector_width '128' there" in text
+
+
+def test_wgshade_update_rewrites_goldens(pytester):
+    golden = _golden_project(pytester)
+    pytester.runpytest("-q")
+    np.save(golden, np.zeros_like(np.load(golden)))
+    pytester.runpytest("-q").assert_outcomes(failed=1)
+    pytester.runpytest("-q", "--wgshade-update").assert_outcomes(passed=1)
+    assert np.load(golden).any()
+    pytester.runpytest("-q").assert_outcomes(passed=1)
+
+
+def test_a_golden_tolerance_admits_a_share_of_pixels(wgshade_renderer, tmp_path, monkeypatch):
+    from wgshade.testing import asserts
+
+    monkeypatch.setattr(asserts, "CURRENT_TEST", tmp_path / "test_x.py")
+    s = scene([O(shape="sphere", segments=16)], [L(type="point", position=(2.0, 2.0, 3.0))], size=20)
+    with pytest.raises(AssertionError, match="did not exist"):
+        asserts.assert_matches_golden(s, "ball", atol=0.0, rtol=0.0)
+    path = tmp_path / "test_x" / "ball.npy"
+    image = np.load(path)
+    image[0, :4, 0] += 1.0  # 4 of 400 pixels off
+    np.save(path, image)
+    asserts.assert_matches_golden(s, "ball", atol=0.0, rtol=0.0, max_bad_fraction=0.01)
+    with pytest.raises(AssertionError, match=r"4 of 400 pixels \(1.000%\)"):
+        asserts.assert_matches_golden(s, "ball", atol=0.0, rtol=0.0, max_bad_fraction=0.005)
+    asserts.assert_matches_golden(s, "ball", atol=1.0, rtol=0.0)
+    with pytest.raises(ValueError, match="golden's name"):
+        asserts.assert_matches_golden(s, "../escape", atol=0.0, rtol=0.0)

@@ -144,3 +144,46 @@ def wgpu_cause(raw: str) -> str:
     if len(lines) <= 1:
         return lines[0] if lines else raw.strip()
     return f"{lines[-1]} ({'; '.join(lines[:-1])})"
+
+
+def cpu_model() -> dict[str, str]:
+    """The CPU's vendor and model name as Linux reports them (empty where unknown)."""
+    out: dict[str, str] = {}
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key in ("vendor_id", "model name") and key not in out:
+                    out[key] = value.strip()
+                if len(out) == 2:
+                    break
+    except OSError:
+        pass
+    return {"vendor": out.get("vendor_id", ""), "model": out.get("model name", "")}
+
+
+def fingerprint(adapter: wgpu.GPUAdapter) -> dict[str, str]:
+    """What decides whether two renders can be bit-identical: the adapter and its driver (for
+    lavapipe the Mesa and LLVM versions and llvmpipe's vector width), the CPU it JITs for,
+    the variables that change llvmpipe's code, and the versions of wgshade and wgpu."""
+    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415 (only when asked)
+
+    from wgpu.backends.wgpu_native import __version__ as native  # noqa: PLC0415 (the cffi set-up: 0.2 s)
+
+    info = adapter.info
+    width = re.search(r"(\d+) bits", info.get("device", ""))
+    try:
+        own = version("wgshade")
+    except PackageNotFoundError:
+        own = "0+unknown"
+    flags = cpu_flags()
+    return {
+        "adapter": info.get("device", ""), "backend": info.get("backend_type", ""),
+        "driver": info.get("description", ""), "vector_width": width.group(1) if width else "",
+        "cpu_vendor": cpu_model()["vendor"], "cpu_model": cpu_model()["model"],
+        "cpu_flags": " ".join(f for f in ("sse4_1", "avx", "avx2", "avx512f") if f in flags),
+        "LP_NATIVE_VECTOR_WIDTH": os.environ.get("LP_NATIVE_VECTOR_WIDTH", ""),
+        "GALLIUM_OVERRIDE_CPU_CAPS": os.environ.get("GALLIUM_OVERRIDE_CPU_CAPS", ""),
+        "wgshade": own, "wgpu_py": wgpu.__version__, "wgpu_native": native,
+    }

@@ -11,6 +11,6 @@ reference within the derived error budget::
         assert_matches_reference("scenes/sphere.toml", shaders="my_wgsl", renderer=None)
 """
 
-from .asserts import assert_matches_reference, pixel_terms
+from .asserts import assert_matches_golden, assert_matches_reference, golden_path, pixel_terms
 
-__all__ = ["assert_matches_reference", "pixel_terms"]
+__all__ = ["assert_matches_golden", "assert_matches_reference", "golden_path", "pixel_terms"]

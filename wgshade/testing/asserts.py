@@ -4,6 +4,7 @@ derived budget, with a message that points at the pixel, the term and the artifa
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import re
 import tempfile
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..gpu.device import fingerprint
 from ..gpu.renderer import Renderer
 from ..output import atomic_open, srgb_encode, write_image
 from ..reference import reference as analytic_or_raster
@@ -184,4 +186,91 @@ def _artifacts(image: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care
     return folder
 
 
-__all__ = ["assert_matches_reference", "pixel_terms", "renderer_for"]
+
+
+# --- goldens, for what has no analytic answer ----------------------------------------------------
+
+UPDATE_GOLDENS = False  # --wgshade-update
+CURRENT_TEST: Path | None = None  # the running test's file (the plugin sets it)
+# what must match for two renders to be comparable bit for bit (fingerprint's keys)
+_SAME_MACHINE = ("adapter", "backend", "driver", "vector_width", "cpu_vendor", "cpu_model",
+                 "LP_NATIVE_VECTOR_WIDTH", "GALLIUM_OVERRIDE_CPU_CAPS")
+
+
+def golden_path(name: str) -> Path:
+    """``<test folder>/<test module>/<name>.npy``: next to the test file, in a folder named after
+    the test module (the metadata beside it as ``<name>.json``)."""
+    if not re.fullmatch(r"[\w.-]+", name):
+        raise ValueError(f"a golden's name is letters, digits, '.', '-' and '_', got {name!r}")
+    test = CURRENT_TEST
+    if test is None:
+        raise RuntimeError("assert_matches_golden runs inside a pytest test (with the wgshade plugin)")
+    return test.parent / test.stem / f"{name}.npy"
+
+
+def _write_golden(path: Path, image: np.ndarray, made: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_open(str(path), "wb") as f:
+        np.save(f, np.ascontiguousarray(image, dtype=np.float32))
+    with atomic_open(str(path.with_suffix(".json")), "w", encoding="utf-8") as f:
+        json.dump(made, f, indent=2, sort_keys=True)
+        f.write("\n")
+
+
+def assert_matches_golden(scene, name: str, *, atol: float, rtol: float, max_bad_fraction: float = 0.0,
+                          renderer: Renderer | None = None, shaders: str | os.PathLike | None = None) -> None:
+    """Render ``scene`` and compare it with a stored float32 golden image.
+
+    A pixel is bad when any channel misses ``|GPU − golden| ≤ atol + rtol·|golden|``; the
+    test fails when more than ``max_bad_fraction`` of the pixels are bad. Goldens live next to
+    the test file (:func:`golden_path`) with a JSON record of how they were made (adapter,
+    driver and Mesa version, CPU, llvmpipe's vector width, wgshade and wgpu versions). A missing
+    golden is written and the test fails, saying so; ``--wgshade-update`` rewrites goldens.
+
+    Raises
+    ------
+    AssertionError
+        Over the tolerance (the message says whether the golden came from another driver or
+        CPU than this run), or a golden just written.
+    """
+    if renderer is not None and shaders is not None:
+        raise ValueError("give renderer or shaders, not both")
+    if atol < 0 or rtol < 0 or not 0 <= max_bad_fraction <= 1:
+        raise ValueError("atol and rtol must be ≥ 0 and max_bad_fraction in [0, 1]")
+    r = renderer or renderer_for(shaders)
+    image = r.render(_scene(scene))
+    made = fingerprint(r.adapter)
+    path = golden_path(name)
+    if UPDATE_GOLDENS:
+        _write_golden(path, image, made)
+        return
+    if not path.exists():
+        _write_golden(path, image, made)
+        raise AssertionError(f"golden {path} did not exist: written from this run (check it in, then run again)")
+    golden = np.load(path)
+    then = json.loads(path.with_suffix(".json").read_text(encoding="utf-8")) if path.with_suffix(".json").exists() else {}
+    differs = [k for k in _SAME_MACHINE if then.get(k) != made.get(k)]
+    origin = ("the golden was made on this driver and CPU" if not differs else
+              "the golden came from another driver or CPU than this run: " +
+              "; ".join(f"{k} {then.get(k, '?')!r} there, {made.get(k)!r} here" for k in differs))
+    if golden.shape != image.shape:
+        raise AssertionError(f"golden {path} is {golden.shape}, the render {image.shape}; {origin}")
+    err = np.abs(image.astype(np.float64) - golden)
+    tol = atol + rtol * np.abs(golden.astype(np.float64))
+    bad_px = (err > tol).any(axis=2)
+    fraction = float(bad_px.mean())
+    if fraction <= max_bad_fraction:
+        return
+    folder = artifact_folder()
+    write_image(str(folder / "render.png"), image)
+    write_image(str(folder / "render.npy"), image)
+    write_image(str(folder / "golden.png"), golden)
+    row, col, ch = np.unravel_index(int(np.argmax(err / np.maximum(tol, 1e-300))), err.shape)
+    raise AssertionError(
+        f"{int(bad_px.sum())} of {bad_px.size} pixels ({fraction:.3%}) differ from golden {path} by more than "
+        f"atol {atol:g} + rtol {rtol:g}·|golden| (allowed {max_bad_fraction:.3%})\n"
+        f"worst pixel (row {row}, col {col}) channel {'RGBA'[ch]}: GPU {image[row, col, ch]:.7g}, "
+        f"golden {golden[row, col, ch]:.7g}\n{origin}\nartifacts: {folder}")
+
+
+__all__ = ["assert_matches_golden", "assert_matches_reference", "golden_path", "pixel_terms", "renderer_for"]

@@ -18,13 +18,24 @@ def pytest_addoption(parser):
     group.addoption("--wgshade-artifacts", metavar="DIR", default=None,
                     help="where failing wgshade assertions write the render, the reference and the heatmap "
                          "(default: wgshade-artifacts under pytest's basetemp)")
+    group.addoption("--wgshade-update", action="store_true", default=False,
+                    help="rewrite the goldens of assert_matches_golden from this run")
 
 
 @pytest.fixture(scope="session", autouse=True)
 def _wgshade_artifact_root(request, tmp_path_factory):
     root = request.config.getoption("--wgshade-artifacts")
     asserts.ARTIFACT_ROOT = Path(root).resolve() if root else tmp_path_factory.getbasetemp() / "wgshade-artifacts"
+    asserts.UPDATE_GOLDENS = bool(request.config.getoption("--wgshade-update"))
     yield
+
+
+@pytest.fixture(autouse=True)
+def _wgshade_current_test(request):
+    """Goldens live next to the running test's file."""
+    asserts.CURRENT_TEST = Path(str(request.node.path))
+    yield
+    asserts.CURRENT_TEST = None
 
 
 def _in_ci() -> bool:
