@@ -201,3 +201,32 @@ def test_version():
 def test_usage_errors_are_one_line_naming_the_command_and_option(args, line):
     r = run(*args)
     assert r.returncode == 2 and r.stderr == line + "\n"
+
+
+def test_check_json_has_the_figures_and_the_fingerprint(tmp_path):
+    import json
+
+    path = tmp_path / "s.toml"
+    path.write_text(SCENE)
+    r = run("check", path, "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["ok"] is True and data["over_budget"] == 0 and data["compared"] > 500
+    assert data["fingerprint"]["backend"] == "Vulkan" and data["fingerprint"]["wgshade"] == wgshade.__version__
+
+
+def test_doctor_gives_a_verdict(renderer):
+    r = run("doctor")
+    assert r.returncode == 0, r.stdout + r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("wgshade ") and any(l.startswith("CPU: ") for l in lines)
+    assert any(l.startswith("adapter: ") and "Vulkan" in l for l in lines)
+    assert any(l.startswith("Vulkan ICD files: ") for l in lines)
+    assert lines[-1].startswith("verdict: OK")
+
+
+def test_doctor_without_an_adapter_says_how_to_fix_it():
+    env = dict(os.environ, WGPUPY_WGPU_ADAPTER_NAME="no-such-adapter")
+    r = subprocess.run([sys.executable, "-m", "wgshade", "doctor"], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "verdict: FAIL" in r.stdout and "fix: sudo apt-get install -y mesa-vulkan-drivers libvulkan1" in r.stdout

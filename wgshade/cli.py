@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import os
 import sys
 from importlib.metadata import PackageNotFoundError, version
@@ -12,12 +14,12 @@ import wgpu
 
 from .demo import demo_scene
 from .errors import SceneError, UsageError, WgshadeError
-from .gpu.device import wgpu_cause
+from .gpu.device import cpu_flags, cpu_model, ensure_environment, fingerprint, wgpu_cause
 from .gpu.renderer import Renderer
 from .output import check_output_path, check_sequence_path, progress_bar, write_image, write_sequence
 from .reference import reference
 from .scene.animation import animation_of
-from .scene.validate import load_scene
+from .scene.validate import load_scene, scene_from_dict
 from .shading.compose import export_sources
 from .verify import stability, sweep
 from .verify.compare import check
@@ -149,11 +151,59 @@ def cmd_reference(args) -> int:
 def cmd_check(args) -> int:
     scene = _scene(args.scene)
     renderer = Renderer(shader_dir=args.shaders)
-    print(f"adapter: {renderer.adapter_description}")
+    if not args.json:
+        print(f"adapter: {renderer.adapter_description}")
     result = check(scene, renderer)
-    print(result.summary())
-    print("PASS" if result.ok else "FAIL")
+    if args.json:  # for CI dashboards: the figures and how they were made
+        print(json.dumps({"scene": args.scene or "<demo>", "ok": result.ok, **dataclasses.asdict(result),
+                          "fingerprint": fingerprint(renderer.adapter)}, indent=2))
+    else:
+        print(result.summary())
+        print("PASS" if result.ok else "FAIL")
     return 0 if result.ok else 1
+
+
+DOCTOR_FIX = "sudo apt-get install -y mesa-vulkan-drivers libvulkan1"
+ICD_FOLDERS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d")
+
+
+def cmd_doctor(args) -> int:
+    """What decides whether renders can be trusted here, then a verdict from a tiny check."""
+    print(version_line())
+    cpu = cpu_model()
+    print(f"CPU: {cpu['vendor']} {cpu['model']}; flags: "
+          f"{' '.join(f for f in ('sse4_1', 'avx', 'avx2', 'avx512f') if f in cpu_flags()) or '(none of note)'}")
+    for name in ("XDG_RUNTIME_DIR", "LP_NATIVE_VECTOR_WIDTH", "GALLIUM_OVERRIDE_CPU_CAPS", "VK_DRIVER_FILES",
+                 "VK_ICD_FILENAMES", "WGPUPY_WGPU_ADAPTER_NAME"):
+        print(f"{name}: {os.environ.get(name, '(unset)')}")
+    icds = [os.path.join(d, f) for d in ICD_FOLDERS if os.path.isdir(d) for f in sorted(os.listdir(d))]
+    print("Vulkan ICD files: " + (", ".join(icds) if icds else "none"))
+    ensure_environment()
+    try:
+        adapters = wgpu.gpu.enumerate_adapters_sync()
+    except Exception as e:  # wgpu raises several kinds when no driver loads
+        adapters = []
+        print(f"adapters: none ({type(e).__name__}: {e})")
+    for a in adapters:
+        info = a.info
+        print(f"adapter: {info.get('device', '?')} [{info.get('adapter_type', '?')}, {info.get('backend_type', '?')}] "
+              f"{info.get('description', '')}")
+    try:
+        renderer = Renderer()
+    except WgshadeError as e:
+        print(f"verdict: FAIL: {e}\nfix: {DOCTOR_FIX}")
+        return 1
+    tiny = scene_from_dict({"render": {"width": 32, "height": 32},
+                            "light": [{"type": "point", "position": [2, 2, 3]}],
+                            "object": [{"shape": "sphere", "segments": 12, "shading": "phong",
+                                        "material": {"specular": [1, 1, 1], "shininess": 20}}]}, source="<doctor>")
+    result = check(tiny, renderer)
+    print(f"check of a 32x32 Phong sphere on {renderer.adapter_description}: {result.summary()}")
+    if result.ok:
+        print("verdict: OK: renders here match the float64 reference within the derived budget")
+        return 0
+    print(f"verdict: FAIL: the GPU's image is over budget here\nfix: {DOCTOR_FIX}")
+    return 1
 
 
 def version_line() -> str:
@@ -197,7 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="GPU against the raster reference, within the derived error budget")
     c.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
     c.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
+    c.add_argument("--json", action="store_true", help="print the comparison and the fingerprint as JSON")
     c.set_defaults(fn=cmd_check)
+    d = sub.add_parser("doctor", help="what decides whether renders can be trusted here, and a verdict")
+    d.set_defaults(fn=cmd_doctor)
     w = sub.add_parser("sweep", help="error against run time: each mode over a ladder of tessellations")
     w.add_argument("scene", nargs="?", help="TOML scene file (default: a sharp highlight on a sphere, and a torus)")
     w.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for sweep.csv, sweep.md, sweep.png")
