@@ -11,6 +11,9 @@ reference within the derived error budget::
         assert_matches_reference("scenes/sphere.toml", shaders="my_wgsl", renderer=None)
 """
 
+from . import inputs
 from .asserts import assert_matches_golden, assert_matches_reference, golden_path, pixel_terms
+from .wgsl import assert_wgsl_close, ulp32, wgsl_function
 
-__all__ = ["assert_matches_golden", "assert_matches_reference", "golden_path", "pixel_terms"]
+__all__ = ["assert_matches_golden", "assert_matches_reference", "assert_wgsl_close", "golden_path", "inputs",
+           "pixel_terms", "ulp32", "wgsl_function"]
