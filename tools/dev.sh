@@ -56,6 +56,8 @@ case "$cmd" in
         [ $# -gt 0 ] && exec "$venv/bin/python" -m pytest "$@"
         "$venv/bin/ruff" check wgshade tests tools  # pyproject.toml's rule set
         "$venv/bin/python" -m pytest
+        echo "--- examples/ci-project, as a user's CI runs it" >&2
+        bash "$root/tools/example_ci.sh"
         echo "--- again with LP_NATIVE_VECTOR_WIDTH=128" >&2
         exec env LP_NATIVE_VECTOR_WIDTH=128 "$venv/bin/python" -m pytest -q -p no:cacheprovider "${other_paths[@]}"
         ;;
