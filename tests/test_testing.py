@@ -72,7 +72,8 @@ def test_a_lighting_bug_fails_at_the_pixel_and_the_term_with_artifacts(pytester,
     for needed in ("pixel channels over budget", "worst pixel (row ", "GPU ", "reference ", "budget ",
                    "reference terms at (row ", "emission + global ambient: (", "light[0] (point) ambient: (",
                    "light[0] (point) diffuse: (", "light[0] (point) specular: (", "light[1] (directional) diffuse: (",
-                   "max err/budget", f"artifacts: {artifacts}"):
+                   "max err/budget", f"artifacts: {artifacts}", "scene scene.toml, shaders ",
+                   str(pytester.path / "my_wgsl")):
         assert needed in text, needed
     folder = next(p for p in artifacts.iterdir() if p.is_dir())
     assert folder.name.startswith("test_user.py_test_sphere")

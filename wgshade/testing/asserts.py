@@ -124,7 +124,8 @@ def assert_matches_reference(scene, *, renderer: Renderer | None = None, shaders
         return
     folder = _artifacts(image, res.image, budget, dont_care)
     lines = [f"{c.over_budget} pixel channels over budget and {c.coverage_mismatches} coverage mismatches "
-             f"of {c.compared} compared pixels (max err/budget {c.max_budget_ratio:.3g})"]
+             f"of {c.compared} compared pixels (max err/budget {c.max_budget_ratio:.3g})",
+             f"scene {s.source}, shaders {r.shader_dir}"]
     care = ~dont_care & (res.image[..., 3] == 1.0) & (image[..., 3] == 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(care[..., None], np.abs(image[..., :3] - res.image[..., :3]) / budget, 0.0)
