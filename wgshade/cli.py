@@ -1,4 +1,4 @@
-"""The `wgshade` command line (SCENE-FORMAT.md, "Command line")."""
+"""The `wgshade` command line."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@ exactly. Never handed to Python's eval: the text goes through ``ast.parse`` and 
 types below are accepted, so attribute access, calls of anything but the listed functions,
 subscripts, lambdas and names other than the variables are errors.
 
-Grammar (SCENE-FORMAT.md): numbers, the variables, + − * / **, parentheses, pi, e, and
+Grammar (docs/scene-format.md): numbers, the variables, + − * / **, parentheses, pi, e, and
 sin cos tan asin acos atan exp log sqrt abs.
 """
 

@@ -1,4 +1,4 @@
-"""The scene model: plain dataclasses mirroring the TOML tables of SCENE-FORMAT.md.
+"""The scene model: plain dataclasses mirroring the TOML tables of docs/scene-format.md.
 
 Build scenes here in Python or load them with :func:`wgshade.load_scene`. Values
 are checked (and converted to canonical tuples of floats) by

@@ -393,7 +393,7 @@ def scene_from_dict(data: dict, *, source: str = "<scene>", base_dir: str | None
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
-    """Read and validate a TOML scene file (see SCENE-FORMAT.md).
+    """Read and validate a TOML scene file (see docs/scene-format.md).
 
     Raises
     ------
