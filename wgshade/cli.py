@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import os
 import sys
@@ -12,7 +13,7 @@ from importlib.metadata import PackageNotFoundError, version
 import numpy as np
 import wgpu
 
-from .demo import demo_scene
+from .demo import DEMO_TOML, demo_scene
 from .errors import SceneError, UsageError, WgshadeError
 from .gpu.device import cpu_flags, cpu_model, ensure_environment, fingerprint, wgpu_cause
 from .gpu.renderer import Renderer
@@ -104,6 +105,7 @@ def cmd_render(args) -> int:
         return _render_frames(args)
     if args.output is not None:
         check_output_path(args.output)
+        _check_depth(args)
     scene = _scene(args.scene)
     renderer = Renderer(shader_dir=args.shaders)
     if args.print_wgsl:
@@ -113,8 +115,27 @@ def cmd_render(args) -> int:
             print(code)
     if args.output is not None:
         image = renderer.render(scene)
-        write_image(args.output, image)
+        write_image(args.output, image, depth=args.depth, provenance=_provenance(args.scene, scene, renderer))
     return 0
+
+
+def _check_depth(args) -> None:
+    if args.depth != 8 and not args.output.lower().endswith(".png"):
+        raise UsageError(f"--depth {args.depth} is for PNG output, not {args.output}", option="--depth",
+                         command="render")
+
+
+def _provenance(path: str | None, scene, renderer=None, **more) -> dict[str, str]:
+    """What an EXR's header records: the wgshade version, a hash of the scene file, the adapter
+    and driver, and the specialization of each pipeline."""
+    text = open(path, "rb").read() if path else DEMO_TOML.encode()
+    out = {"version": version_line(), "scene": path or "<demo>", "scene_sha256": hashlib.sha256(text).hexdigest()}
+    if renderer is not None:
+        made = fingerprint(renderer.adapter)
+        out.update(adapter=made["adapter"], driver=made["driver"], vector_width=made["vector_width"],
+                   specialization="; ".join(renderer.specialization(scene)))
+    out.update(more)
+    return out
 
 
 def _render_frames(args) -> int:
@@ -133,7 +154,10 @@ def _render_frames(args) -> int:
                 first["pipelines"] = renderer.stats["pipelines"]
             yield image
 
-    paths = write_sequence(args.output, images(), count, fps=animation.fps, progress=progress_bar)
+    _check_depth(args)
+    provenance = _provenance(args.scene, scene, renderer)
+    paths = write_sequence(args.output, images(), count, fps=animation.fps, progress=progress_bar, depth=args.depth,
+                           provenance=provenance)
     extra = renderer.stats["pipelines"] - first["pipelines"]
     print(f"{count} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "")
           + f" ({renderer.stats['pipelines']} pipelines, {extra} after the first frame)")
@@ -144,7 +168,8 @@ def cmd_reference(args) -> int:
     check_output_path(args.output)
     scene = _scene(args.scene)
     image = reference(scene, mode=args.mode)
-    write_image(args.output, image, dtype=np.float64)
+    note = {"note": "the float64 reference rounded to float32; .npy keeps float64", "mode": args.mode}
+    write_image(args.output, image, dtype=np.float64, provenance=_provenance(args.scene, scene, **note))
     return 0
 
 
@@ -233,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render a scene (or the built-in demo) to .npy or .png")
     r.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
     r.add_argument("-o", "--output", help="OUT.npy (float32 linear RGBA) or OUT.png (sRGB 8-bit)")
+    r.add_argument("--depth", type=int, choices=(8, 16), default=8, help="bits per channel of a PNG (8 or 16)")
     r.add_argument("--print-wgsl", action="store_true", help="print the WGSL each pipeline of the scene compiles")
     r.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones (see shaders --export)")
     r.add_argument("--frames", type=int, nargs="?", const=0, metavar="N",

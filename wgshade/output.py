@@ -1,4 +1,5 @@
-"""Writing images: float32 .npy (linear, unclamped) or 8-bit sRGB .png, always atomically."""
+"""Writing images, always atomically: float32 .npy (linear, unclamped), 8- or 16-bit sRGB .png,
+and linear float32 OpenEXR with provenance (the optional ``wgshade[exr]`` extra)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import numpy as np
 
 from .errors import SceneError
 
-FORMATS = (".npy", ".png")
+FORMATS = (".npy", ".png", ".exr")
+# Rec. 709 / sRGB primaries and the D65 white point (x, y each): what linear RGB means here
+CHROMATICITIES = (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290)
 
 
 def check_output_path(path: str, key: str = "-o") -> str:
@@ -23,21 +26,34 @@ def check_output_path(path: str, key: str = "-o") -> str:
         raise SceneError(f"folder {folder} does not exist", key=key, file=path)
     if not os.access(folder, os.W_OK):
         raise SceneError(f"folder {folder} is not writable", key=key, file=path)
+    if ext == ".exr":
+        check_exr(path, key)
     return ext
 
 
-def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """Clamp linear RGB to [0, 1] and encode as sRGB 8-bit (IEC 61966-2-1), same shape.
+def check_exr(path: str, key: str = "-o") -> None:
+    """OpenEXR output needs the official bindings: ``pip install 'wgshade[exr]'``."""
+    try:
+        import OpenEXR  # noqa: F401, PLC0415 (optional: only whether it is there)
+    except ImportError:
+        raise SceneError("EXR output needs the OpenEXR package: pip install 'wgshade[exr]'", key=key,
+                         file=path) from None
+
+
+def srgb_encode(linear: np.ndarray, *, bits: int = 8) -> np.ndarray:
+    """Clamp linear RGB to [0, 1] and encode as sRGB (IEC 61966-2-1) in ``bits`` (8 or 16)
+    bits: round(s · (2^bits − 1)), same shape, uint8 or uint16.
 
     Large images go in blocks of rows, so the float64 arithmetic needs about 100 MB, not
     several times the image (a 16384² image is 4 GiB as float32)."""
     linear = np.asarray(linear)
-    out = np.empty(linear.shape, np.uint8)
+    scale = float((1 << bits) - 1)
+    out = np.empty(linear.shape, np.uint8 if bits == 8 else np.uint16)
     rows = max(1, (1 << 22) // max(1, linear[:1].size))  # about 4 Mi values a block
     for start in range(0, max(len(linear), 1), rows):
         c = np.clip(np.nan_to_num(np.asarray(linear[start:start + rows], dtype=np.float64)), 0.0, 1.0)
         s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
-        out[start:start + rows] = np.round(s * 255.0)
+        out[start:start + rows] = np.round(s * scale)
     return out
 
 
@@ -71,19 +87,58 @@ class atomic_open:
         return False
 
 
-def write_image(path: str, image: np.ndarray, *, dtype=np.float32) -> None:
+def write_image(path: str, image: np.ndarray, *, dtype=np.float32, depth: int = 8,
+                provenance: dict[str, str] | None = None) -> None:
     """Write an (H, W, 4) linear RGBA image to ``path`` via a temporary file and a rename.
 
-    ``.npy`` keeps RGBA as ``dtype``; ``.png`` stores clamped sRGB RGB.
+    ``.npy`` keeps RGBA as ``dtype``; ``.png`` stores clamped sRGB RGB in ``depth`` (8 or 16)
+    bits; ``.exr`` linear float32 RGBA, ZIP-compressed, with the sRGB chromaticities and
+    ``provenance`` as ``wgshade:*`` string attributes.
     """
-    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
-
     ext = check_output_path(path)
+    if ext == ".exr":
+        write_exr(path, image, provenance or {})
+        return
+    if depth not in (8, 16):
+        raise SceneError(f"must be 8 or 16, got {depth}", key="--depth", file=path)
     with atomic_open(path, "wb") as f:
         if ext == ".npy":
             np.save(f, np.ascontiguousarray(image, dtype=dtype))
+        elif depth == 16:
+            write_png16(f, srgb_encode(image[..., :3], bits=16))
         else:
+            import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
+
             f.write(iio.imwrite("<bytes>", srgb_encode(image[..., :3]), extension=".png"))
+
+
+def write_png16(f, rgb: np.ndarray) -> None:
+    """(H, W, 3) uint16 to a 16-bit RGB PNG (pypng: Pillow cannot write 16-bit RGB and
+    imageio quietly writes 8 bits)."""
+    import png  # noqa: PLC0415 (only for 16-bit PNG)
+
+    h, w, _ = rgb.shape
+    png.Writer(width=w, height=h, bitdepth=16, greyscale=False).write(f, rgb.reshape(h, w * 3))
+
+
+def write_exr(path: str, image: np.ndarray, provenance: dict[str, str]) -> None:
+    """Linear float32 RGBA to OpenEXR (ZIP), written to a temporary file and renamed."""
+    import OpenEXR  # noqa: PLC0415 (the optional wgshade[exr] extra)
+
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
+              "chromaticities": CHROMATICITIES}
+    header.update({f"wgshade:{k}": str(v) for k, v in provenance.items()})
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=".exr", dir=folder)
+    os.close(fd)
+    try:
+        with OpenEXR.File(header, {"RGBA": np.ascontiguousarray(image, dtype=np.float32)}) as f:
+            f.write(tmp)
+        _usual_permissions(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def progress_bar(done: int, total: int, label: str = "") -> None:
@@ -99,13 +154,13 @@ def progress_bar(done: int, total: int, label: str = "") -> None:
     sys.stderr.flush()
 
 
-SEQUENCE_FORMATS = (".png", ".gif", ".mp4", ".npy")
+SEQUENCE_FORMATS = (".png", ".exr", ".gif", ".mp4", ".npy")
 
 
 def sequence_paths(path: str, count: int) -> list[str]:
-    """Where a sequence of ``count`` frames goes: OUT_0000.png … for PNG, else OUT itself."""
+    """Where a sequence of ``count`` frames goes: OUT_0000.png … for PNG and EXR, else OUT itself."""
     stem, ext = os.path.splitext(path)
-    if ext.lower() != ".png":
+    if ext.lower() not in (".png", ".exr"):
         return [path]
     digits = max(4, len(str(count - 1)))
     return [f"{stem}_{i:0{digits}d}{ext}" for i in range(count)]
@@ -119,6 +174,8 @@ def check_sequence_path(path: str) -> str:
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise SceneError(f"folder {folder} does not exist", key="-o", file=path)
+    if ext == ".exr":
+        check_exr(path)
     if ext == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401, PLC0415 (optional: only whether it is there)
@@ -127,10 +184,12 @@ def check_sequence_path(path: str) -> str:
     return ext
 
 
-def write_sequence(path: str, frames, count: int, *, fps: float, progress=None) -> list[str]:
+def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, depth: int = 8,
+                   provenance: dict[str, str] | None = None) -> list[str]:
     """Write ``count`` frames ((H, W, 4) float32 each, from the iterable ``frames``).
 
-    ``.png``: numbered 8-bit sRGB files, each renamed into place when complete;
+    ``.png`` and ``.exr``: numbered files (8- or 16-bit sRGB, or float32 EXR), each renamed into
+    place when complete;
     ``.gif`` / ``.mp4``: one animation at ``fps``; ``.npy``: one (N, H, W, 4) float32
     array. Single-file outputs appear only once every frame is in.
     """
@@ -140,8 +199,8 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None) 
     paths = sequence_paths(path, count)
     keep = []
     for i, image in enumerate(frames):
-        if ext == ".png":
-            write_image(paths[i], image)
+        if ext in (".png", ".exr"):
+            write_image(paths[i], image, depth=depth, provenance=provenance)
         else:
             keep.append(image if ext == ".npy" else srgb_encode(image[..., :3]))
         if progress:

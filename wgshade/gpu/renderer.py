@@ -179,6 +179,17 @@ class Renderer:
         modules = dict.fromkeys(k.module_key() for k in pipeline_keys(s, f))
         return {k: compose(k, self.sources, self.shader_dir).code for k in modules}
 
+    def specialization(self, scene: Scene) -> list[str]:
+        """Each pipeline of ``scene`` in words: shading, features and the constants it bakes in."""
+        s, f = self._plan(validate_scene(scene))
+        out = []
+        for k in dict.fromkeys(pipeline_keys(s, f)):
+            parts = [k.shading, *sorted(k.names() - {k.shading}), f"lights {'/'.join(map(str, f.counts))}"]
+            if k.features.specular:
+                parts.append(f"shininess {k.shininess:g}")
+            out.append(" ".join(parts))
+        return out
+
     def _plan(self, s: Scene) -> tuple[Scene, Features]:
         """The scene as drawn and its features: specialized, or every feature (debug)."""
         if self.specialize:

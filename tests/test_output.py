@@ -1,0 +1,115 @@
+"""Outputs the graphics world reads: OpenEXR with provenance, 16-bit PNG, their sequences,
+and the errors when they cannot be written."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import png
+import pytest
+from helpers import run_cli
+
+from wgshade.output import srgb_encode
+
+SCENE = """
+[render]
+width = 40
+height = 32
+[[light]]
+type = "point"
+position = [2, 2, 3]
+[[object]]
+shape = "sphere"
+segments = 16
+[object.material]
+specular = [1, 1, 1]
+shininess = 20
+"""
+
+
+@pytest.fixture(autouse=True)
+def _in_process(shared_device):
+    """On the session's device."""
+
+
+def _exr(path):
+    import OpenEXR
+
+    with OpenEXR.File(str(path)) as f:
+        return f.channels()["RGBA"].pixels.copy(), dict(f.header())
+
+
+def test_an_exr_holds_exactly_the_npy_floats_and_its_provenance(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    assert run_cli("render", scene, "-o", tmp_path / "a.npy").returncode == 0
+    assert run_cli("render", scene, "-o", tmp_path / "a.exr").returncode == 0
+    pixels, header = _exr(tmp_path / "a.exr")
+    floats = np.load(tmp_path / "a.npy")
+    assert pixels.dtype == np.float32 and pixels.tobytes() == floats.tobytes()
+    import hashlib
+
+    assert header["wgshade:scene_sha256"] == hashlib.sha256(scene.read_bytes()).hexdigest()
+    assert header["wgshade:version"].startswith("wgshade ") and "wgpu-py" in header["wgshade:version"]
+    assert header["wgshade:adapter"] and header["wgshade:driver"]
+    assert header["wgshade:specialization"].startswith("phong ") and "shininess 20" in header["wgshade:specialization"]
+    assert np.allclose(header["chromaticities"], (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290))
+    assert str(header["compression"]).endswith("ZIP_COMPRESSION")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.exr", "a.npy", "s.toml"]  # no temporary left
+
+
+def test_the_reference_as_exr_is_its_float64_rounded_once(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    assert run_cli("reference", scene, "-o", tmp_path / "r.npy").returncode == 0
+    assert run_cli("reference", scene, "-o", tmp_path / "r.exr").returncode == 0
+    pixels, header = _exr(tmp_path / "r.exr")
+    assert np.array_equal(pixels, np.load(tmp_path / "r.npy").astype(np.float32))
+    assert ".npy keeps float64" in header["wgshade:note"] and header["wgshade:mode"] == "raster"
+
+
+def test_a_16_bit_png_holds_the_rounded_srgb_values(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE.replace("specular = [1, 1, 1]", "specular = [3, 3, 3]"))  # some values clamp
+    assert run_cli("render", scene, "-o", tmp_path / "a.npy").returncode == 0
+    assert run_cli("render", scene, "-o", tmp_path / "a.png", "--depth", "16").returncode == 0
+    width, height, rows, info = png.Reader(filename=str(tmp_path / "a.png")).read()
+    assert info["bitdepth"] == 16 and not info["greyscale"] and not info["alpha"]
+    stored = np.array([list(r) for r in rows], np.uint16).reshape(height, width, 3)
+    linear = np.load(tmp_path / "a.npy")[..., :3].astype(np.float64)
+    c = np.clip(linear, 0.0, 1.0)
+    want = np.round(np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055) * 65535)
+    assert np.array_equal(stored, want.astype(np.uint16))
+    assert (stored % 257 != 0).any()  # more than 8 bits' worth
+    assert (stored == 65535).any()
+    assert np.array_equal(srgb_encode(linear, bits=16), stored)
+
+
+def test_an_exr_sequence(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE + '[animation]\nframes = 3\n[[animation.path]]\nkey = "camera.eye"\norbit = 90\n')
+    r = run_cli("render", scene, "--frames", "-o", tmp_path / "f.exr")
+    assert r.returncode == 0, r.stderr
+    names = sorted(p.name for p in tmp_path.glob("f_*.exr"))
+    assert names == ["f_0000.exr", "f_0001.exr", "f_0002.exr"]
+    first, _ = _exr(tmp_path / "f_0000.exr")
+    last, _ = _exr(tmp_path / "f_0002.exr")
+    assert first.shape == (32, 40, 4) and not np.array_equal(first, last)
+
+
+def test_without_openexr_an_exr_is_exit_2_naming_the_extra(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "OpenEXR", None)  # as if not installed
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    r = run_cli("render", scene, "-o", tmp_path / "a.exr")
+    assert r.returncode == 2 and not (tmp_path / "a.exr").exists()
+    assert r.stderr == f"wgshade: {tmp_path / 'a.exr'}: -o: EXR output needs the OpenEXR package: " \
+                       "pip install 'wgshade[exr]'\n"
+
+
+def test_depth_applies_to_png_only(tmp_path):
+    r = run_cli("render", "-o", tmp_path / "a.npy", "--depth", "16")
+    assert r.returncode == 2 and "--depth 16 is for PNG output" in r.stderr
+    r = run_cli("render", "-o", tmp_path / "a.png", "--depth", "12")
+    assert r.returncode == 2 and "--depth" in r.stderr
