@@ -39,6 +39,14 @@ class SceneError(WgshadeError, ValueError):
         return SceneError(self.fault, key=key, file=file if file is not None else self.file)
 
 
+class FileError(SceneError):
+    """A fault in a file the scene refers to (an MTL library, an OBJ's line), named at that
+    file and line (``file`` is ``PATH:LINE``): nesting it under the scene's keys keeps it so."""
+
+    def within(self, prefix: str = "", file: str | None = None) -> "FileError":
+        return self
+
+
 class UsageError(WgshadeError, ValueError):
     """A command line that cannot run as given (a missing or bad option), not a bad file.
 

@@ -39,7 +39,8 @@ def estimate_triangles(obj: Object) -> int:
     elif obj.shape == "implicit":
         n = _implicit_estimate(obj.f, obj.bounds, obj.resolution)
     else:
-        n = len(load_mesh(obj.path).faces)
+        mesh = load_mesh(obj.path)
+        n = len(mesh.faces) if obj.group is None else len(mesh.group(obj.group).faces)
     return n * 4 ** obj.subdivide
 
 

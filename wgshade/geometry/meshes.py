@@ -19,10 +19,23 @@ class LoadedMesh:
     faces: np.ndarray  # (F, 3) int64
     file_normals: np.ndarray | None  # (N, 3) float64 or None
     smooth_normals: np.ndarray  # (N, 3) float64, trimesh's angle-weighted vertex normals
+    # per geometry of the file, in order: (its material's name, first face, end face)
+    groups: tuple[tuple[str, int, int], ...] = ()
 
     @property
     def has_file_normals(self) -> bool:
         return self.file_normals is not None
+
+    def group(self, name: str) -> "LoadedMesh":
+        """The triangles of one material group (a ``usemtl`` name), its vertices compacted."""
+        spans = [(a, b) for n, a, b in self.groups if n == name]
+        if not spans:
+            raise KeyError(name)
+        faces = np.concatenate([self.faces[a:b] for a, b in spans])
+        used, inverse = np.unique(faces, return_inverse=True)
+        normals = None if self.file_normals is None else self.file_normals[used]
+        return LoadedMesh(self.vertices[used], inverse.reshape(-1, 3), normals,
+                          self.smooth_normals[used], ((name, 0, len(faces)),))
 
 
 @functools.lru_cache(maxsize=8)
@@ -32,7 +45,7 @@ def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
     import trimesh  # noqa: PLC0415 (heavy: imported where first needed)
 
     scene = trimesh.load_scene(path, process=False)
-    vertices, faces, file_normals, smooth, offset = [], [], [], [], 0
+    vertices, faces, file_normals, smooth, groups, offset, count = [], [], [], [], [], 0, 0
     for node in scene.graph.nodes_geometry:
         transform, name = scene.graph[node]
         g = scene.geometry[name]
@@ -51,7 +64,10 @@ def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
         faces.append(f + offset)
         file_normals.append(normals)
         smooth.append(np.asarray(trimesh.Trimesh(v, f, process=False).vertex_normals))
+        material = getattr(getattr(g.visual, "material", None), "name", None)
+        groups.append((str(material or name), count, count + len(f)))
         offset += len(v)
+        count += len(f)
     if not faces:
         raise ValueError("the file holds no triangles")
     has_file = all(n is not None for n in file_normals)
@@ -60,7 +76,7 @@ def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
     for a in arrays:  # shared by every caller of the cache
         if a is not None:
             a.setflags(write=False)
-    return LoadedMesh(*arrays)
+    return LoadedMesh(*arrays, groups=tuple(groups))
 
 
 def load_mesh(path: str, *, key: str = "path") -> LoadedMesh:

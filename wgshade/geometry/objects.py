@@ -72,6 +72,8 @@ def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if obj.shape == "implicit":
         return implicit(obj)
     mesh = load_mesh(obj.path)
+    if obj.group is not None:
+        mesh = mesh.group(obj.group)
     if obj.normals == "face":
         n = unit(face_normals(mesh.vertices, mesh.faces))
         faces = np.arange(3 * len(mesh.faces)).reshape(-1, 3)
@@ -85,7 +87,7 @@ def geometry_key(obj: Object) -> tuple:
     mtime = os.stat(obj.path).st_mtime_ns if obj.path else 0
     return (obj.shape, obj.segments, obj.major, obj.minor, obj.subdivide, tuple(obj.translate), tuple(obj.rotate),
             tuple(obj.scale), obj.path, mtime, obj.normals, obj.x, obj.y, obj.z, obj.u, obj.v, obj.f, obj.bounds,
-            obj.resolution)
+            obj.resolution, obj.group)
 
 
 def object_meshes(scene) -> list[Mesh]:

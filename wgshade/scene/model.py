@@ -107,6 +107,8 @@ class Object:
     f: Optional[str] = None  # implicit: the surface f(x, y, z) = 0
     bounds: Optional[Sequence[Sequence[float]]] = None  # implicit: [[x0, y0, z0], [x1, y1, z1]]
     resolution: Optional[int] = None  # implicit: cells along the longest side (default 64)
+    materials: Optional[str] = None  # mesh: "file" takes each face's material from the OBJ's MTL
+    group: Optional[str] = None  # mesh: draw only this material group (usemtl name) of the file
 
 
 @dataclass

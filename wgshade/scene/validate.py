@@ -15,6 +15,7 @@ from typing import Any
 from ..errors import SceneError
 from ..geometry.estimate import BYTES_PER_TRIANGLE, estimate_triangles
 from ..geometry.meshes import load_mesh, mesh_file_triangles
+from ..geometry.mtl import obj_materials
 from .fields import MAX_COLOUR, boolean, choice, colour, expression, integer, number, value_range, vec3
 from .model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
 from .paths import validate_animation
@@ -26,7 +27,7 @@ MAX_RESOLUTION = 256  # 256³ samples of f: about 130 MB a grid
 
 
 _SHAPE_KEYS = {"torus": ("major", "minor"), "parametric": ("x", "y", "z", "u", "v"),
-               "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals")}
+               "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals", "materials", "group")}
 
 
 MAX_SUBDIVIDE = 6  # each round multiplies the triangles by 4
@@ -243,7 +244,7 @@ def _scale(value: Any) -> tuple[float, float, float]:
     return scale
 
 
-def _mesh_file(o: Object, base_dir: str | None, subdivide: int, max_triangles: int) -> tuple[str, str]:
+def _mesh_file(o: Object, base_dir: str | None, subdivide: int, max_triangles: int) -> tuple[str, str, object]:
     """The mesh's absolute path and normals; the file is counted (before it is parsed, where its
     format allows) and loaded here, so that a bad file is reported at load time."""
     if o.path is None:
@@ -260,30 +261,40 @@ def _mesh_file(o: Object, base_dir: str | None, subdivide: int, max_triangles: i
     normals = choice(normals, "normals", MESH_NORMALS)
     if normals == "file" and not mesh.has_file_normals:
         raise SceneError(f"is 'file' but {o.path} has no vertex normals", key="normals")
-    return path, normals
+    if o.group is not None and o.group not in {n for n, _, _ in mesh.groups}:
+        raise SceneError(f"{o.path} has no material group {o.group!r} "
+                         f"(it has: {', '.join(sorted({n for n, _, _ in mesh.groups}))})", key="group")
+    return path, normals, mesh
 
 
-def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings.max_triangles) -> Object:
+def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings.max_triangles) -> list[Object]:
     """One object, step by step: its shape and that shape's keys, the transform, the mesh
-    file, the material; then its triangles against the budget."""
+    file, the material; then its triangles against the budget. A mesh with materials = "file"
+    becomes one object per material group of its file (each its own draw and specialization)."""
     shape = choice(o.shape, "shape", SHAPES)
     segments = _segments(o, shape)
     _no_keys_of_other_shapes(o, shape)
     extra = _SHAPE_FIELDS[shape](o) if shape in _SHAPE_FIELDS else {}
     subdivide = integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
     scale = _scale(o.scale)
-    path, normals = _mesh_file(o, base_dir, subdivide, max_triangles) if shape == "mesh" else (None, None)
-    try:
-        material = _material(o.material)
-    except SceneError as e:
-        raise e.within("material") from None
-    out = Object(
-        shape=shape, shading=choice(o.shading, "shading", SHADINGS),
-        interpolation=choice(o.interpolation, "interpolation", INTERPOLATIONS),
-        segments=segments, translate=vec3(o.translate, "translate"), rotate=vec3(o.rotate, "rotate"),
-        scale=scale, material=material, path=path, normals=normals, subdivide=subdivide, **extra,
-    )
-    _check_triangles(out, max_triangles)
+    path, normals, mesh = _mesh_file(o, base_dir, subdivide, max_triangles) if shape == "mesh" else (None, None, None)
+    groups = [(o.group, o.material)]
+    if o.materials is not None:
+        if shape != "mesh":
+            raise SceneError("applies to shape = 'mesh' only", key="materials")
+        groups = [(g, m) for g, m in _file_materials(o, path, mesh) if o.group in (None, g)]
+    common = dict(shape=shape, shading=choice(o.shading, "shading", SHADINGS),
+                  interpolation=choice(o.interpolation, "interpolation", INTERPOLATIONS), segments=segments,
+                  translate=vec3(o.translate, "translate"), rotate=vec3(o.rotate, "rotate"), scale=scale, path=path,
+                  normals=normals, subdivide=subdivide, materials=o.materials, **extra)
+    out = []
+    for group, material in groups:
+        try:
+            material = _material(material)
+        except SceneError as e:
+            raise e.within("material") from None
+        out.append(Object(**common, material=material, group=group))
+        _check_triangles(out[-1], max_triangles)
     return out
 
 
@@ -311,8 +322,8 @@ def validate_scene(scene: Scene) -> Scene:
         camera=section("camera", _camera, scene.camera),
         lighting=section("lighting", _lighting, scene.lighting),
         lights=[section(f"light[{i}]", _light, l) for i, l in enumerate(scene.lights)],
-        objects=[section(f"object[{i}]", _object, o, scene.base_dir, render.max_triangles)
-                 for i, o in enumerate(scene.objects)],
+        objects=[part for i, o in enumerate(scene.objects)
+                 for part in section(f"object[{i}]", _object, o, scene.base_dir, render.max_triangles)],
         source=file, base_dir=scene.base_dir,
     )
     total = sum(estimate_triangles(o) for o in out.objects)  # cached: each object's was just made
@@ -344,7 +355,37 @@ def _build(cls, table: Any, key: str):
         if k not in names:
             known = ", ".join(sorted(names))
             raise SceneError(f"unknown key (known: {known})", key=f"{key}.{k}")
-    return cls(**kwargs)
+    built = cls(**kwargs)
+    if cls is Material:  # the keys the file sets: they override a mesh file's own materials
+        built._explicit = frozenset(kwargs)
+    return built
+
+
+def _explicit_keys(m: Material) -> frozenset[str]:
+    """The material keys given: those of the TOML table, or in Python those unlike the defaults."""
+    given = getattr(m, "_explicit", None)
+    if given is not None:
+        return given
+    default = Material()
+    return frozenset(f.name for f in dataclasses.fields(Material) if getattr(m, f.name) != getattr(default, f.name))
+
+
+def _file_materials(o: Object, path: str, mesh) -> list[tuple[str, Material]]:
+    """materials = "file": (group, material) for each material group of the OBJ, the MTL's
+    values under the object's own [object.material] keys."""
+    if o.materials != "file":
+        raise SceneError(f'must be "file", got {o.materials!r}', key="materials")
+    if not path.lower().endswith(".obj"):
+        raise SceneError("materials = \"file\" reads Wavefront OBJ/MTL files", key="materials")
+    library, _ = obj_materials(path)
+    explicit = _explicit_keys(o.material)
+    out = []
+    for name in dict.fromkeys(n for n, _, _ in mesh.groups):
+        if name not in library:
+            raise SceneError(f"group {name!r} has no material in the file's mtllib", key="materials", file=path)
+        m = library[name].material(Material())
+        out.append((name, dataclasses.replace(m, **{k: getattr(o.material, k) for k in explicit})))
+    return out
 
 
 def _build_animation(table: Any) -> Animation:
