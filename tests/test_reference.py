@@ -148,7 +148,7 @@ def test_the_rasterizer_gives_the_same_fragments_in_any_chunking():
 
 def test_the_rasterizer_works_in_bounded_memory():
     """200 000 small triangles at 256²: all their (triangle, pixel) pairs at once took 1.06 GB
-    (tracemalloc's peak); in chunks of 2^19 pairs the peak is 0.26 GB."""
+    (tracemalloc's peak); in chunks of 2^18 pairs the peak is 0.11 GB."""
     import tracemalloc
 
     from wgshade.reference.raster import rasterize

@@ -77,10 +77,10 @@ class Fragments:
 
 # (triangle, pixel) pairs handled at once, about 0.5 KB each while they are processed: the
 # reference works in bounded memory at any triangle count and image size (the per-pixel
-# arrays remain). A scene whose pairs fit in one chunk computes them once; more chunks take
-# two passes. Measured: 2^19 is as fast as all pairs at once on the 64-segment sphere at 256²
-# and 512², faster on 200k triangles at 256² (2.0 against 2.8 s), at 0.26 GB instead of 1.06.
-PAIRS_PER_CHUNK = 1 << 19
+# arrays, and a few inside and edge pairs per pixel for the don't-care marks, remain). Chunk
+# sizes from 2^15 to 2^19 measured alike (within this machine's noise) on a Phong torus and a
+# 1.3 M-triangle icosphere at 1024².
+PAIRS_PER_CHUNK = 1 << 18
 # Host memory of the reference and its budget per pixel: `wgshade check` of a Phong sphere at
 # 2048² peaked at 1.78 GB RSS, about 420 bytes a pixel.
 REFERENCE_BYTES_PER_PIXEL = 500
@@ -88,18 +88,21 @@ REFERENCE_BYTES_PER_PIXEL = 500
 
 def _boxes(clip_tri: np.ndarray, width: int, height: int, limit: int) -> np.ndarray:
     """(B, 5) int64 rows (triangle, i0, i1, j0, j1): the pixel centres in each triangle's
-    screen bounding box (one pixel more on every side), split into row bands of at most
-    ``limit`` pixels, in triangle order."""
+    screen bounding box (grown by twice the don't-care margin), split into row bands of at
+    most ``limit`` pixels, in triangle order."""
     w = clip_tri[..., 3]
     all_front = (w > 0).all(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         ndc = clip_tri[..., :2] / w[..., None]
     col = (ndc[..., 0] + 1.0) * width / 2.0  # pixel-space x, centres at j + 0.5
     row = (1.0 - ndc[..., 1]) * height / 2.0
-    j0 = np.where(all_front, np.floor(col.min(1) - 1.0), 0).clip(0, width).astype(np.int64)
-    j1 = np.where(all_front, np.ceil(col.max(1) + 1.0), width).clip(0, width).astype(np.int64)
-    i0 = np.where(all_front, np.floor(row.min(1) - 1.0), 0).clip(0, height).astype(np.int64)
-    i1 = np.where(all_front, np.ceil(row.max(1) + 1.0), height).clip(0, height).astype(np.int64)
+    # the pixels whose centre (j + 0.5) lies within the margin of the box: only they can be
+    # inside or in the don't-care band (twice the band's width, for the rounding of the box)
+    m = 2.0 * EDGE_MARGIN_PX
+    j0 = np.where(all_front, np.ceil(col.min(1) - m - 0.5), 0).clip(0, width).astype(np.int64)
+    j1 = np.where(all_front, np.floor(col.max(1) + m - 0.5) + 1, width).clip(0, width).astype(np.int64)
+    i0 = np.where(all_front, np.ceil(row.min(1) - m - 0.5), 0).clip(0, height).astype(np.int64)
+    i1 = np.where(all_front, np.floor(row.max(1) + m - 0.5) + 1, height).clip(0, height).astype(np.int64)
     nj = j1 - j0
     band = np.maximum(limit // np.maximum(nj, 1), 1)  # rows per band
     bands = np.maximum(-(-(i1 - i0) // band), 1)
@@ -175,7 +178,7 @@ class _PairValues:
 
 def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, band: bool = True) -> _PairValues:
     """Barycentrics, depth, coverage and (with ``band``) the don't-care band of each pair in
-    ``boxes``; the depth test's first pass needs no band."""
+    ``boxes``."""
     tri, rows, cols = _pairs(boxes)
     keep = t.usable[tri]
     tri, rows, cols = tri[keep], rows[keep], cols[keep]
@@ -202,15 +205,6 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, b
     return _PairValues(tri, rows * width + cols, lam, total, z, inside, near_edge)
 
 
-def _depth_test(t: _Triangles, chunks: list, only, width: int, height: int) -> np.ndarray:
-    """(H·W,) the nearest inside pair's depth at each pixel (inf where none covers it)."""
-    best_z = np.full(width * height, np.inf)
-    for chunk in chunks:
-        v = only or _pair_values(t, chunk, width, height, band=False)
-        np.minimum.at(best_z, v.pix[v.inside], v.z[v.inside])
-    return best_z
-
-
 @dataclass
 class _Winners:
     tri: np.ndarray  # (H·W,) global triangle index, −1 where none
@@ -219,33 +213,42 @@ class _Winners:
     dont_care: np.ndarray  # (H·W,) bool
 
 
-def _winners(t: _Triangles, chunks: list, only, best_z: np.ndarray, obj_of: np.ndarray, linear_of: np.ndarray,
-             width: int, height: int) -> _Winners:
-    """The visible pair of each pixel (the last of equal depths, in triangle order) and its
-    weights, perspective-correct or screen-linear; don't-care where an edge that is not hidden
-    behind the winner passes within EDGE_MARGIN_PX, or where another object's surface lies
-    within DEPTH_MARGIN of the winner (z-fighting: marked once every winner is known)."""
+def _visible(t: _Triangles, chunks: list, obj_of: np.ndarray, linear_of: np.ndarray, width: int,
+             height: int) -> _Winners:
+    """The depth test, in one pass over the chunks: the visible pair of each pixel (the nearest
+    inside pair, the last of equal depths in triangle order) and its weights, perspective-correct
+    or screen-linear. Don't-care, once every pixel's depth is known: an edge not hidden behind
+    the winner within EDGE_MARGIN_PX, or another object's surface within DEPTH_MARGIN of the
+    winner (z-fighting); the inside and band pairs are kept for that (a few per pixel)."""
     n_pix = width * height
     w = _Winners(np.full(n_pix, -1), np.zeros((n_pix, 3)), np.zeros((n_pix, 3)), np.zeros(n_pix, bool))
-    near_pix, near_obj = [], []
+    best_z = np.full(n_pix, np.inf)
+    chunk_z = np.full(n_pix, np.inf)
+    inside, band = [], []
     for chunk in chunks:
-        v = only or _pair_values(t, chunk, width, height)
-        near = v.z <= best_z[v.pix] + DEPTH_MARGIN
-        w.dont_care[v.pix[v.band & near]] = True
-        close = v.inside & near
-        near_pix.append(v.pix[close])
-        near_obj.append(obj_of[v.tri[close]])
-        best = np.flatnonzero(v.inside & (v.z == best_z[v.pix]))
-        pix, tri, lam = v.pix[best], v.tri[best], v.lam[best]
+        v = _pair_values(t, chunk, width, height)
+        ins = np.flatnonzero(v.inside)
+        inside.append((v.pix[ins], v.z[ins], obj_of[v.tri[ins]]))
+        edge = np.flatnonzero(v.band)
+        band.append((v.pix[edge], v.z[edge]))
+        # this chunk's nearest pair per pixel; it wins where it is not behind the nearest so far
+        np.minimum.at(chunk_z, v.pix[ins], v.z[ins])
+        cand = ins[v.z[ins] == chunk_z[v.pix[ins]]]
+        take = cand[v.z[cand] <= best_z[v.pix[cand]]]  # fancy assignment: the last of equals wins
+        chunk_z[v.pix[ins]] = np.inf
+        pix, tri, lam = v.pix[take], v.tri[take], v.lam[take]
+        best_z[pix] = v.z[take]
         w.tri[pix] = tri
         w.lam[pix] = lam
         with np.errstate(divide="ignore", invalid="ignore"):
-            w.bary[pix] = np.where(linear_of[tri][:, None], lam * t.clip[tri][..., 3], lam / v.total[best][:, None])
+            w.bary[pix] = np.where(linear_of[tri][:, None], lam * t.clip[tri][..., 3], lam / v.total[take][:, None])
     covered = w.tri >= 0
     wobj = np.where(covered, obj_of[np.maximum(w.tri, 0)] if len(obj_of) else -1, -1)
-    if near_pix:
-        pix, obj = np.concatenate(near_pix), np.concatenate(near_obj)
-        w.dont_care[pix[obj != wobj[pix]]] = True
+    for pix, z in band:
+        w.dont_care[pix[z <= best_z[pix] + DEPTH_MARGIN]] = True
+    for pix, z, obj in inside:
+        close = (z <= best_z[pix] + DEPTH_MARGIN) & (obj != wobj[pix])
+        w.dont_care[pix[close]] = True
     w.bary[~covered] = 0.0
     return w
 
@@ -278,10 +281,9 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     """Coverage, depth test and interpolation weights for several objects' triangles.
 
     Step by step: the triangles' barycentric set-up, the pixel boxes they may cover, the depth
-    test over the (triangle, pixel) pairs, the winners with their weights and the don't-care
-    marks, and each pixel's payload. The pairs are processed in chunks of at most
-    ``pairs_per_chunk`` (bounded memory; the result does not depend on it); one chunk is
-    computed once, more are computed again for the second pass.
+    test over the (triangle, pixel) pairs with the winners' weights and the don't-care marks,
+    and each pixel's payload. The pairs are processed once, in chunks of at most
+    ``pairs_per_chunk`` (bounded memory; the result does not depend on it).
 
     Parameters
     ----------
@@ -297,10 +299,8 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     first = np.cumsum([0] + [len(f) for f in faces])
     linear_of = np.asarray(screen_linear, dtype=bool)[obj_of] if len(obj_of) else np.zeros(0, bool)
     t, det = _triangles(clip_tri, width, height)
-    chunks = list(_chunks(_boxes(clip_tri, width, height, pairs_per_chunk), pairs_per_chunk))
-    only = _pair_values(t, chunks[0], width, height) if len(chunks) == 1 else None
-    best_z = _depth_test(t, chunks, only, width, height)
-    winners = _winners(t, chunks, only, best_z, obj_of, linear_of, width, height)
+    chunks = _chunks(_boxes(clip_tri, width, height, pairs_per_chunk), pairs_per_chunk)
+    winners = _visible(t, chunks, obj_of, linear_of, width, height)
     return _payload(winners, t, det, obj_of, first, linear_of, width, height)
 
 
