@@ -9,23 +9,9 @@ import numpy as np
 import png
 import pytest
 from helpers import run_cli
+from test_cli import SCENE
 
 from wgshade.output import srgb_encode
-
-SCENE = """
-[render]
-width = 40
-height = 32
-[[light]]
-type = "point"
-position = [2, 2, 3]
-[[object]]
-shape = "sphere"
-segments = 16
-[object.material]
-specular = [1, 1, 1]
-shininess = 20
-"""
 
 
 @pytest.fixture(autouse=True)
@@ -95,7 +81,7 @@ def test_an_exr_sequence(tmp_path):
     assert names == ["f_0000.exr", "f_0001.exr", "f_0002.exr"]
     first, _ = _exr(tmp_path / "f_0000.exr")
     last, _ = _exr(tmp_path / "f_0002.exr")
-    assert first.shape == (32, 40, 4) and not np.array_equal(first, last)
+    assert first.shape == (40, 48, 4) and not np.array_equal(first, last)
 
 
 def test_without_openexr_an_exr_is_exit_2_naming_the_extra(tmp_path, monkeypatch):
