@@ -95,6 +95,9 @@ def test_notes_for_texture_maps_and_other_illum_models(model, capsys):
     line = MTL.replace("illum 1", "illum 7").splitlines().index("illum 7") + 1
     assert f"wgshade: note: {model / 'm.mtl'}:{line}: illum 7 is treated as 2 (the full Phong model)" in err
     assert sum("texture maps are not used" in e for e in err) == 1
+    (model / "m.mtl").write_text((model / "m.mtl").read_text() + "# edited\n")  # a new version of the file
+    r = run_cli("render", model / "s.toml", "-o", model / "o.png")  # validated several times: noted once
+    assert r.returncode == 0 and r.stderr.count("texture maps are not used") == 1 and r.stderr.count("illum 7") == 1
 
 
 @pytest.mark.parametrize("change, key, fault", [

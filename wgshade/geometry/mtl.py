@@ -3,6 +3,7 @@ Ke, Ns, illum), read as floats (trimesh keeps them as 8-bit colours and drops Ke
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
@@ -52,9 +53,19 @@ def _numbers(parts: list[str], n: int, where: str, key: str) -> list[float]:
 def parse_mtl(path: str) -> dict[str, MtlMaterial]:
     """The materials of an MTL file by name. Faults are SceneErrors naming ``FILE:LINE`` and
     the key; a texture map or an illum other than 0, 1 and 2 (taken as 2) is a one-line note
-    on stderr, once per file."""
+    on stderr, once per file (and version of it): the parse is cached by path, size and
+    modification time, as the scene is validated more than once."""
     try:
-        with open(path, encoding="utf-8", errors="replace") as f:
+        st = os.stat(path)
+    except OSError as e:
+        raise FileError(f"cannot read {path}: {e.strerror or e}", key="mtllib") from None
+    return dict(_parse_mtl_cached(os.path.abspath(path), st.st_mtime_ns, st.st_size, path))
+
+
+@functools.lru_cache(maxsize=32)
+def _parse_mtl_cached(abspath: str, mtime_ns: int, size: int, path: str) -> dict[str, MtlMaterial]:
+    try:
+        with open(abspath, encoding="utf-8", errors="replace") as f:
             lines = f.read().splitlines()
     except OSError as e:
         raise FileError(f"cannot read {path}: {e.strerror or e}", key="mtllib") from None
