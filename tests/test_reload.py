@@ -288,3 +288,11 @@ def test_200_reload_cycles_leave_object_counts_and_memory_flat(session, tmp_path
     after, rss1 = counts(), _rss_kib()
     assert after == before
     assert rss1 - rss0 < 16 * 1024, f"resident memory grew by {(rss1 - rss0) / 1024:.1f} MiB over 160 cycles"
+
+
+def test_an_objs_mtl_libraries_are_watched_where_its_materials_are_used(tmp_path):
+    (tmp_path / "m.obj").write_text("mtllib a.mtl b.mtl\nv 0 0 0\n")
+    text = b'[[object]]\nshape = "mesh"\npath = "m.obj"\nmaterials = "file"\n'
+    assert referenced_files(str(tmp_path / "s.toml"), text) == [str(tmp_path / n) for n in ("m.obj", "a.mtl", "b.mtl")]
+    plain = text.replace(b'materials = "file"\n', b"")
+    assert referenced_files(str(tmp_path / "s.toml"), plain) == [str(tmp_path / "m.obj")]

@@ -58,8 +58,19 @@ def read_stable(path: str, *, tries: int = READ_TRIES, wait: float = READ_WAIT) 
     return data
 
 
+def _mtl_libraries(obj_path: str) -> list[str]:
+    """The ``mtllib`` files an OBJ names (none where it cannot be read)."""
+    try:
+        with open(obj_path, encoding="utf-8", errors="replace") as f:
+            return [os.path.normpath(os.path.join(os.path.dirname(obj_path), lib))
+                    for line in f if line.startswith("mtllib") for lib in line.split("#", 1)[0].split()[1:]]
+    except OSError:
+        return []
+
+
 def referenced_files(scene_path: str, data: bytes) -> list[str]:
-    """Absolute paths of the files a scene's text references (mesh ``path`` keys).
+    """Absolute paths of the files a scene's text references (mesh ``path`` keys, and the MTL
+    libraries an OBJ names where its materials are used).
 
     Lenient on purpose: a scene that does not parse references nothing new.
     """
@@ -73,7 +84,10 @@ def referenced_files(scene_path: str, data: bytes) -> list[str]:
     for obj in objects if isinstance(objects, list) else []:
         p = obj.get("path") if isinstance(obj, dict) else None
         if isinstance(p, str) and p:
-            out.append(os.path.normpath(os.path.join(base, p)))
+            mesh = os.path.normpath(os.path.join(base, p))
+            out.append(mesh)
+            if obj.get("materials") == "file":
+                out.extend(_mtl_libraries(mesh))
     return out
 
 
