@@ -74,7 +74,7 @@ def test_two_material_groups_render_as_two_meshes_with_those_materials(model, re
                    'shininess = 24\n[[object]]\nshape = "mesh"\npath = "b.obj"\nshading = "phong"\n'
                    '[object.material]\ndiffuse = [0.2, 0.4, 0.9]\nemission = [0.01, 0.02, 0.03]\n', "split.toml")
     a, b = renderer.render(load_scene(s)), renderer.render(load_scene(split))
-    assert a[..., 3].sum() > 200 and np.abs(a - b).max() <= 1e-6
+    assert a[..., 3].sum() > 200 and np.array_equal(a, b)
     from helpers import assert_matches_reference
 
     assert_matches_reference(renderer, load_scene(s))

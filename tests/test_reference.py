@@ -163,7 +163,7 @@ def test_the_rasterizer_works_in_bounded_memory():
     finally:
         tracemalloc.stop()
     assert frags.covered.sum() > 10_000
-    assert peak < 400e6, peak
+    assert peak < 250e6, peak  # 0.11 GB measured; all pairs at once: 1.06 GB
 
 
 def test_the_reference_mirrors_the_wgsl_function_by_function():

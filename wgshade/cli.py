@@ -9,6 +9,7 @@ import json
 import os
 import sys
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 import numpy as np
 import wgpu
@@ -128,7 +129,7 @@ def _check_depth(args) -> None:
 def _provenance(path: str | None, scene, renderer=None, **more) -> dict[str, str]:
     """What an EXR's header records: the wgshade version, a hash of the scene file, the adapter
     and driver, and the specialization of each pipeline."""
-    text = open(path, "rb").read() if path else DEMO_TOML.encode()
+    text = Path(path).read_bytes() if path else DEMO_TOML.encode()
     out = {"version": version_line(), "scene": path or "<demo>", "scene_sha256": hashlib.sha256(text).hexdigest()}
     if renderer is not None:
         made = fingerprint(renderer.adapter)

@@ -107,9 +107,14 @@ def write_image(path: str, image: np.ndarray, *, dtype=np.float32, depth: int = 
         elif depth == 16:
             write_png16(f, srgb_encode(image[..., :3], bits=16))
         else:
-            import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
+            f.write(png8(srgb_encode(image[..., :3])))
 
-            f.write(iio.imwrite("<bytes>", srgb_encode(image[..., :3]), extension=".png"))
+
+def png8(rgb: np.ndarray) -> bytes:
+    """(H, W, 3) uint8 as PNG bytes."""
+    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
+
+    return iio.imwrite("<bytes>", rgb, extension=".png")
 
 
 def write_png16(f, rgb: np.ndarray) -> None:

@@ -102,10 +102,19 @@ def mesh_file_triangles(path: str) -> int | None:
     """Triangles in a mesh file, counted without parsing it, so that a file far too large is
     refused before it is loaded (None where the format needs a parse): a binary STL's record
     count, an OBJ's face lines (a polygon of k corners makes k − 2), a PLY header's face count
-    (its polygons, each at least one triangle)."""
+    (its polygons, each at least one triangle). Cached by path, size and modification time: a
+    scene is validated more than once per render, and an OBJ's count reads the whole file."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return _count_triangles(os.path.abspath(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=32)
+def _count_triangles(path: str, mtime_ns: int, size: int) -> int | None:
     ext = os.path.splitext(path)[1].lower()
     try:
-        size = os.path.getsize(path)
         with open(path, "rb") as f:
             head = f.read(4096)
             if ext == ".stl" and not head.lstrip().lower().startswith(b"solid") and size >= 84:

@@ -116,22 +116,15 @@ def obj_materials(path: str) -> tuple[dict[str, MtlMaterial], list[tuple[str, in
     """An OBJ file's materials: every ``mtllib`` read (relative to the OBJ), and the ``usemtl``
     names with their line numbers. A missing library or a name none of them defines is a
     SceneError at the OBJ's line."""
+    st = os.stat(path)
+    libraries, used = _obj_directives(os.path.abspath(path), st.st_mtime_ns, st.st_size)
     materials: dict[str, MtlMaterial] = {}
-    used: list[tuple[str, int]] = []
-    with open(path, encoding="utf-8", errors="replace") as f:
-        for number, raw in enumerate(f, start=1):
-            parts = raw.split("#", 1)[0].split()
-            if not parts:
-                continue
-            if parts[0] == "mtllib":
-                for lib in parts[1:]:
-                    lib_path = os.path.join(os.path.dirname(path), lib)
-                    if not os.path.isfile(lib_path):
-                        raise FileError(f"{lib} not found (looked in {os.path.dirname(path) or '.'})", key="mtllib",
-                                         file=f"{path}:{number}")
-                    materials.update(parse_mtl(lib_path))
-            elif parts[0] == "usemtl":
-                used.append((" ".join(parts[1:]), number))
+    for lib, number in libraries:
+        lib_path = os.path.join(os.path.dirname(path), lib)
+        if not os.path.isfile(lib_path):
+            raise FileError(f"{lib} not found (looked in {os.path.dirname(path) or '.'})", key="mtllib",
+                            file=f"{path}:{number}")
+        materials.update(parse_mtl(lib_path))
     for name, number in used:
         if name not in materials:
             raise FileError(f"material {name!r} is in no mtllib of the file "
@@ -139,4 +132,19 @@ def obj_materials(path: str) -> tuple[dict[str, MtlMaterial], list[tuple[str, in
                              file=f"{path}:{number}")
     if not used:
         raise FileError("the file has no usemtl: materials = \"file\" needs one", key="materials", file=path)
-    return materials, used
+    return materials, list(used)
+
+
+@functools.lru_cache(maxsize=32)
+def _obj_directives(path: str, mtime_ns: int, size: int) -> tuple[tuple, tuple]:
+    """An OBJ's (mtllib name, line) and (usemtl name, line) entries: one read per version of
+    the file, however often the scene is validated."""
+    libraries, used = [], []
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for number, raw in enumerate(f, start=1):
+            parts = raw.split("#", 1)[0].split()
+            if parts and parts[0] == "mtllib":
+                libraries.extend((lib, number) for lib in parts[1:])
+            elif parts and parts[0] == "usemtl":
+                used.append((" ".join(parts[1:]), number))
+    return tuple(libraries), tuple(used)

@@ -177,11 +177,11 @@ def fingerprint(adapter: wgpu.GPUAdapter) -> dict[str, str]:
         own = version("wgshade")
     except PackageNotFoundError:
         own = "0+unknown"
-    flags = cpu_flags()
+    flags, cpu = cpu_flags(), cpu_model()
     return {
         "adapter": info.get("device", ""), "backend": info.get("backend_type", ""),
         "driver": info.get("description", ""), "vector_width": width.group(1) if width else "",
-        "cpu_vendor": cpu_model()["vendor"], "cpu_model": cpu_model()["model"],
+        "cpu_vendor": cpu["vendor"], "cpu_model": cpu["model"],
         "cpu_flags": " ".join(f for f in ("sse4_1", "avx", "avx2", "avx512f") if f in flags),
         "LP_NATIVE_VECTOR_WIDTH": os.environ.get("LP_NATIVE_VECTOR_WIDTH", ""),
         "GALLIUM_OVERRIDE_CPU_CAPS": os.environ.get("GALLIUM_OVERRIDE_CPU_CAPS", ""),

@@ -39,8 +39,6 @@ from .records import colour_row, flat_corners, light_row, record_planes, records
 from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
-
-
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
 
 
@@ -138,8 +136,9 @@ class Renderer:
         specialization saves; the images stay the same, see :func:`specialize.every_feature`).
     tile : int, optional
         Images wider or taller than this (default 4096, and never more than the device allows)
-        are rendered in tiles of at most ``tile`` × ``tile`` pixels, each with its own
-        projection and the same interpolation set-up (:func:`tile_matrix`).
+        are rendered in tiles of at most ``tile`` × ``tile`` pixels, each drawn with the
+        viewport offset by its corner (past the device's largest viewport, with its own
+        projection, :func:`tile_matrix`) and the same interpolation set-up.
     """
 
     def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True,
@@ -458,6 +457,7 @@ class Renderer:
 
     def _draw(self, plan: "_FramePlan") -> np.ndarray:
         """Encode the plan's draws, submit, and read the image back (one copy)."""
+        self.stats["frames"] += 1
         if plan.tiles is None:
             return self._draw_pass(plan)
         w, h = plan.size
@@ -480,11 +480,11 @@ class Renderer:
                 viewport = (-x0, -y0, w, h) if offset else (0, 0, tw, th)
                 self._draw_pass(plan, viewport, (tw, th), image[y0:y0 + th, x0:x0 + tw])
         finally:  # what the buffers held before, for the next frame
-            self.device.queue.write_buffer(buffer, 0, st.pack([row]).tobytes())
+            if not offset:
+                self.device.queue.write_buffer(buffer, 0, st.pack([row]).tobytes())
             for _, _, gb, planes in plan.draws:
                 if planes is not None:
                     self.device.queue.write_buffer(planes, 0, gb.planes_data)
-        self.stats["frames"] += 1 - len(plan.tiles)  # one frame, not one per tile
         return image
 
     def _draw_pass(self, plan: "_FramePlan", viewport: tuple | None = None, size: tuple | None = None,
@@ -534,9 +534,7 @@ class Renderer:
                 out[...] = rows
         finally:
             target.readback.unmap()
-        self.stats["frames"] += 1
         return out
-
 
     def render_frames(self, scene: Scene, frames: int | None = None):
         """Render the frames of ``scene``'s ``[animation]``, one after another.
@@ -554,6 +552,5 @@ class Renderer:
         image : (H, W, 4) float32
             As :meth:`render`, one per frame.
         """
-
         for v in frame_scenes(scene, frames):  # validated there: not again here
             yield self._draw(self._new_plan(v))

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..gpu.device import fingerprint
 from ..gpu.renderer import Renderer
-from ..output import atomic_open, srgb_encode, write_image
+from ..output import atomic_open, png8, write_image
 from ..reference import reference as analytic_or_raster
 from ..reference.budget import raster_budget
 from ..reference.raster import SHADE, raster_reference
@@ -122,7 +122,8 @@ def assert_matches_reference(scene, *, renderer: Renderer | None = None, shaders
     c = compare_images(image, res.image, budget, dont_care)
     if c.over_budget == 0 and c.coverage_mismatches == 0:
         return
-    folder = _artifacts(image, res.image, budget, dont_care)
+    ratio_px, bad_px = pixel_verdicts(image, res.image, budget, dont_care)
+    folder = _artifacts(image, res.image, heatmap=heatmap(ratio_px, bad_px, dont_care))
     lines = [f"{c.over_budget} pixel channels over budget and {c.coverage_mismatches} coverage mismatches "
              f"of {c.compared} compared pixels (max err/budget {c.max_budget_ratio:.3g})",
              f"scene {s.source}, shaders {r.shader_dir}"]
@@ -161,32 +162,23 @@ def _analytic(s: Scene, image: np.ndarray, rmse: float | None, max_abs: float | 
     if max_abs is not None and got_max > max_abs:
         faults.append(f"max abs {got_max:.3g} > {max_abs:.3g}")
     if faults:
-        folder = artifact_folder()
-        write_image(str(folder / "render.png"), image)
-        write_image(str(folder / "render.npy"), image)
-        with atomic_open(str(folder / "reference.npy"), "wb") as f:
-            np.save(f, exact)
+        folder = _artifacts(image, exact)
         raise AssertionError(f"against the exact surfaces, {both.sum()} pixels: {', '.join(faults)}\n"
                              f"artifacts: {folder}")
 
 
-def _artifacts(image: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray) -> Path:
-    """render.png, render.npy (float32), reference.npy (float64) and heatmap.png."""
-    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
-
+def _artifacts(image: np.ndarray, ref: np.ndarray, ref_name: str = "reference", **extra: np.ndarray) -> Path:
+    """render.png and render.npy (float32), ``ref_name``.npy (its own dtype) and .png, and each
+    ``extra`` uint8 RGB picture as NAME.png: the current test's artifact folder."""
     folder = artifact_folder()
     write_image(str(folder / "render.png"), image)
     write_image(str(folder / "render.npy"), image)
-    with atomic_open(str(folder / "reference.npy"), "wb") as f:
-        np.save(f, ref)
-    with atomic_open(str(folder / "reference.png"), "wb") as f:
-        f.write(iio.imwrite("<bytes>", srgb_encode(ref[..., :3]), extension=".png"))
-    ratio, bad = pixel_verdicts(image, ref, budget, dont_care)
-    with atomic_open(str(folder / "heatmap.png"), "wb") as f:
-        f.write(iio.imwrite("<bytes>", heatmap(ratio, bad, dont_care), extension=".png"))
+    write_image(str(folder / f"{ref_name}.npy"), ref, dtype=ref.dtype)
+    write_image(str(folder / f"{ref_name}.png"), ref)
+    for name, rgb in extra.items():
+        with atomic_open(str(folder / f"{name}.png"), "wb") as f:
+            f.write(png8(rgb))
     return folder
-
-
 
 
 # --- goldens, for what has no analytic answer ----------------------------------------------------
@@ -262,10 +254,7 @@ def assert_matches_golden(scene, name: str, *, atol: float, rtol: float, max_bad
     fraction = float(bad_px.mean())
     if fraction <= max_bad_fraction:
         return
-    folder = artifact_folder()
-    write_image(str(folder / "render.png"), image)
-    write_image(str(folder / "render.npy"), image)
-    write_image(str(folder / "golden.png"), golden)
+    folder = _artifacts(image, golden, "golden")
     row, col, ch = np.unravel_index(int(np.argmax(err / np.maximum(tol, 1e-300))), err.shape)
     raise AssertionError(
         f"{int(bad_px.sum())} of {bad_px.size} pixels ({fraction:.3%}) differ from golden {path} by more than "

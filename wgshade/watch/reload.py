@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SceneError, ShaderError, WgshadeError
 from ..gpu.renderer import Renderer
-from ..output import atomic_open, srgb_encode, write_image
+from ..output import atomic_open, png8, srgb_encode, write_image
 from ..reference.analytic import analytic_reference
 from ..reference.budget import raster_budget
 from ..reference.raster import raster_reference
@@ -242,12 +242,6 @@ class Outcome:
     figures: dict = field(default_factory=dict)
 
 
-def _png(rgb: np.ndarray) -> bytes:
-    import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
-
-    return iio.imwrite("<bytes>", rgb, extension=".png")
-
-
 class ReloadSession:
     """The long-lived side of the watcher: one device, reused across reloads.
 
@@ -296,7 +290,7 @@ class ReloadSession:
         except ShaderError as e:
             return Outcome(False, str(e))
 
-        png = _png(srgb_encode(image[..., :3]))
+        png = png8(srgb_encode(image[..., :3]))
         if self.out.lower().endswith(".png"):  # the bytes write_image would make: encode once
             with atomic_open(self.out, "wb") as f:
                 f.write(png)
@@ -308,7 +302,7 @@ class ReloadSession:
         try:
             compared, heat = self._compare(scene, snap, image)
             figures.update(compared)
-            heat_png = _png(heat)
+            heat_png = png8(heat)
         except WgshadeError as e:
             figures["reference_fault"] = str(e)
         if self.heatmap_path and heat_png:
