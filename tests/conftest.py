@@ -50,9 +50,9 @@ def shared_device(renderer, monkeypatch):
     """Commands run in-process get the session's renderer where they would create one
     without --shaders (a new device costs about a second)."""
     import wgshade.cli
+    import wgshade.distributed.local
     import wgshade.gpu.renderer
     import wgshade.verify.compare
-    import wgshade.verify.sweep
     import wgshade.watch.reload
 
     real = wgshade.gpu.renderer.Renderer
@@ -60,7 +60,7 @@ def shared_device(renderer, monkeypatch):
     def make(*, shader_dir=None):
         return renderer if shader_dir is None else real(shader_dir=shader_dir)
 
-    for module in (wgshade.gpu.renderer, wgshade.cli, wgshade.verify.compare, wgshade.verify.sweep,
+    for module in (wgshade.gpu.renderer, wgshade.cli, wgshade.verify.compare, wgshade.distributed.local,
                    wgshade.watch.reload):
         monkeypatch.setattr(module, "Renderer", make)
     return renderer

@@ -94,13 +94,12 @@ def test_bad_arguments_exit_2(tmp_path, capsys):
 def test_function_cases_run_in_batches_over_every_input(renderer, monkeypatch, fn):
     """Inputs beyond FUNCTION_BATCH run in near-equal batches (10^8 in bounded memory):
     every input is compared once and the figures combine."""
-    import numpy as np
-
     from wgshade.verify import stability
 
-    single = stability.function_case(renderer, fn, 9000, np.random.default_rng(5))
+    single = stability.function_case(renderer, fn, 9000, seed=5)
     monkeypatch.setattr(stability, "FUNCTION_BATCH", 4000)
-    batched = stability.function_case(renderer, fn, 9000, np.random.default_rng(5))
+    batched = stability.function_case(renderer, fn, 9000, seed=5)
+
     def values(r):  # the spot case leaves its edge values (counted in the note) out of compared
         return r.compared + (int(r.note.split()[0]) if r.note[:1].isdigit() else 0)
 

@@ -239,8 +239,10 @@ def test_a_golden_tolerance_admits_a_share_of_pixels(wgshade_renderer, tmp_path,
         asserts.assert_matches_golden(s, "../escape", atol=0.0, rtol=0.0)
 
 
-def test_under_xdist_each_worker_has_its_own_device(pytester):
-    """pytest -n 2: the fixture is per process, so each worker holds one device of its own."""
+def test_under_xdist_each_worker_has_its_own_device(pytester, monkeypatch):
+    """pytest -n auto: the fixture is per process, so each worker holds one device of its own
+    (auto made two workers here, whatever the machine's cores)."""
+    monkeypatch.setenv("PYTEST_XDIST_AUTO_NUM_WORKERS", "2")
     pytester.makefile(".toml", scene=SCENE)
     pytester.makepyfile(test_par="""
 import os
@@ -252,7 +254,8 @@ def test_scene(wgshade_renderer, i, tmp_path_factory):
     assert_matches_reference("scene.toml", renderer=wgshade_renderer)
     (tmp_path_factory.getbasetemp().parent / f"pid-{os.getpid()}-{i}").write_text(str(id(wgshade_renderer.device)))
 """)
-    result = pytester.runpytest_subprocess("-q", "-n", "2", "-p", "no:cacheprovider", f"--basetemp={pytester.path / 'bt'}")
+    result = pytester.runpytest_subprocess("-q", "-n", "auto", "-p", "no:cacheprovider",
+                                           f"--basetemp={pytester.path / 'bt'}")
     result.assert_outcomes(passed=4)
     marks = list((pytester.path / "bt").glob("pid-*"))
     assert len(marks) == 4 and len({m.name.split("-")[1] for m in marks}) == 2  # two worker processes

@@ -18,6 +18,10 @@ per-pixel work, checked to give the same image, alternating in blocks in one pro
    a 64-segment sphere at 256² and 512²: what a CI check costs beyond the render.
 6. Geometry: a 128×64 parametric sphere and a resolution-96 implicit sphere, from the scene
    to float32 triangles ready to upload.
+7. `wgshade batch --check` of 16 scenes at 256² (spheres and tori, Phong and Gouraud, one to
+   three lights): in this process against a local Dask cluster of 2 workers, end to end (a
+   new process each, the cluster's start included) and warm (the cluster already up).
+   `--only batch` runs this case alone.
 """
 
 from __future__ import annotations
@@ -362,6 +366,60 @@ def geometry_times(repeat: int) -> dict[str, list[float]]:
     return out
 
 
+def batch_scenes(folder: str, count: int = 16, size: int = 256) -> list[str]:
+    """``count`` scenes: spheres and tori, Phong and Gouraud, one to three point lights."""
+    paths = []
+    for i in range(count):
+        torus = 'shape = "torus"\nmajor = 0.8\nminor = 0.35\nrotate = [50, 0, 0]'
+        shape = 'shape = "sphere"\nsegments = 48' if i % 2 else torus
+        lights = "".join(f"[[light]]\ntype = \"point\"\nposition = [{1.5 - k}, 2.0, {3.0 + 0.1 * i}]\n"
+                         f"diffuse = [0.6, 0.6, 0.6]\nspecular = [0.5, 0.5, 0.5]\n" for k in range(1 + i % 3))
+        text = (f"[render]\nwidth = {size}\nheight = {size}\n{lights}[[object]]\n{shape}\n"
+                f"shading = \"{'gouraud' if i % 4 == 3 else 'phong'}\"\n"
+                f"[object.material]\nspecular = [0.6, 0.6, 0.6]\nshininess = {16 + 8 * (i % 2)}\n")
+        paths.append(os.path.join(folder, f"scene{i:02d}.toml"))
+        with open(paths[-1], "w") as f:
+            f.write(text)
+    return paths
+
+
+def batch_case(rounds: int) -> dict[str, list[float]]:
+    """`batch --check` of 16 scenes at 256²: serial and on 2 local Dask workers."""
+    from wgshade.distributed import LocalRunner  # noqa: PLC0415 (after the baseline's imports)
+    from wgshade.distributed.cluster import DaskRunner  # noqa: PLC0415
+    from wgshade.verify.batch import run_batch  # noqa: PLC0415
+
+    out: dict[str, list[float]] = {k: [] for k in ("serial, new process", "2 workers, new process",
+                                                   "serial, warm", "2 workers, warm")}
+    with tempfile.TemporaryDirectory() as d:
+        paths = batch_scenes(d)
+        for r in range(rounds):
+            for name, extra in (("serial, new process", []), ("2 workers, new process", ["--workers", "2"])):
+                t = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "wgshade", "batch", *paths, "-o", os.path.join(d, f"o{r}"),
+                                "--check", *extra], check=True, capture_output=True)
+                out[name].append(time.perf_counter() - t)
+        quiet = lambda *a: None  # noqa: E731
+        local = LocalRunner()
+        run_batch(paths, os.path.join(d, "w"), check=True, runner=local, progress=quiet)
+        with DaskRunner(workers=2) as cluster:
+            run_batch(paths, os.path.join(d, "w"), check=True, runner=cluster, progress=quiet)
+            for _ in range(rounds):
+                for name, runner in (("serial, warm", local), ("2 workers, warm", cluster)):
+                    t = time.perf_counter()
+                    run_batch(paths, os.path.join(d, "w"), check=True, runner=runner, progress=quiet)
+                    out[name].append(time.perf_counter() - t)
+    return out
+
+
+def print_batch(rounds: int) -> None:
+    t = batch_case(rounds)
+    print("\n| batch --check, 16 scenes at 256² | in this process | 2 Dask workers | speed-up |\n|---|---|---|---|")
+    for kind in ("new process", "warm"):
+        a, b = t[f"serial, {kind}"], t[f"2 workers, {kind}"]
+        print(f"| {kind} | {fmt(a)} | {fmt(b)} | {statistics.median(a) / statistics.median(b):.2f}× |", flush=True)
+
+
 def fmt(ts: list[float]) -> str:
     return f"{1e3 * statistics.median(ts):.1f} ms ({1e3 * min(ts):.1f}–{1e3 * max(ts):.1f})"
 
@@ -377,8 +435,12 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
+    ap.add_argument("--only", choices=("batch",), help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    if args.only == "batch":
+        print_batch(max(3, args.rounds // 2))
+        return
     rows = ["| case | bare wgpu-py | wgshade | ratio | goal |", "|---|---|---|---|---|"]
     goals = {256: "1.5", 1024: "1.3"}
     for size in (int(x) for x in args.sizes.split(",")):
@@ -438,6 +500,7 @@ def main() -> None:
     print("\n| geometry, scene to float32 triangles | time |\n|---|---|")
     for name, ts in geometry_times(5).items():
         print(f"| {name} | {fmt(ts)} |")
+    print_batch(max(3, args.rounds // 2))
 
 
 if __name__ == "__main__":

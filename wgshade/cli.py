@@ -4,26 +4,28 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import hashlib
+import itertools
 import json
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
-from pathlib import Path
+from collections import Counter
 
 import numpy as np
 import wgpu
 
-from .demo import DEMO_TOML, demo_scene
+from .demo import demo_scene
+from .distributed import LocalRunner, Task, render_frames, runner_for, tasks
 from .errors import SceneError, UsageError, WgshadeError
 from .gpu.device import cpu_flags, cpu_model, ensure_environment, fingerprint, wgpu_cause
 from .gpu.renderer import Renderer
 from .output import check_output_path, check_sequence_path, progress_bar, write_image, write_sequence
+from .provenance import provenance, version_line
 from .reference import reference
 from .scene.animation import animation_of
 from .scene.validate import load_scene, scene_from_dict
 from .shading.compose import export_sources
 from .verify import stability, sweep
+from .verify.batch import check_batch, exit_code, run_batch
 from .verify.compare import check
 from .watch.watcher import Watcher, check_args
 
@@ -40,7 +42,8 @@ def cmd_sweep(args) -> int:
     if not os.path.isdir(parent):
         raise SceneError(f"folder {parent} does not exist", key="-o", file=args.output)
     cases = sweep.sweep_scene(args.scene)
-    rows = sweep.run_sweep(cases, repeat=args.repeat)
+    with _runner(args, "sweep") as runner:
+        rows = sweep.run_sweep(cases, repeat=args.repeat, runner=runner)
     for path in sweep.write_outputs(rows, folder):
         print(path)
     return 0
@@ -75,11 +78,11 @@ def cmd_stability(args) -> int:
             raise SceneError(f"folder {os.path.dirname(folder)} does not exist", key="-o", file=args.output)
     if args.inputs < 1:
         raise UsageError(f"must be at least 1, got {args.inputs}", option="--inputs", command="stability")
-    renderer = Renderer(shader_dir=args.shaders)
-    print(f"adapter: {renderer.adapter_description}")
-    print(stability.HEADER, flush=True)
-    results = stability.run_catalogue(renderer, inputs=args.inputs,
-                                      progress=lambda r: print(stability.format_row(r), flush=True))
+    with _runner(args, "stability") as runner:
+        print(f"running {runner.where}")
+        print(stability.HEADER, flush=True)
+        results = stability.run_catalogue(inputs=args.inputs, runner=runner,
+                                          progress=lambda r: print(stability.format_row(r), flush=True))
     failed = [r.name for r in results if not r.passed]
     if folder is not None:
         for path in stability.write_outputs(results, folder):
@@ -104,6 +107,10 @@ def cmd_render(args) -> int:
         raise UsageError("needs -o OUT (.npy or .png) or --print-wgsl", option="-o", command="render")
     if args.frames is not None:
         return _render_frames(args)
+    if args.workers is not None or args.scheduler is not None:
+        option = "--workers" if args.workers is not None else "--scheduler"
+        raise UsageError("is for a frame sequence (--frames) or a batch (wgshade batch)", option=option,
+                         command="render")
     if args.output is not None:
         check_output_path(args.output)
         _check_depth(args)
@@ -116,7 +123,7 @@ def cmd_render(args) -> int:
             print(code)
     if args.output is not None:
         image = renderer.render(scene)
-        write_image(args.output, image, depth=args.depth, provenance=_provenance(args.scene, scene, renderer))
+        write_image(args.output, image, depth=args.depth, provenance=provenance(args.scene, scene, renderer))
     return 0
 
 
@@ -126,27 +133,34 @@ def _check_depth(args) -> None:
                          command="render")
 
 
-def _provenance(path: str | None, scene, renderer=None, **more) -> dict[str, str]:
-    """What an EXR's header records: the wgshade version, a hash of the scene file, the adapter
-    and driver, and the specialization of each pipeline."""
-    text = Path(path).read_bytes() if path else DEMO_TOML.encode()
-    out = {"version": version_line(), "scene": path or "<demo>", "scene_sha256": hashlib.sha256(text).hexdigest()}
-    if renderer is not None:
-        made = fingerprint(renderer.adapter)
-        out.update(adapter=made["adapter"], driver=made["driver"], vector_width=made["vector_width"],
-                   specialization="; ".join(renderer.specialization(scene)))
-    out.update(more)
-    return out
+def _runner(args, command: str):
+    """This process, or the Dask cluster that ``--workers``/``--scheduler`` ask for."""
+    return runner_for(workers=args.workers, scheduler=args.scheduler, shader_dir=getattr(args, "shaders", None),
+                      command=command)
 
 
 def _render_frames(args) -> int:
     if args.output is None:
         raise UsageError("--frames needs -o OUT (.png, .gif, .mp4 or .npy)", option="-o", command="render")
     check_sequence_path(args.output)
+    _check_depth(args)
     scene = _scene(args.scene)
     animation = animation_of(scene)
     count = args.frames or animation.frames
-    renderer = Renderer(shader_dir=args.shaders)
+    with _runner(args, "render") as runner:
+        if isinstance(runner, LocalRunner):
+            return _frames_here(args, scene, animation, count, runner.renderer)
+        frames = render_frames(runner, scene, count)
+        next_frame = next(frames)  # every frame validated before the first is rendered: nothing written before
+        made = next(runner.imap([Task(tasks.made_by_worker, (scene,))]))[1]
+        paths = write_sequence(args.output, itertools.chain([next_frame], frames), count, fps=animation.fps,
+                               progress=progress_bar, depth=args.depth, provenance=provenance(args.scene, **made))
+        where = runner.where
+    print(f"{count} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "") + f" (on a {where})")
+    return 0
+
+
+def _frames_here(args, scene, animation, count: int, renderer) -> int:
     first = {}
 
     def images():  # render_frames validates every frame before it yields the first: nothing is written before
@@ -155,14 +169,27 @@ def _render_frames(args) -> int:
                 first["pipelines"] = renderer.stats["pipelines"]
             yield image
 
-    _check_depth(args)
-    provenance = _provenance(args.scene, scene, renderer)
+    made = provenance(args.scene, scene, renderer)
     paths = write_sequence(args.output, images(), count, fps=animation.fps, progress=progress_bar, depth=args.depth,
-                           provenance=provenance)
+                           provenance=made)
     extra = renderer.stats["pipelines"] - first["pipelines"]
     print(f"{count} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "")
           + f" ({renderer.stats['pipelines']} pipelines, {extra} after the first frame)")
     return 0
+
+
+def cmd_batch(args) -> int:
+    check_batch(args.scenes, args.output, args.format)
+    with _runner(args, "batch") as runner:
+        print(f"running on {runner.where}", flush=True)
+        rows = run_batch(args.scenes, args.output, fmt=args.format, check=args.check, runner=runner)
+    counts = Counter(r.status for r in rows)
+    print(f"{len(rows)} scenes: " + ", ".join(f"{n} {status}" for status, n in counts.items())
+          + f" -> {os.path.join(args.output, 'batch.csv')}")
+    for r in rows:
+        if r.error:
+            print(f"wgshade batch: {r.error}", file=sys.stderr)
+    return exit_code(rows)
 
 
 def cmd_reference(args) -> int:
@@ -170,7 +197,7 @@ def cmd_reference(args) -> int:
     scene = _scene(args.scene)
     image = reference(scene, mode=args.mode)
     note = {"note": "the float64 reference rounded to float32; .npy keeps float64", "mode": args.mode}
-    write_image(args.output, image, dtype=np.float64, provenance=_provenance(args.scene, scene, **note))
+    write_image(args.output, image, dtype=np.float64, provenance=provenance(args.scene, scene, **note))
     return 0
 
 
@@ -232,24 +259,19 @@ def cmd_doctor(args) -> int:
     return 1
 
 
-def version_line() -> str:
-    """``wgshade 0.1.0 (wgpu-py 0.32.0, wgpu-native 29.0.1.1)``."""
-    # the native backend's cffi set-up costs 0.2 s: only for --version, not every --help
-    from wgpu.backends.wgpu_native import __version__ as native  # noqa: PLC0415
-
-    try:
-        own = version("wgshade")
-    except PackageNotFoundError:  # run from a checkout that is not installed
-        own = "(not installed)"
-    return f"wgshade {own} (wgpu-py {wgpu.__version__}, wgpu-native {native})"
-
-
 class _Version(argparse.Action):
     """``--version``, its line made only when asked for."""
 
     def __call__(self, parser, namespace, values, option_string=None):
         print(version_line())
         parser.exit()
+
+
+def _cluster_options(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--workers", type=int, metavar="N",
+                   help=f"run {what} on a local Dask cluster of N worker processes (wgshade[dask])")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help=f"run {what} on the Dask cluster whose scheduler is at ADDRESS (tcp://HOST:PORT)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -265,6 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--frames", type=int, nargs="?", const=0, metavar="N",
                    help="render the scene's [animation] (N frames, default its own count) to OUT_0000.png …, "
                         "OUT.gif, OUT.mp4 or OUT.npy (N, H, W, 4)")
+    _cluster_options(r, "a frame sequence's frames")
     r.set_defaults(fn=cmd_render)
     f = sub.add_parser("reference", help="the float64 NumPy reference image")
     f.add_argument("scene")
@@ -282,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("scene", nargs="?", help="TOML scene file (default: a sharp highlight on a sphere, and a torus)")
     w.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for sweep.csv, sweep.md, sweep.png")
     w.add_argument("--repeat", type=int, default=5, help="warm frames timed per row (median)")
+    _cluster_options(w, "the rows")
     w.set_defaults(fn=cmd_sweep)
     v = sub.add_parser("watch", help="re-render on every save of the scene, its files or the WGSL; "
                                      "print the error against the reference")
@@ -296,7 +320,17 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("-o", "--output", metavar="DIR", help="also write DIR/stability.csv and DIR/stability.md")
     t.add_argument("--inputs", type=int, default=10 ** 6, help="values per function case of the compute harness")
     t.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
+    _cluster_options(t, "the cases and their batches")
     t.set_defaults(fn=cmd_stability)
+    b = sub.add_parser("batch", help="render many scenes (and with --check compare each with the reference) into "
+                                     "DIR/<scene>.<format>, one row per scene in DIR/batch.csv")
+    b.add_argument("scenes", nargs="*", metavar="SCENES", help="TOML scene files")
+    b.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the images and batch.csv")
+    b.add_argument("--format", default="png", help="png (8-bit sRGB), npy (float32 linear RGBA) or exr")
+    b.add_argument("--check", action="store_true", help="also compare each render with the float64 reference")
+    b.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
+    _cluster_options(b, "the scenes")
+    b.set_defaults(fn=cmd_batch)
     x = sub.add_parser("shaders", help="export the built-in WGSL sources, to edit and use with --shaders")
     x.add_argument("--export", metavar="DIR", help="folder to write the .wgsl files into")
     x.set_defaults(fn=cmd_shaders)

@@ -26,6 +26,9 @@ class SceneError(WgshadeError, ValueError):
         self.fault = fault
         super().__init__(self.line())
 
+    def __reduce__(self):  # pickled whole: a Dask worker's error reaches the client unchanged
+        return _rebuild, (type(self), (self.fault,), {"key": self.key, "file": self.file})
+
     def line(self) -> str:
         where = f"{self.file}: {self.key}" if self.key else self.file
         return f"{where}: {self.fault}"
@@ -64,6 +67,9 @@ class UsageError(WgshadeError, ValueError):
         self.fault, self.option, self.command = fault, option, command
         super().__init__(self.line())
 
+    def __reduce__(self):
+        return _rebuild, (type(self), (self.fault,), {"option": self.option, "command": self.command})
+
     def line(self) -> str:
         where = " ".join(w for w in (self.command, self.option) if w)
         return f"{where}: {self.fault}" if where else self.fault
@@ -82,3 +88,11 @@ class ShaderError(WgshadeError):
     def __init__(self, message: str, *, path: str = "", line: int = 0, col: int = 0, raw: str = ""):
         self.path, self.line, self.col, self.raw = path, line, col, raw
         super().__init__(message)
+
+    def __reduce__(self):
+        return _rebuild, (type(self), self.args, {"path": self.path, "line": self.line, "col": self.col,
+                                                  "raw": self.raw})
+
+
+def _rebuild(cls, args: tuple, kwargs: dict) -> WgshadeError:
+    return cls(*args, **kwargs)

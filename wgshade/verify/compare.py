@@ -38,6 +38,9 @@ class Comparison:
     over_goal : int
         Compared pixel channels that miss the goal (not a failure of the budget: see
         docs/error-budget.md; the tests require 0).
+    failing_pixels : int
+        Compared pixels that fail: a channel over its budget, a coverage mismatch, or a value
+        that is not finite (:func:`pixel_verdicts`).
     over_attainable_goal : int
         Of those, the channels whose derived budget is itself within the goal, i.e. where
         float32 arithmetic could have met it: 0 means every miss is at an ill-conditioned
@@ -53,6 +56,7 @@ class Comparison:
     max_budget_ratio: float
     over_goal: int = 0
     over_attainable_goal: int = 0
+    failing_pixels: int = 0
     gpu_seconds: float = float("nan")
     reference_seconds: float = float("nan")
 
@@ -92,15 +96,16 @@ def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_ca
     else:
         max_abs = rmse = goal = ratio = 0.0
         over_goal = over_attainable = 0
+    failing = int(pixel_verdicts(gpu, ref, budget, dont_care)[1].sum())
     return Comparison(int(care.sum()), mismatch, over, max_abs, rmse, goal, ratio, over_goal, over_attainable,
-                      **times)
+                      failing, **times)
 
 
 def pixel_verdicts(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray,
                    dont_care: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per pixel (H, W): the worst channel's error / budget (0 where not compared or not
-    covered by both), and whether the pixel fails: over its budget, a coverage mismatch, or
-    a value that is not finite."""
+    covered by both), and whether the pixel fails: over its budget, a coverage mismatch, a
+    value that is not finite, or a background other than the clear colour rounded once."""
     care = ~dont_care
     ratio = np.zeros(dont_care.shape)
     both = care & (ref[..., 3] == 1.0) & (gpu[..., 3] == 1.0)
@@ -108,7 +113,9 @@ def pixel_verdicts(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray,
     with np.errstate(divide="ignore", invalid="ignore"):
         per = np.where(budget > 0, err / budget, np.where(err > 0, np.inf, 0.0))
     ratio[both] = np.nan_to_num(per[both].max(axis=1), nan=np.inf, posinf=np.inf)
-    bad = care & ((ratio > 1.0) | (gpu[..., 3] != ref[..., 3]) | ~np.isfinite(gpu[..., :3]).all(axis=2))
+    bg = care & (ref[..., 3] == 0.0) & (gpu[..., 3] == 0.0)
+    bg_bad = bg & (err > 2.0 ** -24 * np.abs(ref[..., :3])).any(axis=2)
+    bad = care & ((ratio > 1.0) | (gpu[..., 3] != ref[..., 3]) | ~np.isfinite(gpu[..., :3]).all(axis=2) | bg_bad)
     return ratio, bad
 
 
@@ -145,6 +152,11 @@ def png_outside_budget(png: np.ndarray, ref: np.ndarray, budget: np.ndarray, don
 
 def check(scene: Scene, renderer=None) -> Comparison:
     """Render ``scene`` on the GPU and compare it with the raster reference."""
+    return render_and_check(scene, renderer)[1]
+
+
+def render_and_check(scene: Scene, renderer=None) -> tuple[np.ndarray, Comparison]:
+    """As :func:`check`, also returning the GPU's (H, W, 4) float32 image it compared."""
 
     s = validate_scene(scene)
     renderer = renderer or Renderer()
@@ -155,5 +167,5 @@ def check(scene: Scene, renderer=None) -> Comparison:
     result = raster_reference(s)
     budget = raster_budget(s, result.meshes, result.fragments)
     t2 = time.perf_counter()
-    return compare_images(gpu, result.image, budget, result.fragments.dont_care,
-                          gpu_seconds=t1 - t0, reference_seconds=t2 - t1)
+    return gpu, compare_images(gpu, result.image, budget, result.fragments.dont_care,
+                               gpu_seconds=t1 - t0, reference_seconds=t2 - t1)

@@ -28,6 +28,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..distributed import LocalRunner, Task
 from ..gpu.harness import evaluate_wgsl
 from ..output import atomic_open
 from ..reference import lighting as ref
@@ -330,33 +331,56 @@ def merge_results(parts: list[Result]) -> Result:
         note = f"{sum(int(m.group(1)) for m in counts)}{note[counts[0].end(1):]}"
     return Result(first.name, first.kind, first.what, sum(p.compared for p in parts),
                   max(p.max_abs for p in parts), max(p.max_ratio for p in parts), sum(p.nan for p in parts),
-                  sum(p.inf for p in parts), all(p.passed for p in parts), note)
+                  sum(p.inf for p in parts), all(p.passed for p in parts), note, sum(p.seconds for p in parts))
 
 
-def function_case(renderer, fn, inputs: int, rng) -> Result:
-    """Run one function case on ``inputs`` values, in near-equal batches of at most
-    :data:`FUNCTION_BATCH`."""
+def batch_sizes(inputs: int) -> list[int]:
+    """``inputs`` split into near-equal batches of at most :data:`FUNCTION_BATCH`."""
     batches = -(-inputs // FUNCTION_BATCH)
-    return merge_results([fn(renderer, inputs // batches + (i < inputs % batches), rng) for i in range(batches)])
+    return [inputs // batches + (i < inputs % batches) for i in range(batches)]
 
 
-def run_catalogue(renderer, *, inputs: int = 10 ** 6, seed: int = 1, progress=None) -> list[Result]:
-    """Every render case, then every function case with ``inputs`` values each (in batches
-    of at most :data:`FUNCTION_BATCH`)."""
-    out = []
-    rng = np.random.default_rng(seed)
+def render_task(renderer, name: str) -> Result:
+    """One render case, its files in a folder of its own (a task may run on another host)."""
     with tempfile.TemporaryDirectory(prefix="wgshade-stability-") as tmp:
-        for name in RENDER_CASES:
-            out.append(render_case(renderer, name, tmp))
+        return render_case(renderer, name, tmp)
+
+
+def function_batch(renderer, case: int, batch: int, n: int, seed: int) -> Result:
+    """Batch ``batch`` of function case ``case``: ``n`` values drawn from a generator of its
+    own, seeded by (seed, case, batch), so any runner in any order draws the same values."""
+    t0 = time.perf_counter()
+    r = FUNCTION_CASES[case](renderer, n, np.random.default_rng([seed, case, batch]))
+    r.seconds = time.perf_counter() - t0
+    return r
+
+
+def function_case(renderer, fn, inputs: int, seed: int = 1) -> Result:
+    """Run one function case on ``inputs`` values, in batches (:func:`batch_sizes`)."""
+    case = FUNCTION_CASES.index(fn)
+    return merge_results([function_batch(renderer, case, b, n, seed) for b, n in enumerate(batch_sizes(inputs))])
+
+
+def run_catalogue(renderer=None, *, inputs: int = 10 ** 6, seed: int = 1, progress=None, runner=None) -> list[Result]:
+    """Every render case, then every function case with ``inputs`` values each (in batches
+    of at most :data:`FUNCTION_BATCH`), on ``runner`` (default: this process, on
+    ``renderer``); the results are the same on any runner."""
+    runner = runner or LocalRunner(renderer=renderer)
+    tasks = [Task(render_task, (name,)) for name in RENDER_CASES]
+    parts = [[i] for i in range(len(tasks))]  # the tasks that make each result
+    for case in range(len(FUNCTION_CASES)):
+        first = len(tasks)
+        tasks += [Task(function_batch, (case, b, n, seed), group=case) for b, n in enumerate(batch_sizes(inputs))]
+        parts.append(list(range(first, len(tasks))))
+    got: dict[int, Result] = {}
+    out = []
+    for i, r in runner.imap(tasks, ordered=True):
+        got[i] = r
+        while len(out) < len(parts) and all(j in got for j in parts[len(out)]):
+            merged = merge_results([got.pop(j) for j in parts[len(out)]])
+            out.append(merged)
             if progress:
-                progress(out[-1])
-    for fn in FUNCTION_CASES:
-        t0 = time.perf_counter()
-        r = function_case(renderer, fn, inputs, rng)
-        r.seconds = time.perf_counter() - t0
-        out.append(r)
-        if progress:
-            progress(r)
+                progress(merged)
     return out
 
 

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import Camera, Light, Material, Object, RenderSettings
+from ..distributed import LocalRunner, Task
 from ..errors import SceneError
 from ..geometry.objects import object_meshes
-from ..gpu.renderer import Renderer
 from ..output import atomic_open, progress_bar
 from ..reference import reference
 from ..scene.model import Scene
@@ -74,38 +74,48 @@ def _tessellated(scene: Scene, shading: str, segments: int, subdivide: int) -> S
 
 
 
-def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
-              ladder=LADDER, subdivide=SUBDIVIDE, progress=progress_bar) -> list[Row]:
-    """Render every mode at every tessellation; time warm frames (median of ``repeat``) and
-    measure against the analytic reference of each case (computed once: it is exact)."""
+def sweep_row(renderer, name: str, mode: str, seg: int, k: int, scene: Scene, exact: np.ndarray,
+              repeat: int) -> Row:
+    """One row: ``scene`` at one tessellation, warm frames timed (median of ``repeat``) and
+    measured against ``exact``, the analytic reference of its case."""
+    s = validate_scene(_tessellated(scene, mode, seg, k))
+    triangles = sum(m.triangles for m in object_meshes(s))
+    renderer.render(s)  # warm: pipeline and geometry
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        img = renderer.render(s)
+        times.append(time.perf_counter() - t)
+    both = (img[..., 3] == 1) & (exact[..., 3] == 1)
+    err = np.abs(img[..., :3].astype(np.float64) - exact[..., :3])[both]
+    peak = np.unravel_index(np.argmax(np.where(both, exact[..., :3].sum(-1), -np.inf)), both.shape)
+    return Row(name, mode, seg, k, triangles, 1e3 * statistics.median(times),
+               float(np.sqrt(np.mean(err ** 2))) if err.size else 0.0,
+               float(err.max()) if err.size else 0.0,
+               float(np.abs(img[peak][:3].astype(np.float64) - exact[peak][:3]).max()))
 
-    renderer = renderer or Renderer()
+
+def run_sweep(cases: dict[str, Scene], *, renderer=None, repeat: int = 5,
+              ladder=LADDER, subdivide=SUBDIVIDE, progress=progress_bar, runner=None) -> list[Row]:
+    """Render every mode at every tessellation; time warm frames (median of ``repeat``) and
+    measure against the analytic reference of each case (computed once: it is exact).
+
+    The rows run on ``runner`` (default: this process, on ``renderer``), those of one case
+    and mode together (one pipeline); on several workers their times are taken side by
+    side, so compare them within one run.
+    """
+    runner = runner or LocalRunner(renderer=renderer)
     plan = [(name, mode, seg, 0) for name in cases for mode in MODES for seg in ladder]
     plan += [(name, mode, ladder[0], k) for name in cases for mode in MODES for k in subdivide]
-    exact = {}
-    for name, scene in cases.items():
-        v = validate_scene(scene)
-        exact[name] = reference(v, mode="analytic")
+    exact = {name: reference(validate_scene(scene), mode="analytic") for name, scene in cases.items()}
+    tasks = [Task(sweep_row, (name, mode, seg, k, cases[name], exact[name], repeat), group=(name, mode))
+             for name, mode, seg, k in plan]
     rows = []
-    for i, (name, mode, seg, k) in enumerate(plan):
-        progress(i, len(plan), f"{name} {mode} {seg}" + (f" +{k}" if k else ""))
-        s = validate_scene(_tessellated(cases[name], mode, seg, k))
-        triangles = sum(m.triangles for m in object_meshes(s))
-        renderer.render(s)  # warm: pipeline and geometry
-        times = []
-        for _ in range(repeat):
-            t = time.perf_counter()
-            img = renderer.render(s)
-            times.append(time.perf_counter() - t)
-        ref = exact[name]
-        both = (img[..., 3] == 1) & (ref[..., 3] == 1)
-        err = np.abs(img[..., :3].astype(np.float64) - ref[..., :3])[both]
-        peak = np.unravel_index(np.argmax(np.where(both, ref[..., :3].sum(-1), -np.inf)), both.shape)
-        rows.append(Row(name, mode, seg, k, triangles, 1e3 * statistics.median(times),
-                        float(np.sqrt(np.mean(err ** 2))) if err.size else 0.0,
-                        float(err.max()) if err.size else 0.0,
-                        float(np.abs(img[peak][:3].astype(np.float64) - ref[peak][:3]).max())))
-    progress(len(plan), len(plan), "done")
+    progress(0, len(plan), "")
+    for _, row in runner.imap(tasks, ordered=True):
+        rows.append(row)
+        progress(len(rows), len(plan), f"{row.case} {row.shading} {row.segments}"
+                 + (f" +{row.subdivide}" if row.subdivide else ""))
     return rows
 
 
