@@ -21,7 +21,7 @@ from helpers import run_cli
 from test_batch import SCENE, read_csv, write_scenes
 
 from wgshade.distributed import LocalRunner, render_frames
-from wgshade.distributed.cluster import PLUGIN, DaskRunner, assign
+from wgshade.distributed.cluster import PLUGIN, DaskRunner, Dispatch
 from wgshade.distributed.local import Task
 from wgshade.scene.validate import load_scene
 from wgshade.verify import stability, sweep
@@ -67,16 +67,18 @@ def shiny_scenes(folder, count: int, shininess: float) -> list[str]:
     return paths
 
 
-def test_groups_stay_whole_where_balance_allows():
-    tasks = [Task(quiet, group=g) for g in "aabbbbcc"] + [Task(quiet)]
-    where = assign(tasks, ["w1", "w2"])
-    assert where[-1] is None  # ungrouped: anywhere
-    for g in "abc":
-        assert len({w for w, t in zip(where, tasks, strict=True) if t.group == g}) == 1
-    assert sorted(where[:-1]).count("w1") == 4  # 4 and 4: b alone, a and c together
-    assert assign(tasks, ["w1"]) == [None] * len(tasks)
-    big = [Task(quiet, group="a")] * 6
-    assert sorted(assign(big, ["w1", "w2"])) == ["w1"] * 3 + ["w2"] * 3  # a group larger than a share splits
+def test_a_worker_keeps_to_its_groups_until_they_run_out():
+    tasks = [Task(quiet, group=g) for g in "aabbbbcc"] + [Task(quiet), Task(quiet)]
+    d = Dispatch(tasks)
+    order = [(w, d.next_for(w)) for w in ("w1", "w2", "w1", "w2", "w1", "w2", "w1", "w2", "w1", "w2")]
+    assert not d
+    assert order == [("w1", 0), ("w2", 2),  # a new group each
+                     ("w1", 1), ("w2", 3),  # their own groups
+                     ("w1", 6),             # a ran out: a group nobody has started (c)
+                     ("w2", 4), ("w1", 7), ("w2", 5),
+                     ("w1", 8), ("w2", 9)]  # the ungrouped tasks last here, in order
+    steal = Dispatch([Task(quiet, group="a")] * 4 + [Task(quiet, group="b")])
+    assert [steal.next_for(w) for w in ("w1", "w2", "w2", "w1", "w1")] == [0, 4, 1, 2, 3]  # b done: w2 helps with a
 
 
 def test_batch_on_two_workers_is_bit_identical_to_this_process(shared_device, cluster, tmp_path):

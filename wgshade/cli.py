@@ -79,7 +79,7 @@ def cmd_stability(args) -> int:
     if args.inputs < 1:
         raise UsageError(f"must be at least 1, got {args.inputs}", option="--inputs", command="stability")
     with _runner(args, "stability") as runner:
-        print(f"running {runner.where}")
+        print(f"running on {runner.where}")
         print(stability.HEADER, flush=True)
         results = stability.run_catalogue(inputs=args.inputs, runner=runner,
                                           progress=lambda r: print(stability.format_row(r), flush=True))
@@ -156,7 +156,7 @@ def _render_frames(args) -> int:
         paths = write_sequence(args.output, itertools.chain([next_frame], frames), count, fps=animation.fps,
                                progress=progress_bar, depth=args.depth, provenance=provenance(args.scene, **made))
         where = runner.where
-    print(f"{count} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "") + f" (on a {where})")
+    print(f"{count} frames -> {paths[0]}" + (f" … {paths[-1]}" if len(paths) > 1 else "") + f" (on {where})")
     return 0
 
 

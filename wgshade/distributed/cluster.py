@@ -4,7 +4,6 @@ worker plugin when the worker starts (and again in a worker that replaces a lost
 
 from __future__ import annotations
 
-import math
 import uuid
 from collections.abc import Iterable, Iterator
 from typing import Any
@@ -22,6 +21,7 @@ from .local import Task
 
 PLUGIN = "wgshade-renderer"
 SHARE_BYTES = 1 << 20  # arrays larger than this go to the cluster once, not once per task
+IN_FLIGHT = 2  # tasks a worker holds: one running, one ready to start as it finishes
 
 
 class RendererPlugin(WorkerPlugin):
@@ -40,28 +40,42 @@ class RendererPlugin(WorkerPlugin):
 
 
 def _call(fn, args: tuple):
-    return fn(get_worker().plugins[PLUGIN].renderer, *args)
+    worker = get_worker()
+    return worker.address, fn(worker.plugins[PLUGIN].renderer, *args)
 
 
-def assign(tasks: list[Task], workers: list[str]) -> list[str | None]:
-    """A worker for each grouped task (None for the rest): each group in as few pieces as an
-    even share of the tasks allows, the largest pieces first onto the least loaded worker."""
-    where: list[str | None] = [None] * len(tasks)
-    if len(workers) < 2:
-        return where
-    share = math.ceil(len(tasks) / len(workers))
-    groups: dict = {}
-    for i, t in enumerate(tasks):
-        if t.group is not None:
-            groups.setdefault(t.group, []).append(i)
-    pieces = [ids[k:k + share] for ids in groups.values() for k in range(0, len(ids), share)]
-    load = dict.fromkeys(workers, 0)
-    for piece in sorted(pieces, key=len, reverse=True):
-        w = min(load, key=load.get)
-        load[w] += len(piece)
-        for i in piece:
-            where[i] = w
-    return where
+class Dispatch:
+    """Which task a worker gets next: one of a group it has run already (its pipelines are
+    compiled there), else one of a group no worker has started, else one of the group with
+    the most tasks left (a worker never idles while tasks remain). Within those, the lowest
+    index, so ungrouped tasks (frames) go out in order."""
+
+    def __init__(self, tasks: list[Task]):
+        self.left: dict = {}  # group -> remaining indices, in order
+        for i, t in enumerate(tasks):
+            self.left.setdefault(t.group if t.group is not None else ("#", i), []).append(i)
+        self.seen: dict[str, set] = {}
+        self.started: set = set()
+
+    def __bool__(self) -> bool:
+        return bool(self.left)
+
+    def next_for(self, worker: str) -> int:
+        mine = self.seen.setdefault(worker, set())
+        own = [g for g in mine if g in self.left]
+        fresh = [g for g in self.left if g not in self.started]
+        if own:
+            group = min(own, key=lambda g: self.left[g][0])
+        elif fresh:
+            group = min(fresh, key=lambda g: self.left[g][0])
+        else:
+            group = max(self.left, key=lambda g: (len(self.left[g]), -self.left[g][0]))
+        mine.add(group)
+        self.started.add(group)
+        i = self.left[group].pop(0)
+        if not self.left[group]:
+            del self.left[group]
+        return i
 
 
 class DaskRunner:
@@ -119,17 +133,24 @@ class DaskRunner:
 
     @property
     def where(self) -> str:
-        kind = "local Dask cluster" if self.cluster is not None else "Dask cluster"
+        kind = "a local Dask cluster" if self.cluster is not None else "the Dask cluster"
         return f"{kind} at {self.client.scheduler.address}, {self.workers} workers"
 
     def imap(self, tasks: Iterable[Task], *, ordered: bool = True) -> Iterator[tuple[int, Any]]:
-        """``(index, result)`` of every task: in order (``ordered``, with a few tasks in flight
-        ahead, so results never pile up) or as each completes. A task lost with its worker
-        runs again elsewhere; leaving early (an error, Ctrl-C) cancels what is left."""
+        """``(index, result)`` of every task, in order (``ordered``) or as each completes.
+
+        Each worker holds at most :data:`IN_FLIGHT` tasks, chosen by :class:`Dispatch` as it
+        finishes one, so results never pile up and pipelines are reused where the balance
+        allows. A task lost with its worker runs again elsewhere; leaving early (an error,
+        Ctrl-C) cancels what is left.
+        """
         tasks = list(tasks)
-        where = assign(tasks, sorted(self.client.scheduler_info()["workers"]))
         token = uuid.uuid4().hex[:12]
         shared: dict[int, Any] = {}
+        dispatch = Dispatch(tasks)
+        running: dict[str, int] = {}  # worker -> its tasks in flight
+        pending: dict[str, tuple] = {}  # future key -> (index, future, worker)
+        done = as_completed(loop=self.client.loop)
 
         def share(a):
             if isinstance(a, np.ndarray) and a.nbytes > SHARE_BYTES:
@@ -138,35 +159,37 @@ class DaskRunner:
                 return shared[id(a)][1]
             return a
 
-        def submit(i: int):
-            t = tasks[i]
-            restrict = {"workers": [where[i]], "allow_other_workers": True} if where[i] else {}
-            return self.client.submit(_call, t.fn, tuple(share(a) for a in t.args), pure=False,
-                                      key=f"wgshade-{t.fn.__name__}-{token}-{i}", **restrict)
+        def fill() -> None:
+            for w in self.client.scheduler_info()["workers"]:
+                while dispatch and running.get(w, 0) < IN_FLIGHT:
+                    i = dispatch.next_for(w)
+                    t = tasks[i]
+                    f = self.client.submit(_call, t.fn, tuple(share(a) for a in t.args), pure=False,
+                                           key=f"wgshade-{t.fn.__name__}-{token}-{i}", workers=[w],
+                                           allow_other_workers=True)  # elsewhere if w is lost
+                    running[w] = running.get(w, 0) + 1
+                    pending[f.key] = (i, f, w)
+                    done.add(f)
 
-        pending: dict[int, Any] = {}
+        ready: dict[int, Any] = {}
+        following = 0
         try:
-            if ordered:
-                ahead = 2 * max(self.workers, 1) + 2
-                submitted = 0
-                for i in range(len(tasks)):
-                    while submitted < min(len(tasks), i + ahead):
-                        pending[submitted] = submit(submitted)
-                        submitted += 1
-                    result = pending[i].result()
-                    del pending[i]
+            fill()
+            for f in done:
+                i, _, w = pending.pop(f.key)
+                running[w] -= 1
+                _, result = f.result()
+                fill()
+                if not ordered:
                     yield i, result
-            else:
-                pending = {i: submit(i) for i in range(len(tasks))}
-                index = {f.key: i for i, f in pending.items()}
-                for f in as_completed(list(pending.values()), loop=self.client.loop):
-                    i = index[f.key]
-                    result = f.result()
-                    del pending[i]
-                    yield i, result
+                    continue
+                ready[i] = result
+                while following in ready:
+                    yield following, ready.pop(following)
+                    following += 1
         finally:
             if pending:
-                self.client.cancel(list(pending.values()), force=True)
+                self.client.cancel([f for _, f, _ in pending.values()], force=True)
 
     def close(self) -> None:
         self.client.close()

@@ -56,7 +56,7 @@ class LocalRunner:
 
     @property
     def where(self) -> str:
-        return f"in-process: {self.renderer.adapter_description}"
+        return f"this process ({self.renderer.adapter_description})"
 
     def imap(self, tasks: Iterable[Task], *, ordered: bool = True) -> Iterator[tuple[int, Any]]:
         """``(index, result)`` of every task, as each completes (here, always in order)."""

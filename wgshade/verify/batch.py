@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import os
 import time
 from dataclasses import dataclass
@@ -13,7 +14,7 @@ import numpy as np
 from ..distributed import LocalRunner, Task
 from ..errors import SceneError, UsageError, WgshadeError
 from ..gpu.device import wgpu_cause
-from ..output import atomic_open, check_exr, progress_bar, write_image
+from ..output import atomic_open, check_exr, png8, progress_bar, srgb_encode, write_image
 from ..provenance import made_by, provenance
 from ..scene.model import Scene
 from ..scene.validate import load_scene, validate_scene
@@ -50,18 +51,28 @@ class Row:
 
 @dataclass
 class Outcome:
-    """What a worker sends back for one scene."""
+    """What a worker sends back for one scene: the output file's bytes, encoded there (a PNG
+    is a small part of the float image it comes from), or for EXR the image itself."""
 
     status: str
     seconds: float
-    image: np.ndarray | None = None
+    data: bytes | np.ndarray | None = None
     max_ratio: float | None = None
     over: int | None = None
     error: str = ""
     made: dict | None = None
 
 
-def scene_task(renderer, scene: Scene, check: bool, exr: bool) -> Outcome:
+def encode(image: np.ndarray, fmt: str) -> bytes:
+    """The bytes of ``fmt`` ("png": clamped sRGB 8-bit; "npy": float32 linear RGBA)."""
+    if fmt == "png":
+        return png8(srgb_encode(image[..., :3]))
+    buf = io.BytesIO()
+    np.save(buf, np.ascontiguousarray(image, dtype=np.float32))
+    return buf.getvalue()
+
+
+def scene_task(renderer, scene: Scene, check: bool, fmt: str) -> Outcome:
     """Render (and check) one validated scene; every fault becomes the outcome's one line."""
     t0 = time.perf_counter()
     try:
@@ -70,8 +81,10 @@ def scene_task(renderer, scene: Scene, check: bool, exr: bool) -> Outcome:
             out = Outcome("pass" if c.ok else "fail", 0.0, image, c.max_budget_ratio, c.failing_pixels)
         else:
             out = Outcome("rendered", 0.0, renderer.render(scene))
-        if exr:
+        if fmt == "exr":
             out.made = made_by(renderer, scene)
+        else:
+            out.data = encode(out.data, fmt)
     except WgshadeError as e:
         out = Outcome("bad-input", 0.0, error=str(e))
     except Exception as e:  # a device or driver fault: this scene's row, not the batch's end
@@ -128,16 +141,19 @@ def run_batch(paths: list[str], folder: str, *, fmt: str = "png", check: bool = 
         except WgshadeError as e:
             rows[i] = Row(p, "bad-input", error=str(e))
             continue
-        tasks.append(Task(scene_task, (v, check, fmt == "exr"), group=specialization(v)))
+        tasks.append(Task(scene_task, (v, check, fmt), group=specialization(v)))
         where.append(i)
     done = len(paths) - len(tasks)
     progress(done, len(paths), "scenes")
     for j, out in runner.imap(tasks, ordered=False):
         i = where[j]
         p = paths[i]
-        if out.image is not None:
-            target = os.path.join(folder, f"{scene_name(p)}.{fmt}")
-            write_image(target, out.image, provenance=provenance(p, **(out.made or {})) if fmt == "exr" else None)
+        target = os.path.join(folder, f"{scene_name(p)}.{fmt}")
+        if fmt == "exr" and out.data is not None:
+            write_image(target, out.data, provenance=provenance(p, **out.made))
+        elif out.data is not None:
+            with atomic_open(target, "wb") as f:
+                f.write(out.data)
         rows[i] = Row(p, out.status, out.seconds, out.max_ratio, out.over, out.error)
         done += 1
         progress(done, len(paths), scene_name(p))

@@ -38,13 +38,13 @@ class Comparison:
     over_goal : int
         Compared pixel channels that miss the goal (not a failure of the budget: see
         docs/error-budget.md; the tests require 0).
-    failing_pixels : int
-        Compared pixels that fail: a channel over its budget, a coverage mismatch, or a value
-        that is not finite (:func:`pixel_verdicts`).
     over_attainable_goal : int
         Of those, the channels whose derived budget is itself within the goal, i.e. where
         float32 arithmetic could have met it: 0 means every miss is at an ill-conditioned
         pixel (shininess far above 128, the stability catalogue's stiff cases).
+    failing_pixels : int
+        Compared pixels that fail: a channel over its budget, a coverage mismatch, a value that is
+        not finite, or a wrong background (:func:`pixel_verdicts`).
     """
 
     compared: int
