@@ -18,7 +18,10 @@ per-pixel work, checked to give the same image, alternating in blocks in one pro
    a 64-segment sphere at 256² and 512²: what a CI check costs beyond the render.
 6. Geometry: a 128×64 parametric sphere and a resolution-96 implicit sphere, from the scene
    to float32 triangles ready to upload.
-7. `wgshade batch --check` of 16 scenes at 256² (spheres and tori, Phong and Gouraud, one to
+7. OpenGL on the same Mesa (tools/gl_peer.py: moderngl, EGL, llvmpipe), the peer a user
+   would pick instead: the plane at each size, and the 64-segment sphere with 3 point lights
+   at 1024², Phong and Gouraud, each checked to give the same image. `--only gl` alone.
+8. `wgshade batch --check` of 16 scenes at 256² (spheres and tori, Phong and Gouraud, one to
    three lights): in this process against a local Dask cluster of 2 workers, end to end (a
    new process each, the cluster's start included) and warm (the cluster already up).
    `--only batch` runs this case alone.
@@ -366,6 +369,70 @@ def geometry_times(repeat: int) -> dict[str, list[float]]:
     return out
 
 
+def gl_for(scene, shading: str = "phong"):
+    """The moderngl peer for a wgshade scene of point lights without attenuation (as
+    :func:`bare_for`): the same float32 triangles, matrices and colour products, in GLSL."""
+    import gl_peer  # noqa: PLC0415 (needs moderngl, the [bench] extra)
+
+    from wgshade.geometry.camera import view_projection  # noqa: PLC0415
+    from wgshade.geometry.objects import object_mesh  # noqa: PLC0415
+    from wgshade.scene.validate import validate_scene  # noqa: PLC0415
+
+    s = validate_scene(scene)
+    (obj,) = s.objects
+    mesh = object_mesh(obj)
+    m = obj.material
+    base = np.add(m.emission, np.multiply(m.ambient, s.lighting.global_ambient))
+    lights = [(l.position, np.multiply(m.diffuse, l.diffuse), np.multiply(m.specular, l.specular)) for l in s.lights]
+    vp = view_projection(s.camera, s.render.width, s.render.height)
+    return gl_peer.make_mesh_frame(s.render.width, mesh.positions, mesh.normals, mesh.faces, vp, s.camera.eye, base,
+                                   lights, m.shininess, shading=shading)
+
+
+def gl_cases(sizes: list[int], repeat: int, rounds: int) -> list[tuple[str, dict[str, list[float]]]]:
+    """wgshade against moderngl on llvmpipe (OpenGL, the same Mesa), each checked to give the
+    same image first: the plane at each size, and the 64-segment sphere with 3 point lights at
+    1024², Phong and Gouraud."""
+    import tomllib  # noqa: PLC0415
+
+    import gl_peer  # noqa: PLC0415
+
+    import wgshade  # noqa: PLC0415
+
+    renderer = _renderer()
+    out = []
+    for size in sizes:
+        s = wgshade.scene_from_dict(tomllib.loads(PLANE.format(size=size)))
+        gl = gl_peer.make_plane_frame(size)
+        _same(renderer.render(s), gl(), f"moderngl plane {size}")
+        t = alternate({"wgshade": lambda s=s: renderer.render(s), "moderngl": gl},
+                      repeat if size < 2048 else max(3, repeat // 3), rounds)
+        out.append((f"plane, 1 point light, {size}²", t))
+    for shading in ("phong", "gouraud"):
+        text = SPHERE3.format(size=1024).replace('segments = 64', f'segments = 64\nshading = "{shading}"')
+        s = wgshade.scene_from_dict(tomllib.loads(text))
+        gl = gl_for(s, shading)
+        _same(renderer.render(s), gl(), f"moderngl sphere {shading}", MESH_TOL)
+        t = alternate({"wgshade": lambda s=s: renderer.render(s), "moderngl": gl}, repeat, rounds)
+        out.append((f"64-segment sphere, 3 point lights, {shading}, 1024²", t))
+    return out
+
+
+def print_gl(sizes: list[int], repeat: int, rounds: int) -> None:
+    try:
+        import gl_peer  # noqa: PLC0415
+
+        name = gl_peer.renderer_name()
+    except ImportError:
+        print("\nmoderngl is not installed (pip install 'wgshade[bench]'): no OpenGL figures")
+        return
+    print(f"\n| against OpenGL ({name}), float32 render + readback | moderngl | wgshade | ratio | goal |"
+          "\n|---|---|---|---|---|")
+    for case, t in gl_cases(sizes, repeat, rounds):
+        ratio = statistics.median(t["wgshade"]) / statistics.median(t["moderngl"])
+        print(f"| {case} | {fmt(t['moderngl'])} | {fmt(t['wgshade'])} | {ratio:.2f} | 1.0 |", flush=True)
+
+
 def batch_scenes(folder: str, count: int = 16, size: int = 256) -> list[str]:
     """``count`` scenes: spheres and tori, Phong and Gouraud, one to three point lights."""
     paths = []
@@ -435,11 +502,15 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
-    ap.add_argument("--only", choices=("batch",), help="run one case alone")
+    ap.add_argument("--only", choices=("batch", "gl"), help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    sizes = [int(x) for x in args.sizes.split(",")]
     if args.only == "batch":
         print_batch(max(3, args.rounds // 2))
+        return
+    if args.only == "gl":
+        print_gl(sizes, args.repeat, args.rounds)
         return
     rows = ["| case | bare wgpu-py | wgshade | ratio | goal |", "|---|---|---|---|---|"]
     goals = {256: "1.5", 1024: "1.3"}
@@ -500,6 +571,7 @@ def main() -> None:
     print("\n| geometry, scene to float32 triangles | time |\n|---|---|")
     for name, ts in geometry_times(5).items():
         print(f"| {name} | {fmt(ts)} |")
+    print_gl(sizes, args.repeat, args.rounds)
     print_batch(max(3, args.rounds // 2))
 
 
