@@ -117,6 +117,35 @@ def test_frames_reuse_the_first_frames_pipelines_and_match_the_reference(rendere
     assert_matches_reference(renderer, frames[2])
 
 
+MOVING = SCENE.replace("segments = 16", "segments = 16\nshading = \"phong\"") + """[[animation.path]]
+key = "object[0].translate"
+from = [0, 0, 0]
+to = [0.3, -0.2, 0.1]
+"""
+
+
+def test_pipelined_frames_are_bit_identical_to_single_renders(renderer, monkeypatch):
+    """render_frames draws frame k+1 while frame k is read back (two readback buffers): with
+    the camera, a light and the object moving (new uniforms, vertices and interpolation set-up
+    every frame), each frame equals a render of it alone; the tiled path (one frame at a
+    time) too, and a caller that stops early leaves the renderer usable."""
+    s = _load(MOVING)
+    frames = frame_scenes(s)
+    alone = []
+    for f in frames:
+        renderer._last_frame = None  # nothing carried over from the frame before
+        alone.append(renderer.render(f))
+    assert all(not np.array_equal(alone[0], a) for a in alone[1:])
+    before = renderer.stats["frames"]
+    assert all(np.array_equal(a, b) for a, b in zip(alone, renderer.render_frames(s), strict=True))
+    assert renderer.stats["frames"] - before == len(frames)
+    for image in renderer.render_frames(s):  # stop after the first: nothing left mapped
+        break
+    assert np.array_equal(renderer.render(frames[3]), alone[3])
+    monkeypatch.setattr(renderer, "tile", 16)  # 40 × 32 in 16² tiles
+    assert all(np.array_equal(a, b) for a, b in zip(alone, renderer.render_frames(s), strict=True))
+
+
 def test_command_line_writes_npy_gif_and_numbered_pngs(shared_device, tmp_path):
     path = tmp_path / "anim.toml"
     path.write_text(SCENE)

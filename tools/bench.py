@@ -183,6 +183,46 @@ def sequence_case(frames: int, rounds: int, *, camera: bool = False) -> dict[str
     return out
 
 
+def throughput_case(frames: int, rounds: int, *, camera: bool = False, size: int = 512,
+                    png: bool = False) -> dict[str, list[float]]:
+    """A frame sequence through render_frames (frame k+1 drawn while frame k is read back and
+    used) against the same frames rendered one at a time; with ``png`` each frame also goes
+    through write_sequence to numbered PNGs. Seconds per frame."""
+    import tomllib  # noqa: PLC0415
+
+    import wgshade  # noqa: PLC0415
+    from wgshade.output import write_sequence  # noqa: PLC0415
+    from wgshade.scene.animation import frame_scenes  # noqa: PLC0415
+
+    text = (CAMERA_SEQUENCE if camera else SEQUENCE).replace("width = 512", f"width = {size}").replace(
+        "height = 512", f"height = {size}")
+    s = wgshade.scene_from_dict(tomllib.loads(text))
+    renderer = _renderer()
+    scenes = frame_scenes(s, frames)
+
+    def one_at_a_time():
+        for f in scenes:
+            yield renderer.render(f)
+
+    out: dict[str, list[float]] = {"sequence": [], "one at a time": []}
+    with tempfile.TemporaryDirectory() as d:
+        def use(images):
+            if png:
+                write_sequence(os.path.join(d, "f.png"), images, frames, fps=12)
+            else:
+                for _ in images:
+                    pass
+
+        use(renderer.render_frames(s, 2))  # warm
+        for _ in range(rounds):
+            for name, images in (("sequence", lambda: renderer.render_frames(s, frames)),
+                                 ("one at a time", one_at_a_time)):
+                t = time.perf_counter()
+                use(images())
+                out[name].append((time.perf_counter() - t) / frames)
+    return out
+
+
 def specialization_case(text: str, repeat: int, rounds: int, compiles: int = 3) -> dict[str, list[float]]:
     """The scene's specialized pipelines against every feature compiled in (the debug switch
     Renderer(specialize=False)): warm frame times, alternating, and compile times (a fresh
@@ -479,6 +519,18 @@ def batch_case(rounds: int) -> dict[str, list[float]]:
     return out
 
 
+def print_throughput(rounds: int) -> None:
+    print("\n| frame sequence, 30 frames, sphere, 3 lights, per frame | one at a time | render_frames | "
+          "throughput gain | goal |\n|---|---|---|---|---|")
+    for label, kw in (("a light on a path, 512², float32", {}),
+                      ("the camera on an orbit, 512², float32", {"camera": True}),
+                      ("a light on a path, 512², to numbered PNGs", {"png": True}),
+                      ("a light on a path, 2048², to numbered PNGs", {"png": True, "size": 2048})):
+        t = throughput_case(30 if kw.get("size", 512) < 2048 else 8, rounds, **kw)
+        gain = statistics.median(t["one at a time"]) / statistics.median(t["sequence"])
+        print(f"| {label} | {fmt(t['one at a time'])} | {fmt(t['sequence'])} | {gain:.2f}× | 1.5× |", flush=True)
+
+
 def print_batch(rounds: int) -> None:
     t = batch_case(rounds)
     print("\n| batch --check, 16 scenes at 256² | in this process | 2 Dask workers | speed-up |\n|---|---|---|---|")
@@ -502,7 +554,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
-    ap.add_argument("--only", choices=("batch", "gl"), help="run one case alone")
+    ap.add_argument("--only", choices=("batch", "gl", "throughput"), help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     sizes = [int(x) for x in args.sizes.split(",")]
@@ -511,6 +563,9 @@ def main() -> None:
         return
     if args.only == "gl":
         print_gl(sizes, args.repeat, args.rounds)
+        return
+    if args.only == "throughput":
+        print_throughput(max(3, args.rounds // 2))
         return
     rows = ["| case | bare wgpu-py | wgshade | ratio | goal |", "|---|---|---|---|---|"]
     goals = {256: "1.5", 1024: "1.3"}

@@ -51,6 +51,7 @@ class _Target:
     depth_view: wgpu.GPUTextureView
     readback: wgpu.GPUBuffer
     row_bytes: int
+    spare: wgpu.GPUBuffer | None = None  # a second readback buffer, for frame sequences
 
 
 def same_values(a, b) -> bool:
@@ -494,6 +495,16 @@ class Renderer:
         new array."""
         target = plan.target
         w, h = size or (target.width, target.height)
+        self._submit(plan, target.readback, viewport, (w, h))
+        target.readback.map_sync(wgpu.MapMode.READ)
+        return self._copy_out(target, target.readback, w, h, out)
+
+    def _submit(self, plan: "_FramePlan", readback: wgpu.GPUBuffer, viewport: tuple | None = None,
+                size: tuple | None = None) -> None:
+        """Encode the plan's draws and the copy of the target's corner of ``size`` into
+        ``readback``, and submit them; the device works on them while the host goes on."""
+        target = plan.target
+        w, h = size or (target.width, target.height)
         encoder = self.device.create_command_encoder()
         bg = plan.background
         depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
@@ -521,19 +532,23 @@ class Renderer:
         rp.end()
         encoder.copy_texture_to_buffer(
             {"texture": target.colour},
-            {"buffer": target.readback, "offset": 0, "bytes_per_row": target.row_bytes, "rows_per_image": h},
+            {"buffer": readback, "offset": 0, "bytes_per_row": target.row_bytes, "rows_per_image": h},
             (w, h, 1))
         self.device.queue.submit([encoder.finish()])
-        target.readback.map_sync(wgpu.MapMode.READ)
+
+    @staticmethod
+    def _copy_out(target: _Target, readback: wgpu.GPUBuffer, w: int, h: int,
+                  out: np.ndarray | None = None) -> np.ndarray:
+        """The mapped ``readback`` into ``out`` (default: a new array) in one copy; unmaps it."""
         try:
-            mapped = np.frombuffer(target.readback.read_mapped(copy=False), dtype=np.float32)
+            mapped = np.frombuffer(readback.read_mapped(copy=False), dtype=np.float32)
             rows = mapped[: h * target.row_bytes // 4].reshape(h, target.row_bytes // 4)[:, : 4 * w].reshape(h, w, 4)
             if out is None:
                 out = rows.copy()
             else:
                 out[...] = rows
         finally:
-            target.readback.unmap()
+            readback.unmap()
         return out
 
     def render_frames(self, scene: Scene, frames: int | None = None):
@@ -552,5 +567,39 @@ class Renderer:
         image : (H, W, 4) float32
             As :meth:`render`, one per frame.
         """
-        for v in frame_scenes(scene, frames):  # validated there: not again here
-            yield self._draw(self._new_plan(v))
+        scenes = frame_scenes(scene, frames)  # validated there: not again here
+        plan = self._new_plan(scenes[0])
+        if plan.tiles is not None:  # tiles reuse one readback buffer: one frame at a time
+            yield self._draw(plan)
+            for v in scenes[1:]:
+                yield self._draw(self._new_plan(v))
+            return
+        yield from self._pipelined(plan, scenes[1:])
+
+    def _pipelined(self, plan: "_FramePlan", rest: list[Scene]):
+        """Frames with two readback buffers in turn: frame k+1 is set up on the host while the
+        device draws frame k, and drawn while the host copies frame k out and the caller uses
+        it. Queue order keeps it exact: frame k+1's uploads land after frame k's draws, and its
+        draws after frame k's copy out of the shared target."""
+        target = plan.target
+        if target.spare is None:
+            target.spare = self.device.create_buffer(size=target.readback.size,
+                                                     usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+        ring = (target.readback, target.spare)
+        w, h = plan.size
+        self.stats["frames"] += 1
+        self._submit(plan, ring[0], size=(w, h))
+        mapped = None
+        try:
+            for k in range(len(rest) + 1):
+                following = self._new_plan(rest[k]) if k < len(rest) else None  # while the device draws k
+                ring[k % 2].map_sync(wgpu.MapMode.READ)  # before k + 1 is submitted: the wait is for k alone
+                mapped = ring[k % 2]
+                if following is not None:
+                    self.stats["frames"] += 1
+                    self._submit(following, ring[(k + 1) % 2], size=(w, h))
+                mapped = None
+                yield self._copy_out(target, ring[k % 2], w, h)
+        finally:
+            if mapped is not None:  # the caller stopped early: leave the buffers unmapped
+                mapped.unmap()
