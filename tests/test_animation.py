@@ -139,8 +139,9 @@ def test_pipelined_frames_are_bit_identical_to_single_renders(renderer, monkeypa
     before = renderer.stats["frames"]
     assert all(np.array_equal(a, b) for a, b in zip(alone, renderer.render_frames(s), strict=True))
     assert renderer.stats["frames"] - before == len(frames)
-    for image in renderer.render_frames(s):  # stop after the first: nothing left mapped
-        break
+    images = renderer.render_frames(s)
+    next(images)
+    images.close()  # a caller that stops after the first: nothing left mapped
     assert np.array_equal(renderer.render(frames[3]), alone[3])
     monkeypatch.setattr(renderer, "tile", 16)  # 40 × 32 in 16² tiles
     assert all(np.array_equal(a, b) for a, b in zip(alone, renderer.render_frames(s), strict=True))
