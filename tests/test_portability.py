@@ -117,7 +117,7 @@ def test_a_render_process_that_aborts_leaves_the_old_output(renderer, tmp_path, 
     r = _python(f"""
         import os, sys
         import wgshade.gpu.renderer
-        wgshade.gpu.renderer.Renderer._draw = lambda self, plan: os.abort()
+        wgshade.gpu.renderer.Renderer._submit = lambda self, *a, **k: os.abort()
         from wgshade.cli import main
         sys.exit(main(["render", "-o", {str(out)!r}]))
         """, {})

@@ -183,43 +183,75 @@ def sequence_case(frames: int, rounds: int, *, camera: bool = False) -> dict[str
     return out
 
 
-def throughput_case(frames: int, rounds: int, *, camera: bool = False, size: int = 512,
-                    png: bool = False) -> dict[str, list[float]]:
-    """A frame sequence through render_frames (frame k+1 drawn while frame k is read back and
-    used) against the same frames rendered one at a time; with ``png`` each frame also goes
-    through write_sequence to numbered PNGs. Seconds per frame."""
+def _sequence_scene(size: int, camera: bool = False):
     import tomllib  # noqa: PLC0415
 
     import wgshade  # noqa: PLC0415
-    from wgshade.output import write_sequence  # noqa: PLC0415
-    from wgshade.scene.animation import frame_scenes  # noqa: PLC0415
 
     text = (CAMERA_SEQUENCE if camera else SEQUENCE).replace("width = 512", f"width = {size}").replace(
         "height = 512", f"height = {size}")
-    s = wgshade.scene_from_dict(tomllib.loads(text))
+    return wgshade.scene_from_dict(tomllib.loads(text))
+
+
+def throughput_case(frames: int, rounds: int, *, camera: bool = False, size: int = 512) -> dict[str, list[float]]:
+    """A float32 frame sequence through render_frames (frame k+1 drawn while frame k is read
+    back and used) against the same frames rendered one at a time. Seconds per frame."""
+    from wgshade.scene.animation import frame_scenes  # noqa: PLC0415
+
+    s = _sequence_scene(size, camera)
     renderer = _renderer()
     scenes = frame_scenes(s, frames)
-
-    def one_at_a_time():
-        for f in scenes:
-            yield renderer.render(f)
-
     out: dict[str, list[float]] = {"sequence": [], "one at a time": []}
-    with tempfile.TemporaryDirectory() as d:
-        def use(images):
-            if png:
-                write_sequence(os.path.join(d, "f.png"), images, frames, fps=12)
-            else:
-                for _ in images:
-                    pass
+    list(renderer.render_frames(s, 2))  # warm
+    for _ in range(rounds):
+        t = time.perf_counter()
+        for _image in renderer.render_frames(s, frames):
+            pass
+        out["sequence"].append((time.perf_counter() - t) / frames)
+        t = time.perf_counter()
+        for f in scenes:
+            renderer.render(f)
+        out["one at a time"].append((time.perf_counter() - t) / frames)
+    return out
 
-        use(renderer.render_frames(s, 2))  # warm
+
+def png_sequence_case(frames: int, rounds: int, size: int = 2048) -> dict[str, list[float]]:
+    """A frame sequence to numbered PNGs, end to end: as before this version (each frame
+    rendered in float32, encoded to sRGB on the host and written, one after another) against
+    now (8-bit sRGB encoded on the device, frames pipelined, PNGs written by a writer thread);
+    and the parts: render + readback in float32 and in 8 bits, and the encoding from each."""
+    from wgshade.output import png8, srgb_encode, write_image, write_sequence  # noqa: PLC0415
+    from wgshade.scene.animation import frame_scenes  # noqa: PLC0415
+
+    s = _sequence_scene(size)
+    renderer = _renderer()
+    scenes = frame_scenes(s, frames)
+    keys = ("before", "now", "render float32", "render 8-bit", "encode from float32", "encode from 8-bit")
+    out: dict[str, list[float]] = {k: [] for k in keys}
+    with tempfile.TemporaryDirectory() as d:
+        list(renderer.render_frames(s, 2, srgb8=True))  # warm
         for _ in range(rounds):
-            for name, images in (("sequence", lambda: renderer.render_frames(s, frames)),
-                                 ("one at a time", one_at_a_time)):
-                t = time.perf_counter()
-                use(images())
-                out[name].append((time.perf_counter() - t) / frames)
+            t = time.perf_counter()
+            for i, f in enumerate(scenes):
+                write_image(os.path.join(d, f"b_{i:04d}.png"), renderer.render(f))
+            out["before"].append((time.perf_counter() - t) / frames)
+            t = time.perf_counter()
+            write_sequence(os.path.join(d, "n.png"), renderer.render_frames(s, frames, srgb8=True), frames, fps=12)
+            out["now"].append((time.perf_counter() - t) / frames)
+            t = time.perf_counter()
+            floats = [renderer.render(f) for f in scenes[:2]]
+            out["render float32"].append((time.perf_counter() - t) / 2)
+            t = time.perf_counter()
+            eights = [renderer.render(f, srgb8=True) for f in scenes[:2]]
+            out["render 8-bit"].append((time.perf_counter() - t) / 2)
+            t = time.perf_counter()
+            for img in floats:
+                png8(srgb_encode(img[..., :3]))
+            out["encode from float32"].append((time.perf_counter() - t) / 2)
+            t = time.perf_counter()
+            for img in eights:
+                png8(img)
+            out["encode from 8-bit"].append((time.perf_counter() - t) / 2)
     return out
 
 
@@ -520,15 +552,21 @@ def batch_case(rounds: int) -> dict[str, list[float]]:
 
 
 def print_throughput(rounds: int) -> None:
-    print("\n| frame sequence, 30 frames, sphere, 3 lights, per frame | one at a time | render_frames | "
+    print("\n| frame sequence, sphere, 3 lights, float32, per frame | one at a time | render_frames | "
           "throughput gain | goal |\n|---|---|---|---|---|")
-    for label, kw in (("a light on a path, 512², float32", {}),
-                      ("the camera on an orbit, 512², float32", {"camera": True}),
-                      ("a light on a path, 512², to numbered PNGs", {"png": True}),
-                      ("a light on a path, 2048², to numbered PNGs", {"png": True, "size": 2048})):
-        t = throughput_case(30 if kw.get("size", 512) < 2048 else 8, rounds, **kw)
+    for label, kw in (("a light on a path, 512², 30 frames", {}),
+                      ("the camera on an orbit, 512², 30 frames", {"camera": True})):
+        t = throughput_case(30, rounds, **kw)
         gain = statistics.median(t["one at a time"]) / statistics.median(t["sequence"])
         print(f"| {label} | {fmt(t['one at a time'])} | {fmt(t['sequence'])} | {gain:.2f}× | 1.5× |", flush=True)
+    t = png_sequence_case(8, rounds)
+    m = {k: statistics.median(v) for k, v in t.items()}
+    print("\n| 2048² sequence to numbered PNGs, 8 frames, per frame | before | now | gain | goal |\n|---|---|---|---|---|")
+    print(f"| end to end | {fmt(t['before'])} | {fmt(t['now'])} | {m['before'] / m['now']:.2f}× | 1.5× |")
+    print(f"| render + readback (float32, then 8-bit on the device) | {fmt(t['render float32'])} | "
+          f"{fmt(t['render 8-bit'])} | {m['render float32'] / m['render 8-bit']:.2f}× | |")
+    print(f"| encoding (sRGB on the host + PNG, then PNG alone) | {fmt(t['encode from float32'])} | "
+          f"{fmt(t['encode from 8-bit'])} | {m['encode from float32'] / m['encode from 8-bit']:.2f}× | |", flush=True)
 
 
 def print_batch(rounds: int) -> None:

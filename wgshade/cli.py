@@ -18,7 +18,7 @@ from .distributed import LocalRunner, Task, render_frames, runner_for, tasks
 from .errors import SceneError, UsageError, WgshadeError
 from .gpu.device import cpu_flags, cpu_model, ensure_environment, fingerprint, wgpu_cause
 from .gpu.renderer import Renderer
-from .output import check_output_path, check_sequence_path, progress_bar, write_image, write_sequence
+from .output import check_output_path, check_sequence_path, progress_bar, sequence_wants_srgb8, write_image, write_sequence
 from .provenance import provenance, version_line
 from .reference import reference
 from .scene.animation import animation_of
@@ -121,8 +121,9 @@ def cmd_render(args) -> int:
             print(f"// ===== pipeline: shading={key.shading}, "
                   f"features={sorted(key.features.names())}")
             print(code)
-    if args.output is not None:
-        image = renderer.render(scene)
+    if args.output is not None:  # an 8-bit PNG is encoded on the device: a quarter of the bytes back
+        eight_bit = args.output.lower().endswith(".png") and args.depth == 8
+        image = renderer.render(scene, srgb8=eight_bit)
         write_image(args.output, image, depth=args.depth, provenance=provenance(args.scene, scene, renderer))
     return 0
 
@@ -164,7 +165,8 @@ def _frames_here(args, scene, animation, count: int, renderer) -> int:
     first = {}
 
     def images():  # render_frames validates every frame before it yields the first: nothing is written before
-        for i, image in enumerate(renderer.render_frames(scene, args.frames or None)):
+        eight_bit = sequence_wants_srgb8(args.output, args.depth)
+        for i, image in enumerate(renderer.render_frames(scene, args.frames or None, srgb8=eight_bit)):
             if i == 0:
                 first["pipelines"] = renderer.stats["pipelines"]
             yield image

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -96,6 +97,12 @@ def write_image(path: str, image: np.ndarray, *, dtype=np.float32, depth: int = 
     ``provenance`` as ``wgshade:*`` string attributes.
     """
     ext = check_output_path(path)
+    if image.dtype == np.uint8:  # already 8-bit sRGB (Renderer.render(srgb8=True)): PNG only
+        if ext != ".png" or depth != 8:
+            raise ValueError(f"an 8-bit sRGB image goes to an 8-bit PNG, not {path} at depth {depth}")
+        with atomic_open(path, "wb") as f:
+            f.write(png8(image))
+        return
     if ext == ".exr":
         write_exr(path, image, provenance or {})
         return
@@ -189,12 +196,23 @@ def check_sequence_path(path: str) -> str:
     return ext
 
 
+def sequence_wants_srgb8(path: str, depth: int = 8) -> bool:
+    """Whether every frame of a sequence to ``path`` ends as 8-bit sRGB (PNG at depth 8, GIF,
+    MP4), so that the frames can be rendered as such (``Renderer.render_frames(srgb8=True)``)."""
+    ext = os.path.splitext(path)[1].lower()
+    return ext in (".gif", ".mp4") or (ext == ".png" and depth == 8)
+
+
+WRITE_AHEAD = 2  # frames being encoded and written while the next ones render
+
+
 def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, depth: int = 8,
                    provenance: dict[str, str] | None = None) -> list[str]:
-    """Write ``count`` frames ((H, W, 4) float32 each, from the iterable ``frames``).
+    """Write ``count`` frames ((H, W, 4) float32 each, or (H, W, 3) uint8 sRGB where the
+    output is 8-bit, from the iterable ``frames``).
 
     ``.png`` and ``.exr``: numbered files (8- or 16-bit sRGB, or float32 EXR), each renamed into
-    place when complete;
+    place when complete, encoded and written in a writer thread while the next frames render;
     ``.gif`` / ``.mp4``: one animation at ``fps``; ``.npy``: one (N, H, W, 4) float32
     array. Single-file outputs appear only once every frame is in.
     """
@@ -203,13 +221,26 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, 
     ext = check_sequence_path(path)
     paths = sequence_paths(path, count)
     keep = []
-    for i, image in enumerate(frames):
-        if ext in (".png", ".exr"):
-            write_image(paths[i], image, depth=depth, provenance=provenance)
-        else:
-            keep.append(image if ext == ".npy" else srgb_encode(image[..., :3]))
-        if progress:
-            progress(i + 1, count, os.path.basename(paths[min(i, len(paths) - 1)]))
+    writing: list = []  # the writer thread's futures, oldest first
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="wgshade-writer") as writer:
+        try:
+            for i, image in enumerate(frames):
+                if ext in (".png", ".exr"):
+                    writing.append(writer.submit(write_image, paths[i], image, depth=depth, provenance=provenance))
+                    while len(writing) > WRITE_AHEAD:  # bounded: a slow disk holds the renderer back
+                        writing.pop(0).result()
+                elif ext == ".npy":
+                    keep.append(image)
+                else:
+                    keep.append(image if image.dtype == np.uint8 else srgb_encode(image[..., :3]))
+                if progress:
+                    progress(i + 1, count, os.path.basename(paths[min(i, len(paths) - 1)]))
+            for f in writing:
+                f.result()
+        except BaseException:
+            for f in writing:  # an error or Ctrl-C: let the files being written finish or fail
+                f.cancel()
+            raise
     if ext == ".npy":
         with atomic_open(path, "wb") as f:
             np.save(f, np.stack(keep).astype(np.float32))

@@ -9,6 +9,7 @@ import os
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import wgpu
@@ -16,6 +17,7 @@ import wgpu
 from ..errors import SceneError, ShaderError
 from ..geometry.camera import render_space, view_projection
 from ..geometry.objects import geometry_key, object_mesh
+from ..output import srgb_encode
 from ..scene.animation import frame_scenes
 from ..scene.model import Object, Scene
 from ..scene.validate import validate_scene
@@ -39,6 +41,7 @@ from .records import colour_row, flat_corners, light_row, record_planes, records
 from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
+SRGB8_WGSL = (Path(__file__).parent / "srgb8.wgsl").read_text(encoding="utf-8")
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
 
 
@@ -52,6 +55,9 @@ class _Target:
     readback: wgpu.GPUBuffer
     row_bytes: int
     spare: wgpu.GPUBuffer | None = None  # a second readback buffer, for frame sequences
+    packed: wgpu.GPUBuffer | None = None  # the 8-bit sRGB frame, written by encode_srgb8
+    encode_group: wgpu.GPUBindGroup | None = None
+    readback8: tuple = ()  # two readback buffers for 8-bit frames
 
 
 def same_values(a, b) -> bool:
@@ -163,6 +169,7 @@ class Renderer:
         self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
         self._target: _Target | None = None
         self._last_frame: _FramePlan | None = None  # the last scene's draws: an equal scene reuses them
+        self._srgb8: tuple | None = None  # the 8-bit encoder's bind group layout and pipeline
 
     @property
     def adapter_description(self) -> str:
@@ -392,7 +399,8 @@ class Renderer:
         if t is not None and (t.width, t.height) == (width, height):
             return t
         colour = self.device.create_texture(size=(width, height, 1), format=COLOUR_FORMAT,
-                                            usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+                                            usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC
+                                            | wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.COPY_DST)
         depth = self.device.create_texture(size=(width, height, 1), format=DEPTH_FORMAT,
                                            usage=wgpu.TextureUsage.RENDER_ATTACHMENT)
         row_bytes = -(-16 * width // 256) * 256
@@ -403,14 +411,23 @@ class Renderer:
 
     # --- rendering -------------------------------------------------------------------------
 
-    def render(self, scene: Scene) -> np.ndarray:
+    def render(self, scene: Scene, *, srgb8: bool = False) -> np.ndarray:
         """Render ``scene``.
+
+        Parameters
+        ----------
+        srgb8 : bool, optional
+            Return the 8-bit sRGB image a PNG or GIF stores instead, encoded on the device
+            from the same float32 frame (a quarter of the bytes read back, no host arithmetic).
 
         Returns
         -------
-        image : (H, W, 4) float32
+        image : (H, W, 4) float32, or (H, W, 3) uint8 with ``srgb8``
             Linear RGBA, unclamped; row 0 is the top row; alpha is 1 where a
-            surface covers the pixel centre and 0 elsewhere.
+            surface covers the pixel centre and 0 elsewhere. With ``srgb8``: clamped sRGB,
+            :func:`wgshade.output.srgb_encode` of the float image but rounded on the device
+            (pack4x8unorm), which differs from it by one step at most and only where
+            255·s lies within 1e-3 of a rounding boundary (docs/performance.md).
 
         Raises
         ------
@@ -422,6 +439,8 @@ class Renderer:
         plan = self._last_frame
         if plan is None or not plan.still_valid(scene):
             plan = self._new_plan(validate_scene(scene))
+        if srgb8:
+            return self._draw8(plan)
         return self._draw(plan)
 
     def _new_plan(self, v: Scene) -> "_FramePlan":
@@ -455,6 +474,78 @@ class Renderer:
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), bool(keys and keys[0].depth),
                           frame_group, draws, tuple(s.render.background), (w, h), tiles, frame)
+
+    def _draw8(self, plan: "_FramePlan") -> np.ndarray:
+        """The frame as 8-bit sRGB (H, W, 3): encoded on the device, or for tiled frames on
+        the host from the float frame (the same rounding rule as the file writers')."""
+        if plan.tiles is not None:
+            return srgb_encode(self._draw(plan)[..., :3])
+        self.stats["frames"] += 1
+        w, h = plan.size
+        readback = self._encoder(plan.target)[0]
+        self._submit(plan, readback, srgb8=True)
+        readback.map_sync(wgpu.MapMode.READ)
+        return self._copy_out8(readback, w, h)
+
+    def _encoder(self, target: _Target) -> tuple:
+        """The 8-bit readback buffers of ``target`` (made when first needed), with the
+        compute pipeline of wgshade/gpu/srgb8.wgsl and its bind group."""
+        if self._srgb8 is None:
+            module = self.device.create_shader_module(code=SRGB8_WGSL)
+            layout = self.device.create_bind_group_layout(entries=[
+                {"binding": 0, "visibility": wgpu.ShaderStage.COMPUTE,
+                 "texture": {"sample_type": wgpu.TextureSampleType.unfilterable_float}},
+                {"binding": 1, "visibility": wgpu.ShaderStage.COMPUTE,
+                 "buffer": {"type": wgpu.BufferBindingType.storage}}])
+            pipeline = self.device.create_compute_pipeline(
+                layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
+                compute={"module": module, "entry_point": "encode_srgb8"})
+            self._srgb8 = (layout, pipeline)
+        if target.packed is None:
+            size = 4 * target.width * target.height
+            target.packed = self.device.create_buffer(size=size, usage=wgpu.BufferUsage.STORAGE
+                                                      | wgpu.BufferUsage.COPY_SRC)
+            target.encode_group = self.device.create_bind_group(layout=self._srgb8[0], entries=[
+                {"binding": 0, "resource": target.colour_view},
+                {"binding": 1, "resource": {"buffer": target.packed}}])
+            target.readback8 = tuple(self.device.create_buffer(
+                size=size, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ) for _ in range(2))
+        return target.readback8
+
+    def encode_srgb8(self, image: np.ndarray) -> np.ndarray:
+        """Any (H, W, 4) float32 linear image through the device's 8-bit sRGB encoder, as
+        :meth:`render` with ``srgb8`` applies it to a frame (for checking it on chosen values).
+
+        Returns
+        -------
+        (H, W, 3) uint8
+        """
+        h, w = image.shape[:2]
+        target = self._target_for(w, h)
+        self.device.queue.write_texture({"texture": target.colour}, np.ascontiguousarray(image, np.float32),
+                                        {"bytes_per_row": 16 * w, "rows_per_image": h}, (w, h, 1))
+        readback = self._encoder(target)[0]
+        encoder = self.device.create_command_encoder()
+        self._encode_pass(encoder, target, readback)
+        self.device.queue.submit([encoder.finish()])
+        readback.map_sync(wgpu.MapMode.READ)
+        return self._copy_out8(readback, w, h)
+
+    def _encode_pass(self, encoder, target: _Target, readback: wgpu.GPUBuffer) -> None:
+        cp = encoder.begin_compute_pass()
+        cp.set_pipeline(self._srgb8[1])
+        cp.set_bind_group(0, target.encode_group)
+        cp.dispatch_workgroups(-(-target.width // 8), -(-target.height // 8))
+        cp.end()
+        encoder.copy_buffer_to_buffer(target.packed, 0, readback, 0, target.packed.size)
+
+    @staticmethod
+    def _copy_out8(readback: wgpu.GPUBuffer, w: int, h: int) -> np.ndarray:
+        try:
+            mapped = np.frombuffer(readback.read_mapped(copy=False), dtype=np.uint8)
+            return mapped[: 4 * w * h].reshape(h, w, 4)[..., :3].copy()
+        finally:
+            readback.unmap()
 
     def _draw(self, plan: "_FramePlan") -> np.ndarray:
         """Encode the plan's draws, submit, and read the image back (one copy)."""
@@ -500,9 +591,10 @@ class Renderer:
         return self._copy_out(target, target.readback, w, h, out)
 
     def _submit(self, plan: "_FramePlan", readback: wgpu.GPUBuffer, viewport: tuple | None = None,
-                size: tuple | None = None) -> None:
+                size: tuple | None = None, srgb8: bool = False) -> None:
         """Encode the plan's draws and the copy of the target's corner of ``size`` into
-        ``readback``, and submit them; the device works on them while the host goes on."""
+        ``readback`` (with ``srgb8``: the whole target encoded to 8-bit sRGB first), and
+        submit them; the device works on them while the host goes on."""
         target = plan.target
         w, h = size or (target.width, target.height)
         encoder = self.device.create_command_encoder()
@@ -530,10 +622,13 @@ class Renderer:
             else:
                 rp.draw(gb.count)
         rp.end()
-        encoder.copy_texture_to_buffer(
-            {"texture": target.colour},
-            {"buffer": readback, "offset": 0, "bytes_per_row": target.row_bytes, "rows_per_image": h},
-            (w, h, 1))
+        if srgb8:
+            self._encode_pass(encoder, target, readback)
+        else:
+            encoder.copy_texture_to_buffer(
+                {"texture": target.colour},
+                {"buffer": readback, "offset": 0, "bytes_per_row": target.row_bytes, "rows_per_image": h},
+                (w, h, 1))
         self.device.queue.submit([encoder.finish()])
 
     @staticmethod
@@ -551,7 +646,7 @@ class Renderer:
             readback.unmap()
         return out
 
-    def render_frames(self, scene: Scene, frames: int | None = None):
+    def render_frames(self, scene: Scene, frames: int | None = None, *, srgb8: bool = False):
         """Render the frames of ``scene``'s ``[animation]``, one after another.
 
         All frames are made and validated first (a bad frame raises before any is
@@ -561,34 +656,40 @@ class Renderer:
         ----------
         frames : int, optional
             How many (default: the animation's own ``frames``).
+        srgb8 : bool, optional
+            Yield 8-bit sRGB frames, as :meth:`render` with ``srgb8``.
 
         Yields
         ------
-        image : (H, W, 4) float32
+        image : (H, W, 4) float32, or (H, W, 3) uint8 with ``srgb8``
             As :meth:`render`, one per frame.
         """
         scenes = frame_scenes(scene, frames)  # validated there: not again here
         plan = self._new_plan(scenes[0])
         if plan.tiles is not None:  # tiles reuse one readback buffer: one frame at a time
-            yield self._draw(plan)
+            draw = self._draw8 if srgb8 else self._draw
+            yield draw(plan)
             for v in scenes[1:]:
-                yield self._draw(self._new_plan(v))
+                yield draw(self._new_plan(v))
             return
-        yield from self._pipelined(plan, scenes[1:])
+        yield from self._pipelined(plan, scenes[1:], srgb8)
 
-    def _pipelined(self, plan: "_FramePlan", rest: list[Scene]):
+    def _pipelined(self, plan: "_FramePlan", rest: list[Scene], srgb8: bool = False):
         """Frames with two readback buffers in turn: frame k+1 is set up on the host while the
         device draws frame k, and drawn while the host copies frame k out and the caller uses
         it. Queue order keeps it exact: frame k+1's uploads land after frame k's draws, and its
         draws after frame k's copy out of the shared target."""
         target = plan.target
-        if target.spare is None:
-            target.spare = self.device.create_buffer(size=target.readback.size,
-                                                     usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
-        ring = (target.readback, target.spare)
+        if srgb8:
+            ring = self._encoder(target)
+        else:
+            if target.spare is None:
+                target.spare = self.device.create_buffer(size=target.readback.size,
+                                                         usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+            ring = (target.readback, target.spare)
         w, h = plan.size
         self.stats["frames"] += 1
-        self._submit(plan, ring[0], size=(w, h))
+        self._submit(plan, ring[0], size=(w, h), srgb8=srgb8)
         mapped = None
         try:
             for k in range(len(rest) + 1):
@@ -597,9 +698,9 @@ class Renderer:
                 mapped = ring[k % 2]
                 if following is not None:
                     self.stats["frames"] += 1
-                    self._submit(following, ring[(k + 1) % 2], size=(w, h))
+                    self._submit(following, ring[(k + 1) % 2], size=(w, h), srgb8=srgb8)
                 mapped = None
-                yield self._copy_out(target, ring[k % 2], w, h)
+                yield self._copy_out8(ring[k % 2], w, h) if srgb8 else self._copy_out(target, ring[k % 2], w, h)
         finally:
             if mapped is not None:  # the caller stopped early: leave the buffers unmapped
                 mapped.unmap()
