@@ -551,6 +551,29 @@ def batch_case(rounds: int) -> dict[str, list[float]]:
     return out
 
 
+def print_pygfx(repeat: int) -> None:
+    """The same sphere and lights in pygfx against wgshade's float32 frame and its 8-bit sRGB
+    frame (what pygfx returns), in one run."""
+    import tomllib  # noqa: PLC0415
+
+    import wgshade  # noqa: PLC0415
+
+    peer = pygfx_case(repeat)
+    if peer is None:
+        print("\npygfx is not installed (pip install 'wgshade[bench]'): no peer figures")
+        return
+    s = wgshade.scene_from_dict(tomllib.loads(SPHERE3.format(size=1024)))
+    renderer = _renderer()
+    ours = alternate({"float32": lambda: renderer.render(s), "8-bit": lambda: renderer.render(s, srgb8=True)},
+                     repeat, 2)
+    eight = statistics.median(ours["8-bit"])
+    print("\n| peer, 64-segment sphere, 3 point lights, 1024² | frame | wgshade 8-bit / this |\n|---|---|---|")
+    print(f"| wgshade, float32 RGBA to NumPy | {fmt(ours['float32'])} | |")
+    print(f"| wgshade, 8-bit sRGB to NumPy (`srgb8=True`) | {fmt(ours['8-bit'])} | |")
+    for name, ts in peer.items():
+        print(f"| {name} (8-bit RGBA to NumPy) | {fmt(ts)} | {eight / statistics.median(ts):.2f} |", flush=True)
+
+
 def print_throughput(rounds: int) -> None:
     print("\n| frame sequence, sphere, 3 lights, float32, per frame | one at a time | render_frames | "
           "throughput gain | goal |\n|---|---|---|---|---|")
@@ -592,7 +615,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
-    ap.add_argument("--only", choices=("batch", "gl", "throughput"), help="run one case alone")
+    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx"), help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     sizes = [int(x) for x in args.sizes.split(",")]
@@ -604,6 +627,9 @@ def main() -> None:
         return
     if args.only == "throughput":
         print_throughput(max(3, args.rounds // 2))
+        return
+    if args.only == "pygfx":
+        print_pygfx(max(3, args.repeat // 2))
         return
     rows = ["| case | bare wgpu-py | wgshade | ratio | goal |", "|---|---|---|---|---|"]
     goals = {256: "1.5", 1024: "1.3"}
@@ -644,15 +670,7 @@ def main() -> None:
         t = specialization_case(text, max(3, args.repeat // 2), max(2, args.rounds // 2))
         print(f"| {case} | {fmt(t['specialized'])} | {fmt(t['every feature'])} | {fmt(t['compile specialized'])} "
               f"| {fmt(t['compile every feature'])} |", flush=True)
-    peer = pygfx_case(max(3, args.repeat // 2))
-    if peer is None:
-        print("\npygfx is not installed (pip install 'wgshade[bench]'): no peer figures")
-    else:
-        ours = mesh_case(SPHERE3.format(size=1024), max(3, args.repeat // 2), 2)["wgshade"]
-        print("\n| peer, 64-segment sphere, 3 point lights, 1024² | frame | wgshade is faster by |\n|---|---|---|")
-        print(f"| wgshade (float32 RGBA to NumPy) | {fmt(ours)} | |")
-        for name, ts in peer.items():
-            print(f"| {name} (8-bit RGBA to NumPy) | {fmt(ts)} | {statistics.median(ts) / statistics.median(ours):.1f}× |")
+    print_pygfx(max(3, args.repeat // 2))
     rb = readback_share(2048, max(3, args.repeat // 3), args.rounds)
     full, render = statistics.median(rb["with readback"]), statistics.median(rb["render only"])
     print(f"\nreadback at 2048² (bare pipeline): frame {1e3 * full:.1f} ms, without the copy to NumPy "
