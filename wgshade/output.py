@@ -7,6 +7,7 @@ import os
 import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
+from functools import lru_cache
 
 import numpy as np
 
@@ -56,6 +57,26 @@ def srgb_encode(linear: np.ndarray, *, bits: int = 8) -> np.ndarray:
         s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
         out[start:start + rows] = np.round(s * scale)
     return out
+
+
+@lru_cache(maxsize=1)
+def srgb8_edges() -> np.ndarray:
+    """(255,) float32: edge k is the smallest float32 value whose 8-bit :func:`srgb_encode`
+    is k + 1 or more. The encoding is monotonic, so the 8-bit value of any float32 c is the
+    number of edges at or below it: what the device's encoder (wgshade/gpu/srgb8.wgsl)
+    computes, bit for bit the same as :func:`srgb_encode`.
+
+    Found by bisection over the bit patterns of the non-negative float32 values, which are in
+    the order of the values: encode(0) = 0 < k + 1 <= 255 = encode(1).
+    """
+    want = np.arange(1, 256)
+    lo = np.zeros(255, np.uint32)
+    hi = np.full(255, np.float32(1.0).view(np.uint32))
+    while (hi - lo > 1).any():
+        mid = lo + (hi - lo) // 2
+        up = srgb_encode(mid.view(np.float32)) >= want
+        hi, lo = np.where(up, mid, hi), np.where(up, lo, mid)
+    return hi.view(np.float32)
 
 
 def _usual_permissions(path: str) -> None:

@@ -17,7 +17,7 @@ import wgpu
 from ..errors import SceneError, ShaderError
 from ..geometry.camera import render_space, view_projection
 from ..geometry.objects import geometry_key, object_mesh
-from ..output import srgb_encode
+from ..output import srgb8_edges, srgb_encode
 from ..scene.animation import frame_scenes
 from ..scene.model import Object, Scene
 from ..scene.validate import validate_scene
@@ -425,9 +425,8 @@ class Renderer:
         image : (H, W, 4) float32, or (H, W, 3) uint8 with ``srgb8``
             Linear RGBA, unclamped; row 0 is the top row; alpha is 1 where a
             surface covers the pixel centre and 0 elsewhere. With ``srgb8``: clamped sRGB,
-            :func:`wgshade.output.srgb_encode` of the float image but rounded on the device
-            (pack4x8unorm), which differs from it by one step at most and only where
-            255·s lies within 1e-3 of a rounding boundary (docs/performance.md).
+            equal value for value to :func:`wgshade.output.srgb_encode` of the float image
+            (the device counts the float32 edges of :func:`wgshade.output.srgb8_edges`).
 
         Raises
         ------
@@ -496,18 +495,22 @@ class Renderer:
                 {"binding": 0, "visibility": wgpu.ShaderStage.COMPUTE,
                  "texture": {"sample_type": wgpu.TextureSampleType.unfilterable_float}},
                 {"binding": 1, "visibility": wgpu.ShaderStage.COMPUTE,
-                 "buffer": {"type": wgpu.BufferBindingType.storage}}])
+                 "buffer": {"type": wgpu.BufferBindingType.storage}},
+                {"binding": 2, "visibility": wgpu.ShaderStage.COMPUTE,
+                 "buffer": {"type": wgpu.BufferBindingType.read_only_storage}}])
             pipeline = self.device.create_compute_pipeline(
                 layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
                 compute={"module": module, "entry_point": "encode_srgb8"})
-            self._srgb8 = (layout, pipeline)
+            edges = self.device.create_buffer_with_data(data=srgb8_edges(), usage=wgpu.BufferUsage.STORAGE)
+            self._srgb8 = (layout, pipeline, edges)
         if target.packed is None:
             size = 4 * target.width * target.height
             target.packed = self.device.create_buffer(size=size, usage=wgpu.BufferUsage.STORAGE
                                                       | wgpu.BufferUsage.COPY_SRC)
             target.encode_group = self.device.create_bind_group(layout=self._srgb8[0], entries=[
                 {"binding": 0, "resource": target.colour_view},
-                {"binding": 1, "resource": {"buffer": target.packed}}])
+                {"binding": 1, "resource": {"buffer": target.packed}},
+                {"binding": 2, "resource": {"buffer": self._srgb8[2]}}])
             target.readback8 = tuple(self.device.create_buffer(
                 size=size, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ) for _ in range(2))
         return target.readback8
