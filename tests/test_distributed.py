@@ -132,6 +132,9 @@ def test_frames_come_in_order_bit_identical_even_when_a_worker_dies(shared_devic
     assert len(there) == 8 and all(np.array_equal(a, b) for a, b in zip(here, there, strict=True))
     assert not all(np.array_equal(here[0], h) for h in here[1:])  # the camera moved
     cluster.client.wait_for_workers(2, timeout=60)
+    eight = list(render_frames(cluster, scene, srgb8=True))  # 8-bit frames, encoded on the workers
+    assert all(np.array_equal(a, b) for a, b in zip(shared_device.render_frames(scene, srgb8=True), eight,
+                                                    strict=True))
 
 
 def test_sweep_rows_are_the_same_apart_from_times(shared_device, cluster):

@@ -41,3 +41,24 @@ def test_the_baseline_check_can_fail(bench):
 
     with pytest.raises(AssertionError, match="same image"):
         bench._same(np.zeros((2, 2, 4)), np.full((2, 2, 4), 1e-3), "x")
+
+
+def test_the_opengl_peer_gives_wgshades_image(bench):
+    """moderngl on llvmpipe (the [bench] extra; tools/dev.sh installs Mesa's EGL and GL for the
+    suite): the plane and the Phong and Gouraud spheres, each checked against wgshade."""
+    cases = bench.gl_cases([32], 1, 1, sphere=48)  # raises if an image differs
+    assert [len(t["moderngl"]) for _, t in cases] == [1, 1, 1]
+
+
+def test_the_minimal_pair_makes_one_image_on_both_drivers():
+    import numpy as np
+
+    sys.path.insert(0, str(TOOLS))
+    try:
+        pair = importlib.import_module("lavapipe_pair")
+    finally:
+        sys.path.remove(str(TOOLS))
+    vk, gl = pair.vulkan_steps(32), pair.opengl_steps(32)
+    last = pair.STEPS[-1]
+    assert np.array_equal(vk[last](), gl[last]())
+    assert all(vk[s]() is None and gl[s]() is None for s in pair.STEPS[:-1])

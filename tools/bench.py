@@ -461,7 +461,7 @@ def gl_for(scene, shading: str = "phong"):
                                    lights, m.shininess, shading=shading)
 
 
-def gl_cases(sizes: list[int], repeat: int, rounds: int) -> list[tuple[str, dict[str, list[float]]]]:
+def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> list[tuple[str, dict[str, list[float]]]]:
     """wgshade against moderngl on llvmpipe (OpenGL, the same Mesa), each checked to give the
     same image first: the plane at each size, and the 64-segment sphere with 3 point lights at
     1024², Phong and Gouraud."""
@@ -481,12 +481,12 @@ def gl_cases(sizes: list[int], repeat: int, rounds: int) -> list[tuple[str, dict
                       repeat if size < 2048 else max(3, repeat // 3), rounds)
         out.append((f"plane, 1 point light, {size}²", t))
     for shading in ("phong", "gouraud"):
-        text = SPHERE3.format(size=1024).replace('segments = 64', f'segments = 64\nshading = "{shading}"')
+        text = SPHERE3.format(size=sphere).replace('segments = 64', f'segments = 64\nshading = "{shading}"')
         s = wgshade.scene_from_dict(tomllib.loads(text))
         gl = gl_for(s, shading)
         _same(renderer.render(s), gl(), f"moderngl sphere {shading}", MESH_TOL)
         t = alternate({"wgshade": lambda s=s: renderer.render(s), "moderngl": gl}, repeat, rounds)
-        out.append((f"64-segment sphere, 3 point lights, {shading}, 1024²", t))
+        out.append((f"64-segment sphere, 3 point lights, {shading}, {sphere}²", t))
     return out
 
 

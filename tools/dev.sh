@@ -4,15 +4,17 @@
 #   bash tools/dev.sh test [pytest args]     # the whole suite, then the rendering tests on
 #                                            # llvmpipe's 128-bit path
 # Installs Debian's Vulkan loader and lavapipe (libvulkan1, mesa-vulkan-drivers), for
-# `test` also chromium and chromium-driver, and a virtual environment in .venv with the
+# `test` also chromium and chromium-driver, Mesa's EGL and OpenGL (libegl1,
+# libgl1-mesa-dri), and a virtual environment in .venv with the
 # package and its test dependencies; when all of that is in place it installs nothing.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$root/.venv"
 
 pkgs=(libvulkan1 mesa-vulkan-drivers)
-# the suite also drives the watcher's live page in a real headless browser
-[ "${1:-}" = "test" ] && pkgs+=(chromium chromium-driver)
+# the suite also drives the watcher's live page in a real headless browser, and checks the
+# OpenGL peer of tools/bench.py (moderngl on Mesa's llvmpipe, through EGL)
+[ "${1:-}" = "test" ] && pkgs+=(chromium chromium-driver libegl1 libgl1-mesa-dri)
 need_pkgs=()
 for pkg in "${pkgs[@]}"; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" || need_pkgs+=("$pkg")

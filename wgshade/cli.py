@@ -151,7 +151,7 @@ def _render_frames(args) -> int:
     with _runner(args, "render") as runner:
         if isinstance(runner, LocalRunner):
             return _frames_here(args, scene, animation, count, runner.renderer)
-        frames = render_frames(runner, scene, count)
+        frames = render_frames(runner, scene, count, srgb8=sequence_wants_srgb8(args.output, args.depth))
         next_frame = next(frames)  # every frame validated before the first is rendered: nothing written before
         made = next(runner.imap([Task(tasks.made_by_worker, (scene,))]))[1]
         paths = write_sequence(args.output, itertools.chain([next_frame], frames), count, fps=animation.fps,

@@ -9,9 +9,9 @@ from ..provenance import made_by
 from ..scene.model import Scene
 
 
-def render(renderer, scene: Scene) -> np.ndarray:
-    """One frame: (H, W, 4) float32, as :meth:`Renderer.render`."""
-    return renderer.render(scene)
+def render(renderer, scene: Scene, srgb8: bool = False) -> np.ndarray:
+    """One frame: (H, W, 4) float32, or (H, W, 3) uint8 sRGB, as :meth:`Renderer.render`."""
+    return renderer.render(scene, srgb8=srgb8)
 
 
 def made_by_worker(renderer, scene: Scene) -> dict[str, str]:
