@@ -189,11 +189,12 @@ def real_cluster(tmp_path):
         with Client(scheduler_file=str(info), timeout=60) as client:
             client.wait_for_workers(2, timeout=60)
             yield client.scheduler.address
-    finally:
-        for p in procs[::-1]:
-            p.terminate()
-        for p in procs:
-            p.wait(timeout=30)
+    finally:  # the workers first: with the scheduler gone they would wait out their timeouts
+        for group in (procs[1:], procs[:1]):
+            for p in group:
+                p.terminate()
+            for p in group:
+                p.wait(timeout=30)
 
 
 def test_a_real_scheduler_and_two_workers_give_the_same_results(shared_device, real_cluster, tmp_path):

@@ -57,7 +57,7 @@ case "$cmd" in
         cd "$root"
         [ $# -gt 0 ] && exec "$venv/bin/python" -m pytest "$@"
         "$venv/bin/ruff" check wgshade tests tools  # pyproject.toml's rule set
-        "$venv/bin/python" -m pytest
+        "$venv/bin/python" -m pytest -n 2  # two processes, each with its own device (pytest-xdist)
         echo "--- examples/ci-project, as a user's CI runs it" >&2
         bash "$root/tools/example_ci.sh"
         echo "--- again with LP_NATIVE_VECTOR_WIDTH=128" >&2
