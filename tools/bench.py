@@ -116,9 +116,11 @@ def _renderer():
     return _RENDERER[0]
 
 
-def bare_for(scene, device=None):
-    """The bare mesh pipeline for a wgshade scene of point lights without attenuation: the
-    same float32 triangles, matrices and colour products, hand-written WGSL."""
+def peer_inputs(scene) -> tuple:
+    """What a hand-written peer draws for a wgshade scene of point lights without attenuation:
+    the same float32 triangles, matrices and colour products (formed on the host, as wgshade
+    does). Returns (object, size, positions, normals, faces, view-projection, eye, base colour,
+    [(position, ρd·Id, ρs·Is)], shininess)."""
     from wgshade.geometry.camera import view_projection
     from wgshade.geometry.objects import object_mesh
     from wgshade.scene.validate import validate_scene
@@ -130,8 +132,14 @@ def bare_for(scene, device=None):
     base = np.add(m.emission, np.multiply(m.ambient, s.lighting.global_ambient))
     lights = [(l.position, np.multiply(m.diffuse, l.diffuse), np.multiply(m.specular, l.specular)) for l in s.lights]
     vp = view_projection(s.camera, s.render.width, s.render.height)
-    return bare.make_mesh_frame(s.render.width, mesh.positions, mesh.normals, mesh.faces, vp, s.camera.eye, base,
-                                lights, m.shininess, depth=obj.shape != "plane", device=device)
+    return (obj, s.render.width, mesh.positions, mesh.normals, mesh.faces, vp, s.camera.eye, base, lights,
+            m.shininess)
+
+
+def bare_for(scene, device=None):
+    """The bare mesh pipeline for ``scene`` (:func:`peer_inputs`), hand-written WGSL."""
+    obj, *inputs = peer_inputs(scene)
+    return bare.make_mesh_frame(*inputs, depth=obj.shape != "plane", device=device)
 
 
 def mesh_case(text: str, repeat: int, rounds: int) -> dict[str, list[float]]:
@@ -442,23 +450,11 @@ def geometry_times(repeat: int) -> dict[str, list[float]]:
 
 
 def gl_for(scene, shading: str = "phong"):
-    """The moderngl peer for a wgshade scene of point lights without attenuation (as
-    :func:`bare_for`): the same float32 triangles, matrices and colour products, in GLSL."""
+    """The moderngl peer for ``scene`` (:func:`peer_inputs`), in GLSL."""
     import gl_peer  # noqa: PLC0415 (needs moderngl, the [bench] extra)
 
-    from wgshade.geometry.camera import view_projection  # noqa: PLC0415
-    from wgshade.geometry.objects import object_mesh  # noqa: PLC0415
-    from wgshade.scene.validate import validate_scene  # noqa: PLC0415
-
-    s = validate_scene(scene)
-    (obj,) = s.objects
-    mesh = object_mesh(obj)
-    m = obj.material
-    base = np.add(m.emission, np.multiply(m.ambient, s.lighting.global_ambient))
-    lights = [(l.position, np.multiply(m.diffuse, l.diffuse), np.multiply(m.specular, l.specular)) for l in s.lights]
-    vp = view_projection(s.camera, s.render.width, s.render.height)
-    return gl_peer.make_mesh_frame(s.render.width, mesh.positions, mesh.normals, mesh.faces, vp, s.camera.eye, base,
-                                   lights, m.shininess, shading=shading)
+    _, *inputs = peer_inputs(scene)
+    return gl_peer.make_mesh_frame(*inputs, shading=shading)
 
 
 def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> list[tuple[str, dict[str, list[float]]]]:
