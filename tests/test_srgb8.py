@@ -3,18 +3,11 @@ the device, equal on every pixel to the float path's float64 encoding (output.sr
 
 How it is exact. srgb_encode is monotonic in its float32 input, so its value at c is the
 number of edges at or below c (output.srgb8_edges: edge k is the smallest float32 that
-encodes to k + 1 or more). The device estimates the value with the sRGB curve in float32,
-then compares c with the neighbouring edge, one step either way. That is enough if the
-estimate floor(0.5 + 255 · s_f32) is within one step, i.e. |255 · s_f32 − 255 · s| < 0.5.
-The WGSL accuracy rules bound it (pow(x, y) is exp2(y · log2 x); x in [0.0031308, 1]):
-- log2 x: 2^-21 absolute on [0.5, 2], 3 ULP elsewhere; |log2 x| ≤ 8.33, so ≤ 3 · 2^-20;
-- t = y · log2 x, with y = 1/2.4 rounded (2^-24 relative) and t rounded (2^-24 · 3.47):
-  |Δt| ≤ 0.417 · 2.86e-6 + 3.47 · 2^-24 · 2 ≈ 1.6e-6;
-- exp2 t for |t| ≤ 3.47: 3 + 2 · 3.47 ≈ 10 ULP (≤ 1.2e-6 relative), plus ln 2 · Δt (1.1e-6);
-- 1.055 · p − 0.055: the constants and two roundings, 2.5e-7; so |Δs| ≤ 2.6e-6;
-- 255 · s rounded in float32: 255 · 2^-24 = 1.5e-5.
-In all 255 · 2.6e-6 + 1.5e-5 ≈ 6.8e-4 of a step, far inside one (the linear segment and the
-branch point add less than 3e-5).
+encodes to k + 1 or more). The device takes c's bucket (the top 18 bits of its bit pattern),
+reads how many edges lie below the bucket (output.srgb8_buckets), and compares c with the next
+edge. One comparison is enough because no bucket holds two edges: a bucket is 2^14 ULPs, at
+most 2^-9 relative to its values, and the edges are at least 0.9 % apart relative to theirs. Comparing
+float32 values is exact, so the device's value is srgb_encode's, for every float32 input.
 """
 
 from __future__ import annotations
@@ -24,7 +17,7 @@ import pytest
 from helpers import L, O, scene, shiny
 
 import wgshade
-from wgshade.output import srgb8_edges, srgb_encode
+from wgshade.output import SRGB8_BUCKET_SHIFT, srgb8_buckets, srgb8_edges, srgb_encode
 
 
 def boundary_values() -> np.ndarray:
@@ -32,6 +25,19 @@ def boundary_values() -> np.ndarray:
     near = srgb8_edges()[:, None].astype(np.float64) * (1.0 + np.arange(-1500, 1500)[None, :] * 2.0 ** -23)
     special = np.array([np.nan, np.inf, -np.inf, -1.0, -0.0, 0.0, 1.0, 1.5, 1e30, 0.0031308, 1e-40], np.float32)
     return np.concatenate([near.astype(np.float32).ravel(), special])
+
+
+def test_every_bucket_holds_at_most_one_edge_and_counts_those_below():
+    e = srgb8_edges()
+    counts = srgb8_buckets()
+    assert SRGB8_BUCKET_SHIFT == 14  # the docstring's figures
+    one = int(np.float32(1.0).view(np.uint32))
+    assert len(counts) == (one >> 14) + 1 and counts[0] == 0 and counts[-1] == 255  # 1.0: past every edge
+    lows = (np.arange(len(counts), dtype=np.uint64) << 14).astype(np.uint32).view(np.float32)
+    assert (counts == np.searchsorted(e, lows, side="right")).all()
+    highs = (np.arange(len(counts), dtype=np.uint64) << 14 | 0x3FFF).astype(np.uint32).view(np.float32)
+    assert (np.searchsorted(e, highs, side="right") - counts <= 1).all()
+    assert np.diff(np.log(e.astype(np.float64))).min() > 2.0 ** -9  # why: edges wider apart than buckets
 
 
 def test_the_edges_are_where_the_float_path_steps():

@@ -63,8 +63,7 @@ def srgb_encode(linear: np.ndarray, *, bits: int = 8) -> np.ndarray:
 def srgb8_edges() -> np.ndarray:
     """(255,) float32: edge k is the smallest float32 value whose 8-bit :func:`srgb_encode`
     is k + 1 or more. The encoding is monotonic, so the 8-bit value of any float32 c is the
-    number of edges at or below it: what the device's encoder (wgshade/gpu/srgb8.wgsl)
-    computes, bit for bit the same as :func:`srgb_encode`.
+    number of edges at or below it.
 
     Found by bisection over the bit patterns of the non-negative float32 values, which are in
     the order of the values: encode(0) = 0 < k + 1 <= 255 = encode(1).
@@ -77,6 +76,27 @@ def srgb8_edges() -> np.ndarray:
         up = srgb_encode(mid.view(np.float32)) >= want
         hi, lo = np.where(up, mid, hi), np.where(up, lo, mid)
     return hi.view(np.float32)
+
+
+SRGB8_BUCKET_SHIFT = 14  # a bucket: the float32 values whose bit patterns agree but for the last 14 bits
+
+
+@lru_cache(maxsize=1)
+def srgb8_buckets() -> np.ndarray:
+    """(B,) uint8: for each bucket of float32 values in [0, 1] (bit pattern >> SRGB8_BUCKET_SHIFT), the number
+    of :func:`srgb8_edges` at or below its smallest value. No bucket holds more than one edge
+    (checked here), so the 8-bit value of c is its bucket's count, plus one where c is at or
+    above the next edge: what the device's encoder (wgshade/gpu/srgb8.wgsl) computes, equal
+    value for value to :func:`srgb_encode`."""
+    edges = srgb8_edges()
+    count = (int(np.float32(1.0).view(np.uint32)) >> SRGB8_BUCKET_SHIFT) + 1
+    first = (np.arange(count, dtype=np.uint64) << SRGB8_BUCKET_SHIFT).astype(np.uint32)
+    last = first + np.uint32((1 << SRGB8_BUCKET_SHIFT) - 1)
+    below = np.searchsorted(edges, first.view(np.float32), side="right")
+    within = np.searchsorted(edges, last.view(np.float32), side="right") - below
+    if within.max() > 1:  # the encoder's one comparison would not do
+        raise AssertionError("a bucket of float32 values holds more than one sRGB edge")
+    return below.astype(np.uint8)
 
 
 def _usual_permissions(path: str) -> None:

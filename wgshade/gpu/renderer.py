@@ -17,7 +17,7 @@ import wgpu
 from ..errors import SceneError, ShaderError
 from ..geometry.camera import render_space, view_projection
 from ..geometry.objects import geometry_key, object_mesh
-from ..output import srgb8_edges, srgb_encode
+from ..output import SRGB8_BUCKET_SHIFT, srgb8_buckets, srgb8_edges, srgb_encode
 from ..scene.animation import frame_scenes
 from ..scene.model import Object, Scene
 from ..scene.validate import validate_scene
@@ -426,7 +426,7 @@ class Renderer:
             Linear RGBA, unclamped; row 0 is the top row; alpha is 1 where a
             surface covers the pixel centre and 0 elsewhere. With ``srgb8``: clamped sRGB,
             equal value for value to :func:`wgshade.output.srgb_encode` of the float image
-            (the device counts the float32 edges of :func:`wgshade.output.srgb8_edges`).
+            (the device counts the float32 edges of :func:`wgshade.output.srgb8_buckets`).
 
         Raises
         ------
@@ -497,12 +497,20 @@ class Renderer:
                 {"binding": 1, "visibility": wgpu.ShaderStage.COMPUTE,
                  "buffer": {"type": wgpu.BufferBindingType.storage}},
                 {"binding": 2, "visibility": wgpu.ShaderStage.COMPUTE,
+                 "buffer": {"type": wgpu.BufferBindingType.read_only_storage}},
+                {"binding": 3, "visibility": wgpu.ShaderStage.COMPUTE,
                  "buffer": {"type": wgpu.BufferBindingType.read_only_storage}}])
             pipeline = self.device.create_compute_pipeline(
                 layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
-                compute={"module": module, "entry_point": "encode_srgb8"})
-            edges = self.device.create_buffer_with_data(data=srgb8_edges(), usage=wgpu.BufferUsage.STORAGE)
-            self._srgb8 = (layout, pipeline, edges)
+                compute={"module": module, "entry_point": "encode_srgb8",
+                         "constants": {"BUCKET_SHIFT": SRGB8_BUCKET_SHIFT}})
+            edges = np.append(srgb8_edges(), np.float32(np.inf))  # the last: no edge above
+            counts = srgb8_buckets()
+            words = np.zeros(-(-len(counts) // 4) * 4, np.uint8)
+            words[: len(counts)] = counts
+            self._srgb8 = (layout, pipeline,
+                           self.device.create_buffer_with_data(data=edges, usage=wgpu.BufferUsage.STORAGE),
+                           self.device.create_buffer_with_data(data=words.view(np.uint32), usage=wgpu.BufferUsage.STORAGE))
         if target.packed is None:
             size = 4 * target.width * target.height
             target.packed = self.device.create_buffer(size=size, usage=wgpu.BufferUsage.STORAGE
@@ -510,7 +518,8 @@ class Renderer:
             target.encode_group = self.device.create_bind_group(layout=self._srgb8[0], entries=[
                 {"binding": 0, "resource": target.colour_view},
                 {"binding": 1, "resource": {"buffer": target.packed}},
-                {"binding": 2, "resource": {"buffer": self._srgb8[2]}}])
+                {"binding": 2, "resource": {"buffer": self._srgb8[2]}},
+                {"binding": 3, "resource": {"buffer": self._srgb8[3]}}])
             target.readback8 = tuple(self.device.create_buffer(
                 size=size, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ) for _ in range(2))
         return target.readback8

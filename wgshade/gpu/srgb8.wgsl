@@ -3,26 +3,24 @@
 //
 // srgb_encode (wgshade.output, float64) is monotonic in its float32 input, so the 8-bit value
 // of c is the number of edges at or below c, where edge k is the smallest float32 whose
-// encoding is k + 1 or more (output.srgb8_edges, found on the host by bisection). Comparing
-// float32 values is exact: the device's bytes equal the float path's, value for value (NaN
-// as 0, clamped to [0, 1], as there).
+// encoding is k + 1 or more (output.srgb8_edges, found on the host by bisection). The float32
+// values of a bucket (those whose bit patterns agree but for the last BUCKET_SHIFT bits) hold at most one edge between them
+// (output.srgb8_buckets checks it), so the value is the bucket's count of edges below it plus
+// one comparison. Comparing float32 values is exact: the device's bytes equal the float
+// path's, value for value (NaN as 0, clamped to [0, 1], as there).
+
+override BUCKET_SHIFT: u32;  // output.SRGB8_BUCKET_SHIFT, set when the pipeline is made
 
 @group(0) @binding(0) var frame: texture_2d<f32>;
 @group(0) @binding(1) var<storage, read_write> packed: array<u32>;
-@group(0) @binding(2) var<storage, read> edges: array<f32, 255>;
+@group(0) @binding(2) var<storage, read> edges: array<f32, 256>;  // the 255 edges, then +Inf
+@group(0) @binding(3) var<storage, read> buckets: array<u32>;  // four buckets' counts a word
 
-// The number of edges at or below c. The sRGB curve in float32 lands within one step of it:
-// |255 s_f32 - 255 s| <= 1e-3 by the WGSL accuracy rules for pow (tests/test_srgb8.py derives
-// it), so one comparison with the neighbouring edge makes the value exact. (A binary search
-// over the edges alone is exact too, but eight dependent loads per channel cost twice as much
-// on lavapipe.)
 fn srgb8(c: f32) -> u32 {
-    let x = clamp(select(0.0, c, c == c), 0.0, 1.0);
-    let s = select(1.055 * pow(x, 1.0 / 2.4) - 0.055, 12.92 * x, x <= 0.0031308);
-    var q = u32(floor(0.5 + 255.0 * s));
-    if (q > 0u && !(c >= edges[q - 1u])) {
-        q = q - 1u;
-    } else if (q < 255u && c >= edges[q]) {
+    let x = select(min(c, 1.0), 0.0, !(c > 0.0));  // NaN, -0 and below to +0; above 1 to 1
+    let b = bitcast<u32>(x) >> BUCKET_SHIFT;
+    var q = (buckets[b >> 2u] >> ((b & 3u) * 8u)) & 0xffu;
+    if (x >= edges[q]) {
         q = q + 1u;
     }
     return q;
