@@ -141,3 +141,27 @@ assert not loaded, loaded
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
+
+
+def test_exr_rows_record_where_they_were_made(shared_device, tmp_path):
+    import OpenEXR
+
+    paths = write_scenes(tmp_path, 1)
+    assert run_cli("batch", *paths, "-o", tmp_path / "out", "--format", "exr").returncode == 0
+    with OpenEXR.File(str(tmp_path / "out" / "s0.exr")) as f:
+        header, pixels = dict(f.header()), f.channels()["RGBA"].pixels.copy()  # the file's are freed on close
+    assert np.array_equal(pixels, shared_device.render(load_scene(paths[0])))
+    assert header["wgshade:scene"] == paths[0]
+    assert header["wgshade:specialization"].startswith("phong") and header["wgshade:adapter"]
+
+
+@pytest.mark.parametrize("args, fault", [
+    (["stability", "--workers", "0"], "stability --workers: must be at least 1"),
+    (["sweep", "-o", "OUT", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "sweep --scheduler: give"),
+    (["render", "SCENE", "-o", "OUT.png", "--workers", "2"], "render --workers: is for a frame sequence"),
+])
+def test_the_cluster_options_of_the_other_commands_fail_in_one_line(tmp_path, args, fault):
+    scene = write_scenes(tmp_path, 1)[0]
+    args = [a.replace("SCENE", scene).replace("OUT", str(tmp_path / "o")) for a in args]
+    r = run_cli(*args)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and fault in r.stderr, r.stderr
