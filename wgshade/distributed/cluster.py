@@ -44,6 +44,15 @@ def _call(fn, args: tuple):
     return worker.address, fn(worker.plugins[PLUGIN].renderer, *args)
 
 
+def worker_addresses(client: Client) -> list[str]:
+    """Every worker's address now (some Dask releases list only 5 unless asked for all)."""
+    try:
+        info = client.scheduler_info(n_workers=-1)
+    except TypeError:  # releases before the argument: they list all
+        info = client.scheduler_info()
+    return list(info["workers"])
+
+
 class Dispatch:
     """Which task a worker gets next: one of a group it has run already (its pipelines are
     compiled there), else one of a group no worker has started, else one of the group with
@@ -51,11 +60,16 @@ class Dispatch:
     index, so ungrouped tasks (frames) go out in order."""
 
     def __init__(self, tasks: list[Task]):
+        self.group_of = [t.group if t.group is not None else ("#", i) for i, t in enumerate(tasks)]
         self.left: dict = {}  # group -> remaining indices, in order
-        for i, t in enumerate(tasks):
-            self.left.setdefault(t.group if t.group is not None else ("#", i), []).append(i)
-        self.seen: dict[str, set] = {}
+        for i, g in enumerate(self.group_of):
+            self.left.setdefault(g, []).append(i)
+        self.seen: dict[str, set] = {}  # worker -> the groups it has run (or been given)
         self.started: set = set()
+
+    def ran(self, worker: str, i: int) -> None:
+        """Task ``i`` ran on ``worker``: elsewhere than it was given to, if its worker was lost."""
+        self.seen.setdefault(worker, set()).add(self.group_of[i])
 
     def __bool__(self) -> bool:
         return bool(self.left)
@@ -129,7 +143,7 @@ class DaskRunner:
 
     @property
     def workers(self) -> int:
-        return len(self.client.scheduler_info()["workers"])
+        return len(worker_addresses(self.client))
 
     @property
     def where(self) -> str:
@@ -160,7 +174,7 @@ class DaskRunner:
             return a
 
         def fill() -> None:
-            for w in self.client.scheduler_info()["workers"]:
+            for w in worker_addresses(self.client):
                 while dispatch and running.get(w, 0) < IN_FLIGHT:
                     i = dispatch.next_for(w)
                     t = tasks[i]
@@ -178,7 +192,8 @@ class DaskRunner:
             for f in done:
                 i, _, w = pending.pop(f.key)
                 running[w] -= 1
-                _, result = f.result()
+                where, result = f.result()
+                dispatch.ran(where, i)
                 fill()
                 if not ordered:
                     yield i, result
