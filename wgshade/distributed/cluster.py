@@ -132,8 +132,11 @@ class DaskRunner:
                 raise UsageError(f"the Dask scheduler at {scheduler} has no workers: {e}", option="--scheduler",
                                  command=command) from None
         else:
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None)
+            # imap hands each worker its tasks as it finishes the last: the scheduler's own work
+            # stealing would only move a task off the worker that has its pipelines
+            with dask.config.set({"distributed.scheduler.work-stealing": False}):
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None)
             self.client = Client(self.cluster, set_as_default=False)
         try:
             self.client.register_plugin(RendererPlugin(shader_dir), name=PLUGIN)

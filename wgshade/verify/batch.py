@@ -64,9 +64,10 @@ class Outcome:
 
 
 def encode(image: np.ndarray, fmt: str) -> bytes:
-    """The bytes of ``fmt`` ("png": clamped sRGB 8-bit; "npy": float32 linear RGBA)."""
+    """The bytes of ``fmt`` ("png": clamped sRGB 8-bit, from float32 linear RGBA or from 8-bit
+    sRGB already; "npy": float32 linear RGBA)."""
     if fmt == "png":
-        return png8(srgb_encode(image[..., :3]))
+        return png8(image if image.dtype == np.uint8 else srgb_encode(image[..., :3]))
     buf = io.BytesIO()
     np.save(buf, np.ascontiguousarray(image, dtype=np.float32))
     return buf.getvalue()
@@ -79,6 +80,8 @@ def scene_task(renderer, scene: Scene, check: bool, fmt: str) -> Outcome:
         if check:
             image, c = render_and_check(scene, renderer)
             out = Outcome("pass" if c.ok else "fail", 0.0, image, c.max_budget_ratio, c.failing_pixels)
+        elif fmt == "png":  # 8 bits are all it keeps: encoded on the device (the same bytes)
+            out = Outcome("rendered", 0.0, renderer.render(scene, srgb8=True))
         else:
             out = Outcome("rendered", 0.0, renderer.render(scene))
         if fmt == "exr":
