@@ -96,6 +96,21 @@ def test_batch_on_two_workers_is_bit_identical_to_this_process(shared_device, cl
     assert pipelines(cluster) - before == 2  # each specialization compiled on one worker only
 
 
+def test_bad_scenes_are_rows_on_the_cluster_too(shared_device, cluster, tmp_path):
+    """Read here (a bad file) or found on a worker (a surface with no zero): rows, not the end."""
+    paths = write_scenes(tmp_path, 2)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[render]\nwidth = -3\n")
+    empty = tmp_path / "empty.toml"
+    empty.write_text(SCENE.format(z=3.0, shading="phong").replace(
+        'shape = "sphere"', 'shape = "implicit"\nf = "x*x + y*y + z*z + 1"\nbounds = [[-1, -1, -1], [1, 1, 1]]'))
+    rows = run_batch([paths[0], str(bad), str(empty), paths[1]], str(tmp_path / "out"), check=True, runner=cluster,
+                     progress=quiet)
+    assert [r.status for r in rows] == ["pass", "bad-input", "bad-input", "pass"]
+    assert "render.width" in rows[1].error and "object[0].f: has no zero inside bounds" in rows[2].error
+    assert sorted(os.listdir(tmp_path / "out")) == ["batch.csv", "s0.png", "s1.png"]
+
+
 def test_a_killed_worker_is_survived_every_scene_once(shared_device, cluster, tmp_path):
     paths = shiny_scenes(tmp_path, 8, shininess=41.0)
     run_batch(paths, str(tmp_path / "here"), fmt="npy", check=True, progress=quiet)
