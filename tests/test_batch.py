@@ -165,3 +165,16 @@ def test_the_cluster_options_of_the_other_commands_fail_in_one_line(tmp_path, ar
     args = [a.replace("SCENE", scene).replace("OUT", str(tmp_path / "o")) for a in args]
     r = run_cli(*args)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and fault in r.stderr, r.stderr
+
+
+def test_workers_without_dask_installed_name_the_extra(tmp_path):
+    paths = write_scenes(tmp_path, 1)
+    code = f"""
+import sys
+sys.modules["distributed"] = None  # as if the [dask] extra were not installed
+from wgshade.cli import main
+sys.exit(main(["batch", {paths[0]!r}, "-o", {str(tmp_path / 'out')!r}, "--workers", "2"]))
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "batch --workers: needs Dask distributed" in r.stderr and "pip install 'wgshade[dask]'" in r.stderr
