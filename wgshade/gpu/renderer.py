@@ -169,7 +169,7 @@ class Renderer:
         self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
         self._target: _Target | None = None
         self._last_frame: _FramePlan | None = None  # the last scene's draws: an equal scene reuses them
-        self._srgb8: tuple | None = None  # the 8-bit encoder's bind group layout and pipeline
+        self._srgb8: tuple | None = None  # the 8-bit encoder: bind group layout, pipeline, edges, buckets
 
     @property
     def adapter_description(self) -> str:
@@ -476,7 +476,7 @@ class Renderer:
 
     def _draw8(self, plan: "_FramePlan") -> np.ndarray:
         """The frame as 8-bit sRGB (H, W, 3): encoded on the device, or for tiled frames on
-        the host from the float frame (the same rounding rule as the file writers')."""
+        the host from the float frame (the same bytes either way)."""
         if plan.tiles is not None:
             return srgb_encode(self._draw(plan)[..., :3])
         self.stats["frames"] += 1
