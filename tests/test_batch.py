@@ -91,8 +91,11 @@ def test_a_failing_check_exits_1_with_its_figures(shared_device, tmp_path):
     r = run_cli("batch", *paths, "-o", tmp_path / "out", "--check", "--shaders", shaders)
     assert r.returncode == 1
     (row,) = read_csv(tmp_path / "out" / "batch.csv")
-    assert row["status"] == "fail" and float(row["max_error_over_budget"]) > 1.0
-    assert int(row["pixels_over_budget"]) > 100
+    # 0.2 % of a diffuse term of order 0.1 against budgets near 1e-5 · (1 + |ref|): a hundredfold
+    # over, on every pixel the light reaches (most of the lit half of the sphere we see)
+    assert row["status"] == "fail" and float(row["max_error_over_budget"]) > 100.0
+    covered = int((shared_device.render(load_scene(paths[0]))[..., 3] == 1).sum())
+    assert int(row["pixels_over_budget"]) > covered / 2
 
 
 def test_exit_codes_take_the_worst_row():

@@ -14,12 +14,12 @@ import numpy as np
 import wgpu
 
 from .demo import demo_scene
-from .distributed import LocalRunner, Task, render_frames, runner_for, tasks
+from .distributed import LocalRunner, Task, render_frames, runner_for
 from .errors import SceneError, UsageError, WgshadeError
 from .gpu.device import cpu_flags, cpu_model, ensure_environment, fingerprint, wgpu_cause
 from .gpu.renderer import Renderer
 from .output import check_output_path, check_sequence_path, progress_bar, sequence_wants_srgb8, write_image, write_sequence
-from .provenance import provenance, version_line
+from .provenance import made_by, provenance, version_line
 from .reference import reference
 from .scene.animation import animation_of
 from .scene.validate import load_scene, scene_from_dict
@@ -153,7 +153,7 @@ def _render_frames(args) -> int:
             return _frames_here(args, scene, animation, count, runner.renderer)
         frames = render_frames(runner, scene, count, srgb8=sequence_wants_srgb8(args.output, args.depth))
         next_frame = next(frames)  # every frame validated before the first is rendered: nothing written before
-        made = next(runner.imap([Task(tasks.made_by_worker, (scene,))]))[1]
+        made = next(runner.imap([Task(made_by, (scene,))]))[1]
         paths = write_sequence(args.output, itertools.chain([next_frame], frames), count, fps=animation.fps,
                                progress=progress_bar, depth=args.depth, provenance=provenance(args.scene, **made))
         where = runner.where
