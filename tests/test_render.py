@@ -375,15 +375,20 @@ def test_subdivide_every_shape(renderer, tmp_path, shape):
 
 def test_subdivision_brings_gouraud_towards_the_highlight(renderer):
     """The lecture: Gouraud loses highlights on big polygons; subdividing recovers them."""
+    from wgshade.reference.raster import raster_reference
+
     errs = []
     for k in (0, 1, 2, 3):
         s = scene([O(shape="sphere", segments=8, subdivide=k, shading="gouraud", material=shiny(60))],
                   [L(position=(1.0, 1.5, 4.0))], size=96)
         g = renderer.render(s)
-        phong = wgshade.reference(scene([O(shape="sphere", segments=8, subdivide=k, shading="phong",
-                                           material=shiny(60))], [L(position=(1.0, 1.5, 4.0))], size=96))
-        both = (g[..., 3] == 1) & (phong[..., 3] == 1)
-        errs.append(np.abs(g[..., :3] - phong[..., :3])[both].max())
+        phong = raster_reference(wgshade.validate_scene(scene([O(shape="sphere", segments=8, subdivide=k,
+                                                                 shading="phong", material=shiny(60))],
+                                                               [L(position=(1.0, 1.5, 4.0))], size=96)))
+        # off the don't-care pixels: where a pixel centre lies on an edge the reference may take
+        # another triangle (seen: one of the far side, ambient only, 1.2 below the GPU's front)
+        both = (g[..., 3] == 1) & (phong.image[..., 3] == 1) & ~phong.fragments.dont_care
+        errs.append(np.abs(g[..., :3] - phong.image[..., :3])[both].max())
     assert errs[0] > 0.2 and all(b < a for a, b in zip(errs, errs[1:], strict=False)), errs
 
 
