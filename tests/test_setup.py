@@ -127,3 +127,107 @@ def test_attribute_planes_over_the_sum_interpolate_and_the_sum_is_positive(linea
         np.testing.assert_allclose(got, np.einsum("pi,ic->pc", frags.bary[rows, cols], values[0]), rtol=0, atol=1e-9)
         checked += len(rows)
     assert checked > 1000
+
+
+# --- the line form a moving camera uses (setup.camera_planes) --------------------------------
+
+U = np.finfo(np.float64).eps / 2
+
+
+def _mesh(rng, n: int):
+    """(positions (3n, 3) float32, faces (n, 3)): ordinary triangles, slivers, degenerate ones
+    and some behind the eye of :data:`EYE_CAMERA`."""
+    pos = rng.uniform(-1.0, 1.0, (n, 3, 3)) + [0.0, 0.0, -3.0]
+    sliver = rng.random(n) < 0.3
+    pos[sliver, 2] = 0.5 * (pos[sliver, 0] + pos[sliver, 1]) + 1e-3 * rng.normal(size=(sliver.sum(), 3))
+    pos[:3, 2] = pos[:3, 1]  # degenerate: two corners equal
+    behind = rng.random(n) < 0.15
+    pos[behind, 0, 2] = 1.0
+    return pos.reshape(-1, 3).astype(np.float32), np.arange(3 * n).reshape(n, 3)
+
+
+def _vp(eye=(0.3, -0.2, 0.5), target=(0.0, 0.1, -3.0)):
+    from wgshade.geometry.camera import view_projection
+
+    return view_projection(wgshade.Camera(eye=eye, target=target, near=0.05, far=1e6, fov_y=50), W, H)
+
+
+@pytest.mark.parametrize("linear", [False, True])
+def test_the_line_form_equals_the_clip_space_definitions(linear):
+    """camera_planes gives weight_planes, denominator_plane and attribute_planes. Both are
+    float64 and agree to about 1e-14 here; 1e-12 (of the largest coefficient, 1) is 1/60000 of
+    float32's step at 1, so the uploaded planes differ by one rounding at most."""
+    from wgshade.gpu.setup import attribute_planes, camera_planes, denominator_plane, triangle_lines
+
+    rng = np.random.default_rng(21)
+    pos, faces = _mesh(rng, 400)
+    values = rng.normal(size=(len(pos), 6))
+    vp = _vp()
+    clip = pos.astype(np.float64) @ vp[:, :3].T + vp[:, 3]
+    want = weight_planes(clip[faces], W, H, linear=linear)
+    got = camera_planes(triangle_lines(pos, faces, values), clip, vp, W, H, linear=linear)
+    np.testing.assert_array_equal(got.anchor.T, want[:, :2])
+    np.testing.assert_allclose(got.weights.reshape(9, -1).T, want[:, 2:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.total.T, denominator_plane(want), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.attributes.transpose(2, 0, 1), attribute_planes(want, values[faces]),
+                               rtol=0, atol=1e-12 * np.abs(values).max())
+    np.testing.assert_array_equal(got.weights[:, :, :3], np.array([[1.0, 0.0, 0.0]] * 3)[..., None].repeat(3, 2))
+
+
+def _exact_planes(pos, face, vp, anchor) -> np.ndarray:
+    """(9,) the weight planes of one triangle in exact rational arithmetic, from the float32
+    corners and the float64 matrix as given, normalized as weight_planes does."""
+    from fractions import Fraction
+
+    p = [[Fraction(float(v)) for v in pos[i]] + [Fraction(1)] for i in face]
+    rows = [[Fraction(float(v)) for v in vp[r]] for r in (0, 1, 3)]
+    c = [[sum(a * b for a, b in zip(row, q, strict=True)) for row in rows] for q in p]  # x, y, w
+    planes = []
+    for i, (j, k) in enumerate(([1, 2], [2, 0], [0, 1])):
+        a = [c[j][1] * c[k][2] - c[j][2] * c[k][1], c[j][2] * c[k][0] - c[j][0] * c[k][2],
+             c[j][0] * c[k][1] - c[j][1] * c[k][0]]
+        if i == 0:
+            det = sum(c[0][m] * a[m] for m in range(3))
+        nx, ny = 2 * Fraction(anchor[0]) / W - 1, 1 - 2 * Fraction(anchor[1]) / H
+        planes += [a[0] * nx + a[1] * ny + a[2], a[0] * Fraction(2, W), a[1] * Fraction(-2, H)]
+    scale = max(abs(v) for v in planes) * (1 if det > 0 else -1)
+    return np.array([float(v / scale) for v in planes])
+
+
+def test_the_line_form_is_exact_to_rounding_on_small_triangles_far_out():
+    """Triangles 1e-2 across, 1e3 from the eye. The line form's error, against exact rational
+    arithmetic, stays within its rounding bound: each adjugate coefficient is a sum of six
+    products G·L, with G's minors rounded twice, L once, the product once and the sum five
+    times (≤ 9u of Σ|G||L|), then evaluated at the anchor (≤ 4u more) and divided by the
+    scale (1u): 16u of the planes' magnitude sums over their scale. Observed: ≤ 6.5u. The
+    clip-space form rounds each clip vertex at |c| ~ 1e3 before c_j × c_k cancels it, and
+    errs about 1e4 times more."""
+    from wgshade.geometry.camera import view_projection
+    from wgshade.gpu.setup import _PAIRS, camera_planes, clip_minors, triangle_lines
+
+    rng = np.random.default_rng(5)
+    n = 30
+    centres = np.stack([rng.uniform(-300, 300, n), rng.uniform(-300, 300, n), rng.uniform(-1200, -800, n)], axis=1)
+    pos = (centres[:, None] + 1e-2 * rng.normal(size=(n, 3, 3))).reshape(-1, 3).astype(np.float32)
+    faces = np.arange(3 * n).reshape(n, 3)
+    vp = view_projection(wgshade.Camera(eye=(0, 0, 0), target=(0, 0, -1), near=0.01, far=1e6, fov_y=45), W, H)
+    clip = pos.astype(np.float64) @ vp[:, :3].T + vp[:, 3]
+    lines = triangle_lines(pos, faces)
+    got = camera_planes(lines, clip, vp, W, H)
+    # the bound: magnitude sums carried through the same steps, over the planes' scale
+    rx, ry, rw = vp[0], vp[1], vp[3]
+    g_abs = np.array([[abs(r[a] * s[b]) + abs(r[b] * s[a]) for a, b in _PAIRS] for r, s in ((ry, rw), (rw, rx), (rx, ry))])
+    m = (g_abs @ np.abs(lines.lines)).reshape(3, 3, n)
+    nx, ny = 2.0 * got.anchor[0] / W - 1.0, 1.0 - 2.0 * got.anchor[1] / H
+    adjugate = (clip_minors(vp) @ lines.lines).reshape(3, 3, n)
+    raw = np.stack([adjugate[0] * nx + adjugate[1] * ny + adjugate[2], adjugate[0] * 2 / W, adjugate[1] * 2 / H])
+    magnitude = np.maximum(m[0] * np.abs(nx) + m[1] * np.abs(ny) + m[2], np.maximum(m[0], m[1]) * 2 / min(W, H))
+    bound = 16 * U * magnitude.max(axis=0) / np.abs(raw).max(axis=(0, 1))
+    clip_form = weight_planes(clip[faces], W, H)
+    line_err, clip_err = np.zeros(n), np.zeros(n)
+    for t in range(n):
+        exact = _exact_planes(pos, faces[t], vp, got.anchor[:, t])
+        line_err[t] = np.abs(got.weights[..., t].ravel() - exact).max()
+        clip_err[t] = np.abs(clip_form[t, 2:] - exact).max()
+    assert (line_err <= bound).all(), (line_err / bound).max()
+    assert clip_err.max() > 1000 * line_err.max()

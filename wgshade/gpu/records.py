@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry.objects import flat_attributes
 from ..shading.features import Features, PipelineKey, vertex_layout
 from ..shading.layout import VertexLayout
-from .setup import attribute_planes, denominator_plane, weight_planes
+from .setup import camera_planes, triangle_lines
 
 if TYPE_CHECKING:  # the renderer imports this module
     from .renderer import _GeometryBuffers
@@ -85,29 +85,29 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
 
     Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`). Phong: the
     anchor, the plane of the weights' sum, and the planes of the position and, unless
-    constant, the normal (:func:`setup.attribute_planes`); with ``key.affine`` interpolation
+    constant, the normal (:func:`setup.attribute_planes`). Both come from the mesh's lines,
+    kept across cameras (:func:`setup.camera_planes`); with ``key.affine`` interpolation
     (:func:`wgshade.shading.features.affine_interpolation`) the attribute planes are divided by
     the constant sum here and the sum is left out. The set-up runs in float64 from the float32
     vertices, as the raster reference projects them.
     """
     layout = vertex_layout(key)
     clip = gb.positions.astype(np.float64) @ vp[:, :3].T + vp[:, 3]
-    planes = weight_planes(clip[gb.faces], width, height, linear=linear)
-    values = {"anchor": planes[:, :2]}
-    if key.shading == "phong":
-        total = denominator_plane(planes)
-        if gb.corner_values is None:  # the same for every camera
-            corners = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
-            gb.corner_values = [v.astype(np.float64)[gb.faces] for v in corners]
-        for prefix, corner in zip(("p", "n"), gb.corner_values, strict=False):
-            plane = attribute_planes(planes, corner)  # (F, [value, ddx, ddy], xyz)
-            if key.affine:
-                plane = plane / total[:, :1, None]
-            values.update({f"{prefix}_value": plane[:, 0], f"{prefix}_ddx": plane[:, 1], f"{prefix}_ddy": plane[:, 2]})
+    phong = key.shading == "phong"
+    if gb.lines is None:  # the same for every camera
+        corners = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
+        gb.lines = triangle_lines(gb.positions, gb.faces, np.concatenate(corners, axis=1) if phong else None)
+    planes = camera_planes(gb.lines, clip, vp, width, height, linear=linear)
+    values = {"anchor": planes.anchor.T}
+    if phong:
+        attributes = planes.attributes / planes.total[0] if key.affine else planes.attributes
+        for i, prefix in enumerate(("p", "n")[:attributes.shape[1] // 3]):
+            plane = attributes[:, 3 * i: 3 * i + 3]  # ([value, ddx, ddy], xyz, F)
+            values.update({f"{prefix}_value": plane[0].T, f"{prefix}_ddx": plane[1].T, f"{prefix}_ddy": plane[2].T})
         if not key.affine:
-            values["sum"] = total
+            values["sum"] = planes.total.T
     else:
-        values.update({f"w{i}": planes[:, 2 + 3 * i: 5 + 3 * i] for i in range(3)})
+        values.update({f"w{i}": planes.weights[i].T for i in range(3)})
     out = np.zeros((gb.n_records, layout.width(1)), np.float32)
     _fill(out, layout, 1, len(gb.faces), values)  # straight into float32, without a float64 copy of them all
     return out

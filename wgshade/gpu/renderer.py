@@ -38,6 +38,7 @@ from ..shading.features import (
 )
 from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
 from .records import colour_row, flat_corners, light_row, record_planes, records
+from .setup import TriangleLines
 from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
@@ -124,7 +125,7 @@ class _GeometryBuffers:
     planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine) they were set up for
     planes_data: np.ndarray | None = None  # what ``planes`` holds: tiles shift its anchors
-    corner_values: list | None = None  # Phong: (F, 3, 3) float64 positions (and normals) of each triangle
+    lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
 
 
 class Renderer:

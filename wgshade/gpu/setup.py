@@ -11,11 +11,39 @@ evaluates them at its pixel centre relative to the anchor, a small and exact dif
 Gouraud normalizes the three weights and mixes its colours; Phong evaluates the planes of
 its position and normal times the weights' sum (:func:`attribute_planes`) and divides by
 the sum's plane.
+
+:func:`weight_planes` and :func:`attribute_planes` are the definitions, from clip space.
+A camera move sets up the same planes from what does not depend on the camera
+(:class:`TriangleLines`): each edge as a line in Plücker coordinates, so that the adjugate
+is one matrix product per camera (the Cauchy–Binet formula). That is faster and no less
+accurate; tests/test_setup.py holds the two forms to each other.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+_J, _K = [1, 2, 0], [2, 0, 1]  # the edge opposite vertex i runs from vertex j to vertex k
+_PAIRS = [(0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3)]  # Plücker coordinates of 4-vectors
+
+
+def _anchors(x: np.ndarray, y: np.ndarray, w: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(2, T) anchors from the clip coordinates (3 vertices, T) of :func:`anchors`."""
+    in_front = (w > 0).all(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        centroid = (((x / w).sum(axis=0) / 3.0 + 1.0) * (width / 2.0), (1.0 - (y / w).sum(axis=0) / 3.0) * (height / 2.0))
+    out = np.empty((2, x.shape[1]))
+    for axis, (c, size) in enumerate(zip(centroid, (width, height), strict=True)):
+        # fmax and fmin take a NaN centroid (a vertex at infinity) to the first pixel
+        out[axis] = np.where(in_front, np.fmin(np.fmax(np.floor(c) + 0.5, 0.5), size - 0.5), size / 2.0)
+    return out
+
+
+def _columns(clip: np.ndarray) -> np.ndarray:
+    """(3, 3, T): x, y and w of each triangle's vertices, as (coordinate, vertex, triangle)."""
+    return np.ascontiguousarray(clip[..., [0, 1, 3]].transpose(2, 1, 0))
 
 
 def anchors(clip: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -30,15 +58,7 @@ def anchors(clip: np.ndarray, width: int, height: int) -> np.ndarray:
     clip : (T, 3, 4) float64
         Clip-space vertices of each triangle.
     """
-    x, y, w = np.ascontiguousarray(clip[..., [0, 1, 3]].transpose(2, 1, 0))  # (3 vertices, T) each
-    in_front = (w > 0).all(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cx = ((x / w).sum(axis=0) / 3.0 + 1.0) * (width / 2.0)
-        cy = (1.0 - (y / w).sum(axis=0) / 3.0) * (height / 2.0)
-    out = np.empty((len(clip), 2))
-    out[:, 0] = np.where(in_front, np.clip(np.floor(np.nan_to_num(cx)) + 0.5, 0.5, width - 0.5), width / 2.0)
-    out[:, 1] = np.where(in_front, np.clip(np.floor(np.nan_to_num(cy)) + 0.5, 0.5, height - 0.5), height / 2.0)
-    return out
+    return _anchors(*_columns(clip), width, height).T
 
 
 def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = False) -> np.ndarray:
@@ -66,22 +86,30 @@ def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = F
         its derivatives along x and y (pixels; y down). A degenerate triangle gets equal
         weights.
     """
-    x, y, w = np.ascontiguousarray(clip[..., [0, 1, 3]].transpose(2, 1, 0))  # (3 vertices, T) each
-    j, k = [1, 2, 0], [2, 0, 1]
-    ax = y[j] * w[k] - w[j] * y[k]  # row i of the adjugate: c_j × c_k
-    ay = w[j] * x[k] - x[j] * w[k]
-    aw = x[j] * y[k] - y[j] * x[k]
+    x, y, w = _columns(clip)  # (3 vertices, T) each
+    adjugate = (y[_J] * w[_K] - w[_J] * y[_K],  # row i of the adjugate: c_j × c_k
+                w[_J] * x[_K] - x[_J] * w[_K],
+                x[_J] * y[_K] - y[_J] * x[_K])
+    anchor, planes = _scaled_planes(adjugate, x, y, w, width, height, linear)
+    return np.concatenate([anchor, planes.reshape(9, -1)]).T
+
+
+def _scaled_planes(adjugate: tuple, x: np.ndarray, y: np.ndarray, w: np.ndarray, width: int, height: int,
+                   linear: bool) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`weight_planes` from the adjugate's rows (ax, ay, aw) and the clip coordinates,
+    each (3 vertices, T), as the anchors (2, T) and the planes (vertex, [value, ddx, ddy], T)."""
+    ax, ay, aw = adjugate
     det = x[0] * ax[0] + y[0] * ay[0] + w[0] * aw[0]
     if linear:
         ax, ay, aw = ax * w, ay * w, aw * w
-    anchor = anchors(clip, width, height)
-    nx = 2.0 * anchor[:, 0] / width - 1.0
-    ny = 1.0 - 2.0 * anchor[:, 1] / height
-    planes = np.empty((3, 3, len(clip)))  # (vertex, [value, ddx, ddy], T)
+    anchor = _anchors(x, y, w, width, height)
+    nx = 2.0 * anchor[0] / width - 1.0
+    ny = 1.0 - 2.0 * anchor[1] / height
+    planes = np.empty((3, 3, x.shape[1]))  # (vertex, [value, ddx, ddy], T)
     planes[:, 0] = ax * nx + ay * ny + aw
     planes[:, 1] = ax * (2.0 / width)
     planes[:, 2] = ay * (-2.0 / height)
-    flat = planes.reshape(9, len(clip))
+    flat = planes.reshape(9, x.shape[1])
     scale = np.abs(flat).max(axis=0)
     # degenerate: det is rounding noise (e.g. two vertices equal on screen; Σ e_j would be 0)
     n2 = x * x + y * y + w * w
@@ -89,7 +117,7 @@ def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = F
     flat /= np.where(ok, scale * np.sign(det), 1.0)
     if not ok.all():
         flat[:, ~ok] = np.array([1.0, 0.0, 0.0] * 3)[:, None]
-    return np.concatenate([anchor, flat.T], axis=1)
+    return anchor, planes
 
 
 def attribute_planes(planes: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -118,3 +146,114 @@ def attribute_planes(planes: np.ndarray, values: np.ndarray) -> np.ndarray:
 def denominator_plane(planes: np.ndarray) -> np.ndarray:
     """(T, 3) float64: the plane equation of the weights' sum Σ_i l_i (value, d/dx, d/dy)."""
     return planes[:, 2:5] + planes[:, 5:8] + planes[:, 8:11]
+
+
+# --- the same planes for a moving camera -------------------------------------------------
+
+
+@dataclass
+class TriangleLines:
+    """What of a mesh's set-up does not depend on the camera.
+
+    With p̃ = (p, 1), c = A·p̃ for the clip matrix's rows x, y, w (A, 3×4), and the edge
+    opposite vertex i as the line L_i = p̃_j ∧ p̃_k (6 Plücker coordinates), the Cauchy–Binet
+    formula gives the adjugate's row c_j × c_k = G(A)·L_i, where G holds A's 2×2 minors
+    (:func:`clip_minors`).
+
+    The lines keep what the clip-space form loses: the products of float32 coordinates are
+    exact in float64, so each coordinate is rounded once, and the edge vectors p_j − p_k are
+    exact; the clip-space form rounds every c first and then cancels it in c_j × c_k.
+
+    Attributes
+    ----------
+    corners : (3, T) intp
+        The vertex indices, vertex-major.
+    lines : (6, 3T) float64
+        Column v·T + t: L of the edge opposite vertex v of triangle t.
+    values : (3, C, T) float64 or None
+        The attributes at each vertex of each triangle.
+    """
+
+    corners: np.ndarray
+    lines: np.ndarray
+    values: np.ndarray | None = None
+
+
+def triangle_lines(positions: np.ndarray, faces: np.ndarray, values: np.ndarray | None = None) -> TriangleLines:
+    """The camera-independent part of the set-up (:class:`TriangleLines`).
+
+    Parameters
+    ----------
+    positions : (N, 3) float32
+        Vertices, as the GPU draws them.
+    faces : (T, 3) int
+    values : (N, C), optional
+        Per-vertex attributes whose planes Phong interpolates (positions and normals).
+    """
+    corners = np.ascontiguousarray(np.asarray(faces, dtype=np.intp).T)
+    p = np.ones((4, 3, corners.shape[1]))
+    p[:3] = positions.astype(np.float64).T.take(corners, axis=1)  # (coordinate, vertex, T)
+    pj, pk = p[:, _J], p[:, _K]
+    lines = np.stack([pj[a] * pk[b] - pj[b] * pk[a] for a, b in _PAIRS])  # (6, vertex, T)
+    lines[3:] = pj[:3] - pk[:3]  # the w coordinate is 1: exact differences
+    per_corner = None if values is None else values.astype(np.float64).T.take(corners, axis=1).transpose(1, 0, 2)
+    return TriangleLines(corners, lines.reshape(6, -1), per_corner)
+
+
+def clip_minors(vp: np.ndarray) -> np.ndarray:
+    """(3, 6) float64: G(A) for the view-projection ``vp`` (4×4): row r holds the 2×2 minors
+    of the two rows of A whose product gives the adjugate's component r (ax from y and w,
+    ay from w and x, aw from x and y), over the column pairs of :data:`_PAIRS`."""
+    rx, ry, rw = vp[0], vp[1], vp[3]
+    return np.array([[r[a] * s[b] - r[b] * s[a] for a, b in _PAIRS] for r, s in ((ry, rw), (rw, rx), (rx, ry))])
+
+
+@dataclass
+class CameraPlanes:
+    """One camera's set-up of a mesh, component-major (the triangle last).
+
+    Attributes
+    ----------
+    anchor : (2, T) float64
+    weights : (3, 3, T) float64
+        Per vertex, its weight's plane: value at the anchor, d/dx, d/dy (:func:`weight_planes`).
+    total : (3, T) float64
+        The plane of the weights' sum (:func:`denominator_plane`).
+    attributes : (3, C, T) float64 or None
+        The planes of the attributes times the weights' sum (:func:`attribute_planes`).
+    """
+
+    anchor: np.ndarray
+    weights: np.ndarray
+    total: np.ndarray
+    attributes: np.ndarray | None
+
+
+def camera_planes(lines: TriangleLines, clip: np.ndarray, vp: np.ndarray, width: int, height: int, *,
+                  linear: bool = False) -> CameraPlanes:
+    """:func:`weight_planes`, :func:`denominator_plane` and :func:`attribute_planes` from the
+    lines, for one camera.
+
+    Parameters
+    ----------
+    lines : TriangleLines
+    clip : (N, 4) float64
+        The clip-space vertices, ``positions @ vp[:, :3].T + vp[:, 3]``.
+    vp : (4, 4) float64
+        The view-projection that gave ``clip``.
+    linear : bool
+        Screen-linear weights.
+    """
+    n = lines.corners.shape[1]
+    xyw = np.ascontiguousarray(clip[:, [0, 1, 3]].T).take(lines.corners, axis=1)  # (coordinate, vertex, T)
+    adjugate = _times(clip_minors(vp), lines.lines).reshape(3, 3, n)
+    anchor, weights = _scaled_planes(tuple(adjugate), *xyw, width, height, linear)
+    attributes = None if lines.values is None else np.einsum("irt,ict->rct", weights, lines.values)
+    return CameraPlanes(anchor, weights, weights.sum(axis=0), attributes)
+
+
+def _times(g: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """g @ rows without BLAS: its threads would spin beside lavapipe's rasterizer threads
+    while the previous frame draws (measured: 1.9× instead of 1.4× the bare pipeline per
+    frame of an orbit), and its kernels round differently from one CPU to the next."""
+    return np.einsum("rl,ln->rn", g, rows)
