@@ -148,7 +148,7 @@ def test_the_rasterizer_gives_the_same_fragments_in_any_chunking():
 
 def test_the_rasterizer_works_in_bounded_memory():
     """200 000 small triangles at 256²: all their (triangle, pixel) pairs at once took 1.06 GB
-    (tracemalloc's peak); in chunks of 2^18 pairs the peak is 0.11 GB."""
+    (tracemalloc's peak); in chunks the peak is 0.13 GB (2^15 or 2^18 pairs alike)."""
     import tracemalloc
 
     from wgshade.reference.raster import rasterize
@@ -163,7 +163,7 @@ def test_the_rasterizer_works_in_bounded_memory():
     finally:
         tracemalloc.stop()
     assert frags.covered.sum() > 10_000
-    assert peak < 250e6, peak  # 0.11 GB measured; all pairs at once: 1.06 GB
+    assert peak < 250e6, peak  # 0.13 GB measured; all pairs at once: 1.06 GB
 
 
 def test_the_reference_mirrors_the_wgsl_function_by_function():
@@ -197,3 +197,36 @@ def test_the_reference_mirrors_the_wgsl_function_by_function():
     missing = [n for n in wgsl if n not in defs]
     assert not missing, f"WGSL functions without a reference mirror: {missing}"
     assert [d for d in defs if d in wgsl] == wgsl  # the same order
+
+
+def test_the_rows_spans_keep_every_pair_inside_or_in_the_band():
+    """The rasterizer visits, of each triangle's box, only the columns of each row where every
+    lambda'_i may exceed −reach_i (raster._spans). On random triangles, slivers, edges within
+    1e-9 of horizontal and triangles crossing the eye plane, the pairs inside or in the
+    don't-care band are the same as over the whole boxes, and most of the others are gone."""
+    from wgshade.reference.raster import _boxes, _pair_values, _spans, _triangles
+
+    rng = np.random.default_rng(8)
+    n = 400
+    clip = rng.uniform(-1.3, 1.3, (n, 3, 4))
+    clip[..., 3] = rng.uniform(0.5, 3.0, (n, 3))
+    clip[..., 2] = rng.uniform(0.1, 0.9, (n, 3)) * clip[..., 3]
+    sliver = rng.random(n) < 0.25
+    clip[sliver, 2] = 0.5 * (clip[sliver, 0] + clip[sliver, 1]) + 1e-4 * rng.normal(size=(sliver.sum(), 4))
+    flat_edge = rng.random(n) < 0.25  # vertices 0 and 1 at the same NDC y, within 1e-9
+    ndc_y = clip[flat_edge, 0, 1] / clip[flat_edge, 0, 3]
+    clip[flat_edge, 1, 1] = ndc_y * clip[flat_edge, 1, 3] * (1 + 1e-9 * rng.normal(size=flat_edge.sum()))
+    clip[rng.random(n) < 0.1, 0, 3] = -0.7  # across the eye plane
+    t, _ = _triangles(clip, 64, 48)
+    boxes = _boxes(clip, 64, 48, 1 << 30)
+
+    def kept(b, spans=True):
+        v = _pair_values(t, b, 64, 48, spans=spans)
+        sel = v.inside | v.band
+        return set(zip(v.tri[sel].tolist(), v.pix[sel].tolist(), strict=True)), len(v.tri)
+
+    whole, n_whole = kept(boxes, spans=False)
+    spans, n_spans = kept(boxes)
+    assert kept(_spans(t, boxes, 64, 48), spans=False) == (spans, n_spans)
+    assert spans == whole and len(whole) > 20_000
+    assert n_spans < 0.7 * n_whole, (n_spans, n_whole)

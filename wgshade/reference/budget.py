@@ -162,14 +162,31 @@ def shade_budget(P, n, m: Material, scene: Scene, dP, dn):
     return total, bound
 
 
+def _by_triangle(tri: np.ndarray | None, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(the first pixel of each triangle seen, each pixel's index into those) for the
+    pixels' triangle indices ``tri`` (N,); without them, each pixel its own triangle."""
+    if tri is None:
+        return np.arange(n), np.arange(n)
+    first = np.full(tri.max(initial=-1) + 1, -1)
+    first[tri[::-1]] = np.arange(len(tri))[::-1]  # the last write, the first pixel, wins
+    seen = np.flatnonzero(first >= 0)
+    slot = np.zeros(len(first), np.int64)
+    slot[seen] = np.arange(len(seen))
+    return first[seen], slot[tri]
+
+
 def _weights(frag: dict, xy: np.ndarray):
-    """The pixels' weights l_i (N, 3) and their gradients (N, 3, 2) as the GPU's planes have
-    them (lambda'_i, or lambda'_i·w_i screen-linear; up to a scale that cancels), and the
-    offsets xy − anchor (N, 2) the fragment evaluates them at."""
-    lam, grad, linear = frag["plane"], frag["plane_grad"], frag["linear"]
+    """The pixels' weights l_i (N, 3) as the GPU's planes have them (lambda'_i, or
+    lambda'_i·w_i screen-linear; up to a scale that cancels); their gradients per triangle
+    (T, 3, 2), the same at every pixel of one, with a pixel of each (T,) and the pixels' index
+    into them (N,); and the offsets xy − anchor (N, 2) the fragment evaluates them at. ``frag["tri"]``, where
+    given, names each pixel's triangle."""
+    lam, linear = frag["plane"], frag["linear"]
     weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
-    wgrad = np.where(linear[:, None, None], grad * frag["clip_w"][..., None], grad)
-    return weights, wgrad, xy - frag["anchor"]
+    rep, slot = _by_triangle(frag.get("tri"), len(lam))
+    grad, clip_w = frag["plane_grad"][rep], frag["clip_w"][rep]
+    wgrad = np.where(linear[rep][:, None, None], grad * clip_w[..., None], grad)
+    return weights, wgrad, rep, slot, xy - frag["anchor"]
 
 
 def _plane_magnitude(value: np.ndarray, slope: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -191,8 +208,8 @@ def interp_err(values: np.ndarray, frag: dict, xy: np.ndarray) -> np.ndarray:
     Σ |b_i·a_i|. The scale of the planes cancels, so the reference's lambda' serve.
     Returns (N, C).
     """
-    weights, wgrad, d = _weights(frag, xy)
-    magnitude = _plane_magnitude(weights, wgrad, d)  # (N, 3)
+    weights, wgrad, _, slot, d = _weights(frag, xy)
+    magnitude = _plane_magnitude(weights, wgrad[slot], d)  # (N, 3)
     total = weights.sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         b = weights / total[:, None]
@@ -213,13 +230,15 @@ def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bo
     units of the attribute (the normal, whose direction the sum does not change).
     ``affine``: the sum is constant and the host divided by it in float64 (the plane's own
     rounding covers it), so the fragment's plane is the attribute itself.
-    Arguments as :func:`interp_err`. Returns (N, C).
+    Arguments as :func:`interp_err`; ``values`` are the same at every pixel of a triangle.
+    Returns (N, C).
     """
-    weights, wgrad, d = _weights(frag, xy)
+    weights, wgrad, rep, slot, d = _weights(frag, xy)
     num = np.einsum("nv,nvc->nc", weights, values)
-    num_m = _plane_magnitude(num, np.einsum("nvk,nvc->nck", wgrad, values), d)
+    slope = np.einsum("nvk,nvc->nck", wgrad, values[rep])[slot]  # per triangle
+    num_m = _plane_magnitude(num, slope, d)
     total = weights.sum(axis=1)
-    sum_m = _plane_magnitude(total[:, None], wgrad.sum(axis=1)[:, None], d)[:, 0]
+    sum_m = _plane_magnitude(total[:, None], wgrad.sum(axis=1)[slot][:, None], d)[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         a = num / total[:, None]
         err = PLANE_ERR * num_m / np.abs(total)[:, None]
@@ -291,7 +310,7 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
         tri, b = frags.tri[sel], frags.bary[sel]
         rows, cols = np.nonzero(sel)
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-        frag = {name: getattr(frags, name)[sel] for name in ("plane", "plane_grad", "clip_w", "linear", "anchor")}
+        frag = {name: getattr(frags, name)[sel] for name in ("plane", "plane_grad", "clip_w", "linear", "anchor", "tri")}
         back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
         out[sel] = BUDGET[obj.shading](obj, mesh, tri, b, back, frag, xy, scene)
     return out

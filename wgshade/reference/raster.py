@@ -75,12 +75,13 @@ class Fragments:
     anchor: np.ndarray
 
 
-# (triangle, pixel) pairs handled at once, about 0.5 KB each while they are processed: the
-# reference works in bounded memory at any triangle count and image size (the per-pixel
-# arrays, and a few inside and edge pairs per pixel for the don't-care marks, remain). Chunk
-# sizes from 2^15 to 2^19 measured alike (within this machine's noise) on a Phong torus and a
-# 1.3 M-triangle icosphere at 1024².
-PAIRS_PER_CHUNK = 1 << 18
+# (triangle, pixel) pairs of the boxes handled at once (of which the rows' spans keep about a
+# third), about 0.5 KB each while they are processed: the reference works in bounded memory at
+# any triangle count and image size (the per-pixel arrays, and a few inside and edge pairs per
+# pixel for the don't-care marks, remain). The Phong torus at 1024², in fresh processes taken
+# in turn: 1.1–1.7 s at 2^15 and 2^16, 1.2–1.7 s at 2^18 (medians 1.28, 1.30, 1.63): smaller
+# temporaries stay in cache and are reused instead of faulted in anew.
+PAIRS_PER_CHUNK = 1 << 16
 # Host memory of the reference and its budget per pixel: `wgshade check` of a Phong sphere at
 # 2048² peaked at 1.78 GB RSS, about 420 bytes a pixel.
 REFERENCE_BYTES_PER_PIXEL = 500
@@ -113,6 +114,40 @@ def _boxes(clip_tri: np.ndarray, width: int, height: int, limit: int) -> np.ndar
     return np.stack([tri, start, np.maximum(stop, start), np.repeat(j0, bands), np.repeat(j1, bands)], axis=1)
 
 
+def _spans(t: "_Triangles", boxes: np.ndarray, width: int, height: int) -> np.ndarray:
+    """``boxes`` cut to one row each, and each row to the columns where the pixel centres
+    may be inside the triangle or in its don't-care band: where every lambda'_i exceeds
+    −reach_i (both need that). The pairs left out are neither, so the result is the same.
+
+    Along a row lambda'_i is α_i·j + β_i for column j. The bound is loosened by a rounding
+    allowance (16u of the terms' magnitudes, four times what either way of evaluating lambda'
+    can round) and then by a whole column each side, so that no pair that the exact test
+    keeps is lost; a row whose bound is not finite keeps its whole box."""
+    tri_of, i0, i1, j0, j1 = boxes.T
+    n = i1 - i0
+    first = np.cumsum(n) - n
+    box = np.repeat(np.arange(len(boxes)), n)
+    row = i0[box] + np.arange(n.sum()) - first[box]
+    tri = tri_of[box]
+    m = t.minv[tri]  # (R, 3, 3)
+    yn = 1.0 - (2.0 * row + 1.0) / height
+    alpha = m[:, :, 0] * (2.0 / width)
+    beta = m[:, :, 0] * (1.0 / width - 1.0) + m[:, :, 1] * yn[:, None] + m[:, :, 2]
+    slack = t.reach[tri, :3] + 16 * np.finfo(float).eps / 2 * np.abs(m).sum(axis=2)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        q = -(slack + beta) / alpha  # α·j + β > −slack: j > q where α > 0, j < q where α < 0
+        lo = np.where(alpha > 0, q, np.where((alpha == 0) & (beta <= -slack), np.inf, -np.inf)).max(axis=1)
+        hi = np.where(alpha < 0, q, np.inf).min(axis=1)
+        start = np.floor(lo) - 1.0
+        stop = np.ceil(hi) + 2.0
+    finite = (np.isfinite(alpha) & np.isfinite(beta) & np.isfinite(slack)).all(axis=1)
+    lo_col, hi_col = j0[box], j1[box]
+    start = np.where(finite, np.clip(start, lo_col, hi_col), lo_col).astype(np.int64)
+    stop = np.where(finite, np.clip(stop, lo_col, hi_col), hi_col).astype(np.int64)
+    keep = stop > start
+    return np.stack([tri, row, row + 1, start, stop], axis=1)[keep]
+
+
 def _chunks(boxes: np.ndarray, limit: int):
     """Consecutive runs of ``boxes`` of at most ``limit`` pixels (a larger box alone)."""
     counts = (boxes[:, 2] - boxes[:, 1]) * (boxes[:, 4] - boxes[:, 3])
@@ -126,16 +161,23 @@ def _chunks(boxes: np.ndarray, limit: int):
 
 
 def _pairs(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(triangle, row, column) of every pixel centre in ``boxes``."""
-    tri_of, i0, i1, j0, j1 = boxes.T
-    nj, ni = j1 - j0, i1 - i0
-    counts = nj * ni
-    tri = np.repeat(tri_of, counts)
+    """(box, row within the box, column within the box) of every pixel centre in ``boxes``."""
+    _, i0, i1, j0, j1 = boxes.T
+    nj = j1 - j0
+    counts = nj * (i1 - i0)
+    box = np.repeat(np.arange(len(boxes)), counts)
     local = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    njr = np.repeat(nj, counts)
-    rows = np.repeat(i0, counts) + local // np.maximum(njr, 1)
-    cols = np.repeat(j0, counts) + local % np.maximum(njr, 1)
-    return tri, rows, cols
+    njr = np.maximum(nj[box], 1)
+    return box, local // njr, local % njr
+
+
+def _lines(start: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For boxes spanning ``start``..``stop`` along one axis: (box, coordinate) of every line,
+    and where each box's lines begin in that list."""
+    n = stop - start
+    first = np.cumsum(n) - n
+    box = np.repeat(np.arange(len(n)), n)
+    return box, start[box] + np.arange(n.sum()) - first[box], first
 
 
 @dataclass
@@ -147,6 +189,9 @@ class _Triangles:
     usable: np.ndarray  # (F,) a non-singular M
     lgrad: np.ndarray  # (F, 3, 2) d lambda'_i / d(x, y) per pixel
     edge_norm: np.ndarray  # (F, 5) |gradient| of the three edges and the near and far clip lines
+    z: np.ndarray  # (F, 3) the vertices' clip z, and w − z: contiguous, gathered per pair
+    w_minus_z: np.ndarray
+    reach: np.ndarray  # (F, 5) EDGE_MARGIN_PX · edge_norm: the band's half-width in each value
 
 
 def _triangles(clip_tri: np.ndarray, width: int, height: int) -> tuple[_Triangles, np.ndarray]:
@@ -160,7 +205,9 @@ def _triangles(clip_tri: np.ndarray, width: int, height: int) -> tuple[_Triangle
     zc, wc = clip_tri[..., 2], clip_tri[..., 3]
     edge_grads = np.concatenate([lgrad, np.einsum("fik,fi->fk", lgrad, zc)[:, None],
                                  np.einsum("fik,fi->fk", lgrad, wc - zc)[:, None]], axis=1)
-    return _Triangles(clip_tri, minv, usable, lgrad, np.linalg.norm(edge_grads, axis=2)), det
+    edge_norm = np.linalg.norm(edge_grads, axis=2)
+    return _Triangles(clip_tri, minv, usable, lgrad, edge_norm, np.ascontiguousarray(zc), wc - zc,
+                      EDGE_MARGIN_PX * edge_norm), det
 
 
 @dataclass
@@ -176,33 +223,43 @@ class _PairValues:
     band: np.ndarray  # within EDGE_MARGIN_PX of an edge or clip line
 
 
-def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, band: bool = True) -> _PairValues:
-    """Barycentrics, depth, coverage and (with ``band``) the don't-care band of each pair in
-    ``boxes``."""
-    tri, rows, cols = _pairs(boxes)
-    keep = t.usable[tri]
-    tri, rows, cols = tri[keep], rows[keep], cols[keep]
-    x = (2.0 * cols + 1.0) / width - 1.0
-    y = 1.0 - (2.0 * rows + 1.0) / height
-    lam = np.einsum("pij,pj->pi", t.minv[tri], np.stack([x, y, np.ones_like(x)], axis=1))
+def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, band: bool = True,
+                 spans: bool = True) -> _PairValues:
+    """Barycentrics, depth, coverage and (with ``band``) the don't-care band of the pairs in
+    ``boxes`` that may be inside or in the band (all of them without ``spans``)."""
+    boxes = boxes[t.usable[boxes[:, 0]] & (boxes[:, 2] > boxes[:, 1]) & (boxes[:, 4] > boxes[:, 3])]
+    if spans:
+        boxes = _spans(t, boxes, width, height)  # at most as many rows as the chunk has pairs
+    tri_of, i0, i1, j0, j1 = boxes.T
+    # lambda' = M⁻¹(x, y, 1) is (m_x·x + m_1) + m_y·y, in that order (as einsum rounded it):
+    # the first part is the same along a box's column, the second along its row
+    col_box, col, col_first = _lines(j0, j1)
+    row_box, row, row_first = _lines(i0, i1)
+    x = (2.0 * col + 1.0) / width - 1.0
+    y = 1.0 - (2.0 * row + 1.0) / height
+    m = t.minv[tri_of]
+    along_col = m[col_box, :, 0] * x[:, None] + m[col_box, :, 2]
+    along_row = m[row_box, :, 1] * y[:, None]
+    box, r, c = _pairs(boxes)
+    lam = along_col[col_first[box] + c] + along_row[row_first[box] + r]
+    tri = tri_of[box]
     total = lam.sum(1)
-    clip = t.clip[tri]
-    z = (lam * clip[..., 2]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
+    z = (lam * t.z[tri]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
     with np.errstate(invalid="ignore"):  # NaN where total is 0: compared false below
         in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
     inside = (lam > 0).all(1) & in_depth
     near_edge = None
     if band:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            # Each lambda'_i, and the clip-space z and z − w, are affine in the pixel position:
-            # their zero lines are the triangle's edges on screen and the near and far clip
-            # lines, also for triangles that cross the eye plane. Value / |gradient| is the
-            # distance in pixels.
-            edges = np.concatenate([lam, z[:, None], (lam * (clip[..., 3] - clip[..., 2])).sum(1, keepdims=True)],
-                                   axis=1)
-            dist = edges / t.edge_norm[tri]  # signed: positive inside
-        near_edge = (np.abs(dist) < EDGE_MARGIN_PX).any(1) & (dist > -EDGE_MARGIN_PX).all(1) & (total > 0)
-    return _PairValues(tri, rows * width + cols, lam, total, z, inside, near_edge)
+        # Each lambda'_i, and the clip-space z and z − w, are affine in the pixel position:
+        # their zero lines are the triangle's edges on screen and the near and far clip
+        # lines, also for triangles that cross the eye plane. Value / |gradient| is the
+        # distance in pixels; it is compared with the margin, a power of two, as
+        # value against margin·|gradient| (the same result, without a division).
+        reach = t.reach[tri]
+        clip_lines = np.stack([z, (lam * t.w_minus_z[tri]).sum(1)], axis=1)
+        near_edge = (((np.abs(lam) < reach[:, :3]).any(1) | (np.abs(clip_lines) < reach[:, 3:]).any(1))
+                     & (lam > -reach[:, :3]).all(1) & (clip_lines > -reach[:, 3:]).all(1) & (total > 0))
+    return _PairValues(tri, (i0[box] + r) * width + j0[box] + c, lam, total, z, inside, near_edge)
 
 
 @dataclass
@@ -272,8 +329,8 @@ def _payload(w: _Winners, t: _Triangles, det: np.ndarray, obj_of, first, linear_
         obj=per_pixel(obj_of[tw], -1), tri=per_pixel(tw - first[obj_of[tw]], -1),
         bary=w.bary.reshape(shape + (3,)), front=per_pixel(det[tw] > 0, False),
         plane=per_pixel(w.lam[covered], 0.0), plane_grad=per_pixel(t.lgrad[tw], 0.0),
-        clip_w=per_pixel(t.clip[tw][..., 3], 0.0), linear=per_pixel(linear_of[tw], False),
-        anchor=per_pixel(anchors(t.clip[tw], width, height), 0.0))
+        clip_w=per_pixel(t.clip[:, :, 3][tw], 0.0), linear=per_pixel(linear_of[tw], False),
+        anchor=per_pixel(anchors(t.clip, width, height)[tw], 0.0))
 
 
 def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: list[bool],
