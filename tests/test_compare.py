@@ -26,3 +26,24 @@ def test_failing_pixels_counts_each_kind_of_fault_once_per_pixel():
     assert c.failing_pixels == 4 and c.over_budget == 3 + 1 + 1 and c.coverage_mismatches == 1
     bad = pixel_verdicts(gpu, ref, budget, dont_care)[1]
     assert sorted(zip(*np.nonzero(bad), strict=True)) == [(0, 0), (0, 1), (1, 0), (3, 3)]
+
+
+def test_failing_pixels_agree_with_pixel_verdicts_on_random_faults():
+    """compare_images counts its failing pixels from the gathered pixels, pixel_verdicts maps
+    them over the whole image: the two must name the same pixels."""
+    rng = np.random.default_rng(4)
+    ref = np.zeros((64, 64, 4))
+    ref[..., :3] = rng.uniform(0, 2, (64, 64, 3))
+    ref[..., 3] = rng.random((64, 64)) < 0.7
+    budget = rng.uniform(1e-7, 1e-5, (64, 64, 3))
+    dont_care = rng.random((64, 64)) < 0.05
+    gpu = ref.astype(np.float32)
+    flat = gpu.reshape(-1, 4)
+    k = rng.permutation(len(flat))[:800]
+    flat[k[:200], 0] += 1e-4  # over budget (or a wrong background)
+    flat[k[200:400], 3] = 1.0 - flat[k[200:400], 3]
+    flat[k[400:600], 1] = np.nan
+    flat[k[600:], 2] += rng.uniform(0, 2e-5, 200).astype(np.float32)  # some within budget
+    c = compare_images(gpu, ref, budget, dont_care)
+    bad = pixel_verdicts(gpu, ref, budget, dont_care)[1]
+    assert 500 < c.failing_pixels == bad.sum()

@@ -74,21 +74,27 @@ class Comparison:
 
 def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_care: np.ndarray,
                    **times) -> Comparison:
-    """Compare float images (H, W, 4) with a budget (H, W, 3) off the ``dont_care`` (H, W) mask."""
-    care = ~dont_care
-    mismatch = int(((gpu[..., 3] != ref[..., 3]) & care).sum())
-    lit = care & (ref[..., 3] == 1.0) & (gpu[..., 3] == 1.0)
-    err = np.abs(gpu[..., :3].astype(np.float64) - ref[..., :3])[lit]
-    r = ref[..., :3][lit]
-    bnd = budget[lit]
-    bg = care & (ref[..., 3] == 0.0)
-    bg_err = np.abs(gpu[..., :3][bg].astype(np.float64) - ref[..., :3][bg])  # the clear colour, rounded once
-    over = int((err > bnd).sum() + (bg_err > 2.0 ** -24 * np.abs(ref[..., :3][bg])).sum())
-    if not np.isfinite(gpu[..., :3][care]).all():
-        over += int((~np.isfinite(gpu[..., :3][care])).sum())
+    """Compare float images (H, W, 4) with a budget (H, W, 3) off the ``dont_care`` (H, W) mask.
+
+    The covered and the background pixels are gathered once, so that no full-image float64
+    temporaries are made (at 1024² they took half of the comparison's 0.6 s). The failing
+    pixels are :func:`pixel_verdicts`' (tested to agree)."""
+    care = ~dont_care.ravel()
+    g, r = gpu.reshape(-1, 4), ref.reshape(-1, 4)
+    cover_mismatch = care & (g[:, 3] != r[:, 3])
+    lit = np.flatnonzero(care & (r[:, 3] == 1.0) & (g[:, 3] == 1.0))
+    err = np.abs(g[lit, :3].astype(np.float64) - r[lit, :3])
+    ref_lit = r[lit, :3]
+    bnd = budget.reshape(-1, 3)[lit]
+    bg = np.flatnonzero(care & (r[:, 3] == 0.0))
+    bg_err = np.abs(g[bg, :3].astype(np.float64) - r[bg, :3])  # the clear colour, rounded once
+    bg_over = bg_err > 2.0 ** -24 * np.abs(r[bg, :3])
+    over_lit = err > bnd
+    not_finite = ~np.isfinite(g[:, :3]) & care[:, None]
+    over = int(over_lit.sum() + bg_over.sum() + not_finite.sum())
     if err.size:
         max_abs, rmse = float(err.max()), float(np.sqrt(np.mean(err ** 2)))
-        goal_tol = GOAL * (1.0 + np.abs(r))
+        goal_tol = GOAL * (1.0 + np.abs(ref_lit))
         goal_ratio = err / goal_tol
         goal, over_goal = float(goal_ratio.max()), int((goal_ratio > 1.0).sum())
         over_attainable = int(((goal_ratio > 1.0) & (bnd <= goal_tol)).sum())
@@ -96,9 +102,11 @@ def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_ca
     else:
         max_abs = rmse = goal = ratio = 0.0
         over_goal = over_attainable = 0
-    failing = int(pixel_verdicts(gpu, ref, budget, dont_care)[1].sum())
-    return Comparison(int(care.sum()), mismatch, over, max_abs, rmse, goal, ratio, over_goal, over_attainable,
-                      failing, **times)
+    bad = cover_mismatch | not_finite.any(axis=1)
+    bad[lit] |= (over_lit | np.isnan(err)).any(axis=1)
+    bad[bg] |= bg_over.any(axis=1) & (g[bg, 3] == 0.0)
+    return Comparison(int(care.sum()), int(cover_mismatch.sum()), over, max_abs, rmse, goal, ratio, over_goal,
+                      over_attainable, int(bad.sum()), **times)
 
 
 def pixel_verdicts(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray,
