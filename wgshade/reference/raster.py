@@ -265,7 +265,7 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, b
 @dataclass
 class _Winners:
     tri: np.ndarray  # (H·W,) global triangle index, −1 where none
-    lam: np.ndarray  # (H·W, 3) its homogeneous barycentrics
+    lam: np.ndarray  # (H·W, 3) its homogeneous barycentrics, 0 where none
     bary: np.ndarray  # (H·W, 3) its interpolation weights
     dont_care: np.ndarray  # (H·W,) bool
 
@@ -318,7 +318,9 @@ def _payload(w: _Winners, t: _Triangles, det: np.ndarray, obj_of, first, linear_
     tw = w.tri[covered]
 
     def per_pixel(values, fill, dtype=None):
-        out = np.full((n_pix,) + np.shape(values)[1:], fill, dtype=dtype or np.asarray(values).dtype)
+        shape_of, dtype = (n_pix,) + np.shape(values)[1:], dtype or np.asarray(values).dtype
+        # zeros come from the allocator already zeroed: only the covered pixels are written
+        out = np.zeros(shape_of, dtype) if fill == 0 else np.full(shape_of, fill, dtype)
         out[covered] = values
         return out.reshape(shape + out.shape[1:])
 
@@ -328,7 +330,7 @@ def _payload(w: _Winners, t: _Triangles, det: np.ndarray, obj_of, first, linear_
         covered=covered.reshape(shape), dont_care=w.dont_care.reshape(shape),
         obj=per_pixel(obj_of[tw], -1), tri=per_pixel(tw - first[obj_of[tw]], -1),
         bary=w.bary.reshape(shape + (3,)), front=per_pixel(det[tw] > 0, False),
-        plane=per_pixel(w.lam[covered], 0.0), plane_grad=per_pixel(t.lgrad[tw], 0.0),
+        plane=w.lam.reshape(shape + (3,)), plane_grad=per_pixel(t.lgrad[tw], 0.0),
         clip_w=per_pixel(t.clip[:, :, 3][tw], 0.0), linear=per_pixel(linear_of[tw], False),
         anchor=per_pixel(anchors(t.clip, width, height)[tw], 0.0))
 
