@@ -25,6 +25,9 @@ per-pixel work, checked to give the same image, alternating in blocks in one pro
    three lights): in this process against a local Dask cluster of 2 workers, end to end (a
    new process each, the cluster's start included) and warm (the cluster already up).
    `--only batch` runs this case alone.
+9. `wgshade check` of a 4 608-triangle Phong torus at 1024² in new processes: the time it
+   reports for the float64 reference and its budget (goal 1.5 s), and the whole command.
+   `--only reference` runs this case alone.
 """
 
 from __future__ import annotations
@@ -404,6 +407,54 @@ SEQUENCE = _orbit_of("light[0].position", "[0, 0, 1]")
 CAMERA_SEQUENCE = _orbit_of("camera.eye")
 
 
+TORUS_CHECK = """
+[render]
+width = 1024
+height = 1024
+[camera]
+eye = [0, 1, 4]
+[[light]]
+type = "point"
+position = [2, 2, 3]
+[[object]]
+shape = "torus"
+segments = [48, 48]
+shading = "phong"
+rotate = [60, 0, 0]
+[object.material]
+diffuse = [0.8, 0.3, 0.2]
+specular = [1, 1, 1]
+shininess = 40
+"""
+
+
+def check_times(runs: int) -> dict[str, list[float]]:
+    """`wgshade check` of TORUS_CHECK, each run a new process (the reference's first run in a
+    process is the one a check pays): the reference and budget it reports, and the command."""
+    import re
+
+    out: dict[str, list[float]] = {"reference and budget": [], "whole command": []}
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "torus.toml")
+        with open(path, "w") as f:
+            f.write(TORUS_CHECK)
+        for _ in range(runs):
+            t = time.perf_counter()
+            done = subprocess.run([sys.executable, "-m", "wgshade", "check", path], capture_output=True, text=True,
+                                  check=True)
+            out["whole command"].append(time.perf_counter() - t)
+            out["reference and budget"].append(float(re.search(r"reference ([\d.]+) ms", done.stdout)[1]) / 1e3)
+    return out
+
+
+def print_check(runs: int) -> None:
+    t = check_times(runs)
+    print("\n| `wgshade check`, 4 608-triangle Phong torus, 1024², new processes | time | goal |\n|---|---|---|")
+    print(f"| the float64 reference and its budget | {fmt(t['reference and budget'])} | 1.5 s |")
+    print(f"| the whole command (start, device, compile, render, reference, comparison) | "
+          f"{fmt(t['whole command'])} | |")
+
+
 def reference_times(repeat: int, size: int = 256) -> dict[str, list[float]]:
     import tomllib
 
@@ -611,7 +662,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
-    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx"), help="run one case alone")
+    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference"), help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     sizes = [int(x) for x in args.sizes.split(",")]
@@ -626,6 +677,9 @@ def main() -> None:
         return
     if args.only == "pygfx":
         print_pygfx(max(3, args.repeat // 2))
+        return
+    if args.only == "reference":
+        print_check(args.cold_repeat)
         return
     rows = ["| case | bare wgpu-py | wgshade | ratio | goal |", "|---|---|---|---|---|"]
     goals = {256: "1.5", 1024: "1.3"}
@@ -675,6 +729,7 @@ def main() -> None:
     small, large = reference_times(5, 256), reference_times(3, 512)
     for name in small:
         print(f"| {name} | {fmt(small[name])} | {fmt(large[name])} |")
+    print_check(args.cold_repeat)
     print("\n| geometry, scene to float32 triangles | time |\n|---|---|")
     for name, ts in geometry_times(5).items():
         print(f"| {name} | {fmt(ts)} |")
