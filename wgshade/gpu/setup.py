@@ -170,8 +170,9 @@ class TriangleLines:
         The vertex indices, vertex-major.
     lines : (6, 3T) float64
         Column v·T + t: L of the edge opposite vertex v of triangle t.
-    values : (3, C, T) float64 or None
-        The attributes at each vertex of each triangle.
+    values : (3, C, T) float32 or None
+        The attributes at each vertex of each triangle, as the GPU has them (exact in the
+        float64 products they enter; half the memory of float64).
     """
 
     corners: np.ndarray
@@ -187,7 +188,7 @@ def triangle_lines(positions: np.ndarray, faces: np.ndarray, values: np.ndarray 
     positions : (N, 3) float32
         Vertices, as the GPU draws them.
     faces : (T, 3) int
-    values : (N, C), optional
+    values : (N, C) float32, optional
         Per-vertex attributes whose planes Phong interpolates (positions and normals).
     """
     corners = np.ascontiguousarray(np.asarray(faces, dtype=np.intp).T)
@@ -196,7 +197,7 @@ def triangle_lines(positions: np.ndarray, faces: np.ndarray, values: np.ndarray 
     pj, pk = p[:, _J], p[:, _K]
     lines = np.stack([pj[a] * pk[b] - pj[b] * pk[a] for a, b in _PAIRS])  # (6, vertex, T)
     lines[3:] = pj[:3] - pk[:3]  # the w coordinate is 1: exact differences
-    per_corner = None if values is None else values.astype(np.float64).T.take(corners, axis=1).transpose(1, 0, 2)
+    per_corner = None if values is None else np.ascontiguousarray(values.T).take(corners, axis=1).transpose(1, 0, 2)
     return TriangleLines(corners, lines.reshape(6, -1), per_corner)
 
 

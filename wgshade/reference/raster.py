@@ -114,26 +114,36 @@ def _boxes(clip_tri: np.ndarray, width: int, height: int, limit: int) -> np.ndar
     return np.stack([tri, start, np.maximum(stop, start), np.repeat(j0, bands), np.repeat(j1, bands)], axis=1)
 
 
+# Boxes at least this many columns wide are cut into rows' spans (raster._spans); narrower ones
+# gain little, and on a 1.3 M-triangle icosphere at 1024² cutting every box cost 1.5 s.
+SPAN_MIN_COLUMNS = 8
+
+
 def _spans(t: "_Triangles", boxes: np.ndarray, width: int, height: int) -> np.ndarray:
-    """``boxes`` cut to one row each, and each row to the columns where the pixel centres
-    may be inside the triangle or in its don't-care band: where every lambda'_i exceeds
-    −reach_i (both need that). The pairs left out are neither, so the result is the same.
+    """``boxes``, those of SPAN_MIN_COLUMNS or more cut to one row each and each row to the
+    columns where the pixel centres may be inside the triangle or in its don't-care band:
+    where every lambda'_i exceeds −reach_i (both need that). The pairs left out are neither,
+    so the result is the same; the boxes keep their order.
 
     Along a row lambda'_i is α_i·j + β_i for column j. The bound is loosened by a rounding
     allowance (16u of the terms' magnitudes, four times what either way of evaluating lambda'
     can round) and then by a whole column each side, so that no pair that the exact test
     keeps is lost; a row whose bound is not finite keeps its whole box."""
     tri_of, i0, i1, j0, j1 = boxes.T
-    n = i1 - i0
+    wide = j1 - j0 >= SPAN_MIN_COLUMNS
+    n = np.where(wide, i1 - i0, 1)
     first = np.cumsum(n) - n
     box = np.repeat(np.arange(len(boxes)), n)
-    row = i0[box] + np.arange(n.sum()) - first[box]
-    tri = tri_of[box]
+    out = boxes[box]
+    cut = np.flatnonzero(wide[box])
+    out[cut, 1] += np.arange(len(box))[cut] - first[box[cut]]
+    out[cut, 2] = out[cut, 1] + 1
+    tri, row = out[cut, 0], out[cut, 1]
     m = t.minv[tri]  # (R, 3, 3)
     yn = 1.0 - (2.0 * row + 1.0) / height
     alpha = m[:, :, 0] * (2.0 / width)
     beta = m[:, :, 0] * (1.0 / width - 1.0) + m[:, :, 1] * yn[:, None] + m[:, :, 2]
-    slack = t.reach[tri, :3] + 16 * np.finfo(float).eps / 2 * np.abs(m).sum(axis=2)
+    slack = EDGE_MARGIN_PX * t.edge_norm[tri, :3] + 16 * np.finfo(float).eps / 2 * np.abs(m).sum(axis=2)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         q = -(slack + beta) / alpha  # α·j + β > −slack: j > q where α > 0, j < q where α < 0
         lo = np.where(alpha > 0, q, np.where((alpha == 0) & (beta <= -slack), np.inf, -np.inf)).max(axis=1)
@@ -141,11 +151,10 @@ def _spans(t: "_Triangles", boxes: np.ndarray, width: int, height: int) -> np.nd
         start = np.floor(lo) - 1.0
         stop = np.ceil(hi) + 2.0
     finite = (np.isfinite(alpha) & np.isfinite(beta) & np.isfinite(slack)).all(axis=1)
-    lo_col, hi_col = j0[box], j1[box]
-    start = np.where(finite, np.clip(start, lo_col, hi_col), lo_col).astype(np.int64)
-    stop = np.where(finite, np.clip(stop, lo_col, hi_col), hi_col).astype(np.int64)
-    keep = stop > start
-    return np.stack([tri, row, row + 1, start, stop], axis=1)[keep]
+    lo_col, hi_col = out[cut, 3], out[cut, 4]
+    out[cut, 3] = np.where(finite, np.clip(start, lo_col, hi_col), lo_col)
+    out[cut, 4] = np.where(finite, np.clip(stop, lo_col, hi_col), hi_col)
+    return out[out[:, 4] > out[:, 3]]
 
 
 def _chunks(boxes: np.ndarray, limit: int):
@@ -189,9 +198,6 @@ class _Triangles:
     usable: np.ndarray  # (F,) a non-singular M
     lgrad: np.ndarray  # (F, 3, 2) d lambda'_i / d(x, y) per pixel
     edge_norm: np.ndarray  # (F, 5) |gradient| of the three edges and the near and far clip lines
-    z: np.ndarray  # (F, 3) the vertices' clip z, and w − z: contiguous, gathered per pair
-    w_minus_z: np.ndarray
-    reach: np.ndarray  # (F, 5) EDGE_MARGIN_PX · edge_norm: the band's half-width in each value
 
 
 def _triangles(clip_tri: np.ndarray, width: int, height: int) -> tuple[_Triangles, np.ndarray]:
@@ -206,8 +212,7 @@ def _triangles(clip_tri: np.ndarray, width: int, height: int) -> tuple[_Triangle
     edge_grads = np.concatenate([lgrad, np.einsum("fik,fi->fk", lgrad, zc)[:, None],
                                  np.einsum("fik,fi->fk", lgrad, wc - zc)[:, None]], axis=1)
     edge_norm = np.linalg.norm(edge_grads, axis=2)
-    return _Triangles(clip_tri, minv, usable, lgrad, edge_norm, np.ascontiguousarray(zc), wc - zc,
-                      EDGE_MARGIN_PX * edge_norm), det
+    return _Triangles(clip_tri, minv, usable, lgrad, edge_norm), det
 
 
 @dataclass
@@ -244,7 +249,8 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, b
     lam = along_col[col_first[box] + c] + along_row[row_first[box] + r]
     tri = tri_of[box]
     total = lam.sum(1)
-    z = (lam * t.z[tri]).sum(1)  # NDC depth (lambda' is normalized to W = 1)
+    zc, wc = t.clip[:, :, 2][tri], t.clip[:, :, 3][tri]
+    z = (lam * zc).sum(1)  # NDC depth (lambda' is normalized to W = 1)
     with np.errstate(invalid="ignore"):  # NaN where total is 0: compared false below
         in_depth = (z >= 0.0) & (z <= 1.0) & (total > 0)
     inside = (lam > 0).all(1) & in_depth
@@ -255,8 +261,8 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, b
         # lines, also for triangles that cross the eye plane. Value / |gradient| is the
         # distance in pixels; it is compared with the margin, a power of two, as
         # value against margin·|gradient| (the same result, without a division).
-        reach = t.reach[tri]
-        clip_lines = np.stack([z, (lam * t.w_minus_z[tri]).sum(1)], axis=1)
+        reach = EDGE_MARGIN_PX * t.edge_norm[tri]
+        clip_lines = np.stack([z, (lam * (wc - zc)).sum(1)], axis=1)
         near_edge = (((np.abs(lam) < reach[:, :3]).any(1) | (np.abs(clip_lines) < reach[:, 3:]).any(1))
                      & (lam > -reach[:, :3]).all(1) & (clip_lines > -reach[:, 3:]).all(1) & (total > 0))
     return _PairValues(tri, (i0[box] + r) * width + j0[box] + c, lam, total, z, inside, near_edge)
