@@ -263,8 +263,9 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, b
         # value against margin·|gradient| (the same result, without a division).
         reach = EDGE_MARGIN_PX * t.edge_norm[tri]
         clip_lines = np.stack([z, (lam * (wc - zc)).sum(1)], axis=1)
-        near_edge = (((np.abs(lam) < reach[:, :3]).any(1) | (np.abs(clip_lines) < reach[:, 3:]).any(1))
-                     & (lam > -reach[:, :3]).all(1) & (clip_lines > -reach[:, 3:]).all(1) & (total > 0))
+        # |value| < reach for one, given value > −reach for all, is value < reach for one
+        near_edge = ((lam > -reach[:, :3]).all(1) & (clip_lines > -reach[:, 3:]).all(1) & (total > 0)
+                     & ((lam < reach[:, :3]).any(1) | (clip_lines < reach[:, 3:]).any(1)))
     return _PairValues(tri, (i0[box] + r) * width + j0[box] + c, lam, total, z, inside, near_edge)
 
 
