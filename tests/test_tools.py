@@ -36,6 +36,18 @@ def test_every_baseline_gives_wgshades_image(bench):
     assert set(bench.readback_share(32, 1, 1)) == {"with readback", "render only"}
 
 
+def test_the_reference_cases_scene_is_the_4608_triangle_torus(bench):
+    """The `--only reference` case derives its scene from docs/orbit.toml: the issue's torus."""
+    import tomllib
+
+    import wgshade
+    from wgshade.geometry.objects import object_mesh
+
+    s = wgshade.validate_scene(wgshade.scene_from_dict(tomllib.loads(bench.torus_check_scene())))
+    assert (s.render.width, s.render.height, s.objects[0].shading) == (1024, 1024, "phong")
+    assert len(object_mesh(s.objects[0]).faces) == 4608 and s.animation is None
+
+
 def test_the_baseline_check_can_fail(bench):
     import numpy as np
 

@@ -407,29 +407,18 @@ SEQUENCE = _orbit_of("light[0].position", "[0, 0, 1]")
 CAMERA_SEQUENCE = _orbit_of("camera.eye")
 
 
-TORUS_CHECK = """
-[render]
-width = 1024
-height = 1024
-[camera]
-eye = [0, 1, 4]
-[[light]]
-type = "point"
-position = [2, 2, 3]
-[[object]]
-shape = "torus"
-segments = [48, 48]
-shading = "phong"
-rotate = [60, 0, 0]
-[object.material]
-diffuse = [0.8, 0.3, 0.2]
-specular = [1, 1, 1]
-shininess = 40
-"""
+def torus_check_scene() -> str:
+    """docs/orbit.toml's Phong torus as one frame at 1024², with 48×48 segments: 4 608 triangles."""
+    with open(os.path.join(os.path.dirname(BARE_SCRIPT), "..", "docs", "orbit.toml")) as f:
+        text = f.read().split("[animation]")[0]
+    out = text.replace("width = 128", "width = 1024").replace("height = 128", "height = 1024").replace(
+        'shading = "phong"', 'shading = "phong"\nsegments = [48, 48]')
+    assert out.count("1024") == 2 and "segments" in out, "docs/orbit.toml changed: update torus_check_scene"
+    return out
 
 
 def check_times(runs: int) -> dict[str, list[float]]:
-    """`wgshade check` of TORUS_CHECK, each run a new process (the reference's first run in a
+    """`wgshade check` of :func:`torus_check_scene`, each run a new process (the reference's first run in a
     process is the one a check pays): the reference and budget it reports, and the command."""
     import re
 
@@ -437,7 +426,7 @@ def check_times(runs: int) -> dict[str, list[float]]:
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "torus.toml")
         with open(path, "w") as f:
-            f.write(TORUS_CHECK)
+            f.write(torus_check_scene())
         for _ in range(runs):
             t = time.perf_counter()
             done = subprocess.run([sys.executable, "-m", "wgshade", "check", path], capture_output=True, text=True,
