@@ -239,7 +239,7 @@ def camera_planes(lines: TriangleLines, clip: np.ndarray, vp: np.ndarray, width:
     ----------
     lines : TriangleLines
     clip : (N, 4) float64
-        The clip-space vertices, ``positions @ vp[:, :3].T + vp[:, 3]``.
+        The clip-space vertices, ``positions·vp[:, :3]ᵀ + vp[:, 3]``.
     vp : (4, 4) float64
         The view-projection that gave ``clip``.
     linear : bool
