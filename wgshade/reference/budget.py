@@ -51,12 +51,14 @@ def pow_rel_err(x: np.ndarray, f: float) -> np.ndarray:
     return np.log(2.0) * arg_err + (3.0 + 2.0 * f * lg) * EPS
 
 
-def pow_err(x: np.ndarray, f: float, dx: np.ndarray) -> np.ndarray:
-    """Absolute error bound of pow_guarded(x, f) given an input error dx (x ≥ 0)."""
+def pow_err(x: np.ndarray, f: float, dx: np.ndarray, value: np.ndarray | None = None) -> np.ndarray:
+    """Absolute error bound of pow_guarded(x, f) given an input error dx (x ≥ 0); ``value``,
+    where the caller has it, is that pow_guarded(x, f) in float64."""
     if f == 0.0:
         return np.zeros_like(x)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        value = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0)
+        if value is None:
+            value = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0)
         hi = np.power(np.maximum(x + dx, 0.0), f)  # f·x^(f−1)·dx, exact for f ≤ 1 too
     return np.maximum(hi - value, 0.0) + value * pow_rel_err(x, f)
 
@@ -107,13 +109,13 @@ def light_budget(L: Light, m: Material, scene: Scene, P, n, dP, dn):
         x = np.maximum(dot(n, h_raw / np.maximum(hl, 1e-300)[:, None]), 0.0)
         dx = dn + np.minimum((dl + dv) / np.maximum(hl, 1e-300), 2.0) + NORMALIZE_ERR + DOT_ERR
     lit = nl > 0
-    S = np.where(lit, np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else 1.0, 0.0)
-    dS = np.where(lit, pow_err(x, f, dx), 0.0)
+    S_near = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else np.ones_like(x)  # unguarded by n·l
+    S = np.where(lit, S_near, 0.0)
+    dS = np.where(lit, pow_err(x, f, dx, S_near), 0.0)
     specular = rs_is * S[:, None]
     b_specular = rs_is * dS[:, None] + specular * 2 * ROUND
     # the guard n·l > 0 may flip within the error of n·l: allow the whole jump
     unsure = np.abs(nl) <= dnl
-    S_near = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else np.ones_like(x)
     b_specular = np.where(unsure[:, None], np.maximum(b_specular, rs_is * (S_near + dS)[:, None]), b_specular)
     bracket = np.abs(ambient) + diffuse + specular
     b_bracket = np.abs(ambient) * ROUND + b_diffuse + b_specular + bracket * 2 * ROUND
