@@ -40,6 +40,20 @@ def _fill(out: np.ndarray, layout: VertexLayout, buffer: int, rows: int, values:
         out[:rows, columns[name]] = value
 
 
+def _fill_rows(layout: VertexLayout, buffer: int, records: int, rows: int, values: dict[str, np.ndarray]) -> np.ndarray:
+    """As :func:`_fill`, from component-major values ((k, rows) each) into a new (records,
+    width) float32 array: each is written as contiguous rows of the transposed array, which
+    is then transposed once (0.14 against 0.33 ms for a camera's planes of 7 680 triangles)."""
+    columns = layout.columns(buffer)
+    missing = set(columns) - set(values)
+    if missing:
+        raise ValueError(f"no values for the vertex inputs {sorted(missing)}")
+    out = np.zeros((layout.width(buffer), records), np.float32)
+    for name, value in values.items():
+        out[columns[name], :rows] = value
+    return np.ascontiguousarray(out.T)
+
+
 def records(mesh, key: PipelineKey) -> tuple[np.ndarray, np.ndarray]:
     """Vertex records and indices for Gouraud and Phong, whose fragments read everything
     flat, i.e. from each triangle's first (provoking) vertex.
@@ -98,19 +112,17 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
         corners = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
         gb.lines = triangle_lines(gb.positions, gb.faces, np.concatenate(corners, axis=1) if phong else None)
     planes = camera_planes(gb.lines, clip, vp, width, height, linear=linear)
-    values = {"anchor": planes.anchor.T}
+    values = {"anchor": planes.anchor}  # component-major: (k, F) each
     if phong:
         attributes = planes.attributes / planes.total[0] if key.affine else planes.attributes
         for i, prefix in enumerate(("p", "n")[:attributes.shape[1] // 3]):
             plane = attributes[:, 3 * i: 3 * i + 3]  # ([value, ddx, ddy], xyz, F)
-            values.update({f"{prefix}_value": plane[0].T, f"{prefix}_ddx": plane[1].T, f"{prefix}_ddy": plane[2].T})
+            values.update({f"{prefix}_value": plane[0], f"{prefix}_ddx": plane[1], f"{prefix}_ddy": plane[2]})
         if not key.affine:
-            values["sum"] = planes.total.T
+            values["sum"] = planes.total
     else:
-        values.update({f"w{i}": planes.weights[i].T for i in range(3)})
-    out = np.zeros((gb.n_records, layout.width(1)), np.float32)
-    _fill(out, layout, 1, len(gb.faces), values)  # straight into float32, without a float64 copy of them all
-    return out
+        values.update({f"w{i}": planes.weights[i] for i in range(3)})
+    return _fill_rows(layout, 1, gb.n_records, len(gb.faces), values)  # straight into float32
 
 
 def colour_row(m, light, f: Features) -> dict:
