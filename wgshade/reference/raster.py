@@ -115,7 +115,8 @@ def _boxes(clip_tri: np.ndarray, width: int, height: int, limit: int) -> np.ndar
 
 
 # Boxes at least this many columns wide are cut into rows' spans (raster._spans); narrower ones
-# gain little, and on a 1.3 M-triangle icosphere at 1024² cutting every box cost 1.5 s.
+# gain little, and on a 1.3 M-triangle icosphere at 1024² cutting every box made its reference
+# 6.8 s against 5.4 s.
 SPAN_MIN_COLUMNS = 8
 
 
@@ -236,8 +237,8 @@ def _pair_values(t: _Triangles, boxes: np.ndarray, width: int, height: int, *, b
     if spans:
         boxes = _spans(t, boxes, width, height)  # at most as many rows as the chunk has pairs
     tri_of, i0, i1, j0, j1 = boxes.T
-    # lambda' = M⁻¹(x, y, 1) is (m_x·x + m_1) + m_y·y, in that order (as einsum rounded it):
-    # the first part is the same along a box's column, the second along its row
+    # lambda' = M⁻¹(x, y, 1), evaluated as (m_x·x + m_1) + m_y·y: the first part is the same
+    # down a box's column, the second along its row
     col_box, col, col_first = _lines(j0, j1)
     row_box, row, row_first = _lines(i0, i1)
     x = (2.0 * col + 1.0) / width - 1.0
