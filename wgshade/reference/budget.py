@@ -181,8 +181,8 @@ def _weights(frag: dict, xy: np.ndarray):
     """The pixels' weights l_i (N, 3) as the GPU's planes have them (lambda'_i, or
     lambda'_i·w_i screen-linear; up to a scale that cancels); their gradients per triangle
     (T, 3, 2), the same at every pixel of one, with a pixel of each (T,) and the pixels' index
-    into them (N,); and the offsets xy − anchor (N, 2) the fragment evaluates them at. ``frag["tri"]``, where
-    given, names each pixel's triangle."""
+    into them (N,); and the offsets xy − anchor (N, 2) the fragment evaluates them at.
+    ``frag["tri"]``, where given, names each pixel's triangle."""
     lam, linear = frag["plane"], frag["linear"]
     weights = np.where(linear[:, None], lam * frag["clip_w"], lam)
     rep, slot = _by_triangle(frag.get("tri"), len(lam))
