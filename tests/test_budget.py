@@ -170,7 +170,10 @@ def test_interpolation_follows_the_budgets_model(renderer, tmp_path, shading, in
         exact = np.einsum("ni,nic->nc", fr.bary[care], nv)
         err = np.abs(gpu[care] - exact)
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
-        bound = model(nv, {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}, xy)
+        frag = {k: getattr(fr, k)[care] for k in ("plane", "plane_grad", "clip_w", "linear", "anchor")}
+        bound = model(nv, frag, xy)
         assert (err <= bound).all(), (err / bound).max()
+        # the per-triangle slopes (frag["tri"], as raster_budget passes it) give the same bound
+        assert np.array_equal(model(nv, {**frag, "tri": fr.tri[care]}, xy), bound)
         worst = max(worst, float((err / bound).max()))
     assert worst > 0.1, worst  # observed 0.32–0.61
