@@ -202,8 +202,9 @@ def test_the_reference_mirrors_the_wgsl_function_by_function():
 def test_the_rows_spans_keep_every_pair_inside_or_in_the_band():
     """The rasterizer visits, of each triangle's box, only the columns of each row where every
     lambda'_i may exceed −reach_i (raster._spans). On random triangles, slivers, edges within
-    1e-9 of horizontal and triangles crossing the eye plane, the pairs inside or in the
-    don't-care band are the same as over the whole boxes, and most of the others are gone."""
+    1e-9 of horizontal, triangles far larger than the image and triangles crossing the eye
+    plane, the pairs inside or in the don't-care band are the same as over the whole boxes,
+    and most of the others are gone."""
     from wgshade.reference.raster import _boxes, _pair_values, _spans, _triangles
 
     rng = np.random.default_rng(8)
@@ -216,6 +217,8 @@ def test_the_rows_spans_keep_every_pair_inside_or_in_the_band():
     flat_edge = rng.random(n) < 0.25  # vertices 0 and 1 at the same NDC y, within 1e-9
     ndc_y = clip[flat_edge, 0, 1] / clip[flat_edge, 0, 3]
     clip[flat_edge, 1, 1] = ndc_y * clip[flat_edge, 1, 3] * (1 + 1e-9 * rng.normal(size=flat_edge.sum()))
+    big = rng.random(n) < 0.1  # reaching far past the image on every side
+    clip[big, :, :2] *= 12.0
     clip[rng.random(n) < 0.1, 0, 3] = -0.7  # across the eye plane
     t, _ = _triangles(clip, 64, 48)
     boxes = _boxes(clip, 64, 48, 1 << 30)
