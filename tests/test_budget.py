@@ -24,12 +24,12 @@ DEFECTS = [
     ("lighting.wgsl", "return max(dot(n, l), 0.0);", "return max(dot(n, l), 0.0) * 1.0001;"),
     ("lighting.wgsl", "return 1.0 / max(a.x + a.y * d + a.z * d * d, ATT_MIN);",
      "return 1.0 / max(a.x + a.y * d + a.z * d * d + 1e-4, ATT_MIN);"),
-    ("fragment_lit.wgsl", "var n = safe_normalize(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d));",
-     "var n = plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r;"),
+    ("fragment_lit.wgsl", "var n = safe_normalize(plane3_at(v.n_value, v.n_ddx, v.n_ddy, d));",
+     "var n = plane3_at(v.n_value, v.n_ddx, v.n_ddy, d) * r;"),
     ("interpolate.wgsl", "return plane.x + plane.y * d.x + plane.z * d.y;",
      "return plane.x + plane.y * d.x * 1.001 + plane.z * d.y;"),
     ("interpolate.wgsl", "return value + ddx * d.x + ddy * d.y;", "return value + ddx * d.x + ddy * d.y * 1.001;"),
-    ("fragment_lit.wgsl", "let d = in.clip.xy - in.anchor;", "let d = in.clip.xy - in.anchor + vec2<f32>(0.001, 0.0);"),
+    ("fragment_lit.wgsl", "let d = in.clip.xy - v.anchor;", "let d = in.clip.xy - v.anchor + vec2<f32>(0.001, 0.0);"),
     ("lights.wgsl", "var c = material.base;", "var c = material.base * 1.0001;"),
 ]
 
@@ -131,10 +131,10 @@ def test_shared_edges_no_gaps_no_double_coverage(renderer):
 
 PROBES = {  # the interpolated normal itself, in place of the colour
     "phong": ("fragment_lit.wgsl", "return vec4<f32>(shade(P, n), 1.0);",
-              "// #if affine\n    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d), 1.0);\n// #else\n"
-              "    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r, 1.0);\n// #endif"),
-    "gouraud": ("vertex_lit.wgsl", "out.c0 = shade(in.position, n0);\n    out.c1 = shade(in.p1, n1);\n"
-                "    out.c2 = shade(in.p2, n2);", "out.c0 = in.n0;\n    out.c1 = in.n1;\n    out.c2 = in.n2;"),
+              "// #if affine\n    return vec4<f32>(plane3_at(v.n_value, v.n_ddx, v.n_ddy, d), 1.0);\n// #else\n"
+              "    return vec4<f32>(plane3_at(v.n_value, v.n_ddx, v.n_ddy, d) * r, 1.0);\n// #endif"),
+    "gouraud": ("vertex_lit.wgsl", "v.c0 = shade(in.position, n0);\n    v.c1 = shade(in.p1, n1);\n"
+                "    v.c2 = shade(in.p2, n2);", "v.c0 = in.n0;\n    v.c1 = in.n1;\n    v.c2 = in.n2;"),
 }
 
 

@@ -114,17 +114,19 @@ def test_shader_error_names_the_users_file_and_line(tmp_path):
     assert "expected" in str(e.value).splitlines()[0]  # naga's diagnosis, not wgpu's "Validation Error"
 
 
-def test_a_shader_folder_that_still_declares_vertexin_is_told_what_to_do(tmp_path):
-    """VertexIn is generated now; a folder exported before declares its own, which would fail
-    as a redefinition: the error says which file and line, and the fix."""
+@pytest.mark.parametrize("struct, where", [("VertexIn", "vertex_layout"), ("VertexOut", "flat_values")])
+def test_a_shader_folder_that_still_declares_a_generated_struct_is_told_what_to_do(tmp_path, struct, where):
+    """VertexIn and VertexOut are generated now; a folder exported before declares its own,
+    which would fail as a redefinition: the error says which file and line, and the fix."""
     from helpers import run_cli
 
     assert run_cli("shaders", "--export", tmp_path / "sh").returncode == 0
     stage = tmp_path / "sh" / "fragment_lit.wgsl"
-    stage.write_text("struct VertexIn {\n    @location(0) position: vec3<f32>,\n}\n" + stage.read_text())
+    stage.write_text(f"struct {struct} {{\n    @location(0) position: vec3<f32>,\n}}\n" + stage.read_text())
     scene_file = tmp_path / "s.toml"
     scene_file.write_text('[[light]]\ntype = "point"\nposition = [1, 1, 3]\n[[object]]\nshape = "sphere"\n'
                           'shading = "phong"\n')
     r = run_cli("render", scene_file, "-o", tmp_path / "o.png", "--shaders", tmp_path / "sh")
-    assert r.returncode == 2 and r.stderr.startswith(f"wgshade: {stage}:1:1: error: VertexIn is generated")
+    assert r.returncode == 2 and r.stderr.startswith(f"wgshade: {stage}:1:1: error: {struct} is generated")
+    assert f"features.py, {where}" in r.stderr
     assert "wgshade shaders --export" in r.stderr and len(r.stderr.strip().splitlines()) == 1

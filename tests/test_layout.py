@@ -205,3 +205,40 @@ def test_vertex_layout_errors():
         VertexLayout(((("a", "mat4x4<f32>"),),))
     with pytest.raises(ValueError, match="repeat"):
         VertexLayout(((("a", "f32"),), (("a", "f32"),))).wgsl()
+
+
+@pytest.mark.parametrize("key", list(_keys()), ids=lambda k: f"{k.shading}-{k.constant_normals}-{k.affine}")
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_the_flat_values_and_their_packing_agree(key, two_sided):
+    """The one declaration (features.flat_values) gives the composed shader's Flat and its
+    packed VertexOut: every float lands in one slot component, none twice, in as few vec4
+    slots as hold them; pack_flat writes and unpack_flat reads each value from there; Phong's
+    are its vertex layout's camera planes; and every value is set in the vertex stage and
+    read in the fragment stage."""
+    import dataclasses
+    import re
+
+    from wgshade.shading.compose import compose
+    from wgshade.shading.features import flat_values, vertex_layout
+
+    key = dataclasses.replace(key, features=dataclasses.replace(key.features, two_sided=two_sided))
+    flat = flat_values(key)
+    code = compose(key).code
+    sizes = {"f32": 1, "vec2<f32>": 2, "vec3<f32>": 3}
+    total = sum(sizes[t] for _, t in flat.fields)
+    assert flat.slots() == -(-total // 4)
+    seen = [p for places in flat.places().values() for p in places]
+    assert len(seen) == len(set(seen)) == total and all(slot < flat.slots() for slot, _ in seen)
+    body = re.search(r"struct Flat \{(.*?)\}", code, re.S).group(1)
+    assert re.findall(r"(\w+): ([\w<>]+),", body) == list(flat.fields)
+    out = re.search(r"struct VertexOut \{(.*?)\}", code, re.S).group(1)
+    assert re.findall(r"@location\((\d+)\) @interpolate\(flat\) flat(\d+): vec4<f32>", out) == \
+        [(str(k), str(k)) for k in range(flat.slots())]
+    assert "@interpolate(flat)" not in code.split("struct VertexOut")[0]  # nothing else is passed
+    for name, places in flat.places().items():
+        for slot, c in places:  # unpack_flat reads each float from its slot (pack_flat writes it there)
+            assert f"in.flat{slot}.{c}" in code.split(f"v.{name} = ")[1].split(";")[0]
+        assert re.search(rf"\n\s+v\.{name} = ", code.split("fn vs_main")[1].split("fn fs_main")[0]), name
+        assert f"v.{name}" in code.split("fn fs_main")[1], name
+    if key.shading == "phong":
+        assert flat.fields[: len(vertex_layout(key).groups[1])] == vertex_layout(key).groups[1]

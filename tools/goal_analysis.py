@@ -89,10 +89,10 @@ def wgshade_normals(scene, folder: str) -> np.ndarray:
     line = "return vec4<f32>(shade(P, n), 1.0);"
     assert line in text
     with open(path, "w", encoding="utf-8") as f:
-        f.write(text.replace(line, "// #if constant_normals\n    return vec4<f32>(in.normal, 1.0);\n// #else\n"
+        f.write(text.replace(line, "// #if constant_normals\n    return vec4<f32>(v.normal, 1.0);\n// #else\n"
                                    "// #if affine\n"
-                                   "    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d), 1.0);\n"
-                                   "// #else\n    return vec4<f32>(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d) * r, 1.0);\n"
+                                   "    return vec4<f32>(plane3_at(v.n_value, v.n_ddx, v.n_ddy, d), 1.0);\n"
+                                   "// #else\n    return vec4<f32>(plane3_at(v.n_value, v.n_ddx, v.n_ddy, d) * r, 1.0);\n"
                                    "// #endif\n// #endif"))
     probe = dataclasses.replace(scene, objects=[dataclasses.replace(o, shading="phong") for o in scene.objects])
     return wgshade.Renderer(shader_dir=folder).render(probe).astype(np.float64)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import ShaderError
 from ..output import atomic_open
-from .features import KINDS, PREPROCESSOR_NAMES, PipelineKey, prologue, vertex_layout
+from .features import KINDS, PREPROCESSOR_NAMES, PipelineKey, flat_values, prologue, vertex_layout
 
 SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "interpolate.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")
 _DIRECTIVE = re.compile(r"^\s*//\s*#(if|else|endif)\b(.*)$")
@@ -147,7 +147,7 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None, folder: str
     names = key.names()
     values = {f"{kind}_count": str(n) for kind, n in zip(KINDS, key.features.counts, strict=True)}
     lines: list[tuple[str, tuple[str, int]]] = []
-    generated = prologue(key.features) + "\n" + vertex_layout(key).wgsl() + "\n"
+    generated = prologue(key.features) + "\n" + vertex_layout(key).wgsl() + "\n\n" + flat_values(key).wgsl() + "\n"
     for i, line in enumerate(generated.splitlines(), start=1):
         lines.append((line, ("<generated prologue>", i)))
     interpolation = ("interpolate.wgsl",) if key.shading != "flat" else ()
@@ -156,9 +156,11 @@ def compose(key: PipelineKey, sources: dict[str, str] | None = None, folder: str
         path = os.path.join(folder, name) if folder else name
         kept = preprocess(sources[name], names, values, path)
         for text, n in kept:
-            if re.match(r"\s*struct\s+VertexIn\b", text):  # a folder exported by an earlier version
-                raise ShaderError(f"{path}:{n}:1: error: VertexIn is generated from its declaration now "
-                                  "(wgshade/shading/features.py, vertex_layout): delete this struct, or export "
+            old = re.match(r"\s*struct\s+(VertexIn|VertexOut)\b", text)  # a folder exported by an earlier version
+            if old:
+                where = "vertex_layout" if old[1] == "VertexIn" else "flat_values"
+                raise ShaderError(f"{path}:{n}:1: error: {old[1]} is generated from its declaration now "
+                                  f"(wgshade/shading/features.py, {where}): delete this struct, or export "
                                   "the current files with wgshade shaders --export", path=path, line=n, col=1)
         lines.extend((text, (name, n)) for text, n in kept)
     return Composed("\n".join(t for t, _ in lines) + "\n", tuple(loc for _, loc in lines))

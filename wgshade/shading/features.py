@@ -24,7 +24,7 @@ from functools import lru_cache
 
 from ..geometry.objects import has_constant_normals
 from ..scene.model import Light, Scene
-from .layout import Struct, VertexLayout
+from .layout import FlatValues, Struct, VertexLayout
 
 V3 = "vec3<f32>"
 
@@ -254,6 +254,24 @@ def vertex_layout(key: PipelineKey) -> VertexLayout:
               + (("p_value", V3), ("p_ddx", V3), ("p_ddy", V3))
               + (() if key.constant_normals else (("n_value", V3), ("n_ddx", V3), ("n_ddy", V3))))
     return VertexLayout((static, camera))
+
+
+def flat_values(key: PipelineKey) -> FlatValues:
+    """What the vertex stage passes flat to the fragment stage, declared once: the WGSL
+    ``Flat`` and ``VertexOut`` structs and their packing come from here (:class:`FlatValues`).
+
+    Flat: the lit colour (and the back's). Gouraud: the anchor, the three weight planes and
+    the three lit corners (and their backs). Phong: the camera's planes of its vertex layout,
+    with the constant normal, normalized, in place of the normal's planes.
+    """
+    two_sided = key.features.two_sided
+    if key.shading == "flat":
+        return FlatValues((("colour", V3),) + ((("back_colour", V3),) if two_sided else ()))
+    if key.shading == "gouraud":
+        return FlatValues((("anchor", V2), ("w0", V3), ("w1", V3), ("w2", V3), ("c0", V3), ("c1", V3), ("c2", V3))
+                          + ((("back0", V3), ("back1", V3), ("back2", V3)) if two_sided else ()))
+    camera = vertex_layout(key).groups[1]
+    return FlatValues(camera + ((("normal", V3),) if key.constant_normals else ()))
 
 
 def prologue(f: Features) -> str:

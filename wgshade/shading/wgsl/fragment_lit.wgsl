@@ -11,44 +11,28 @@
 // VertexIn is generated from its one declaration (wgshade/shading/features.py, vertex_layout):
 // the position, the constant normal where there is one, the anchor, the plane of the weights'
 // sum unless interpolation is affine, and the planes of the position and of the normal.
-
-struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
-    @location(0) @interpolate(flat) anchor: vec2<f32>,
-// #if !affine
-    @location(1) @interpolate(flat) sum: vec3<f32>,
-// #endif
-    @location(2) @interpolate(flat) p_value: vec3<f32>,
-    @location(3) @interpolate(flat) p_ddx: vec3<f32>,
-    @location(4) @interpolate(flat) p_ddy: vec3<f32>,
-// #if constant_normals
-    @location(5) @interpolate(flat) normal: vec3<f32>,
-// #else
-    @location(5) @interpolate(flat) n_value: vec3<f32>,
-    @location(6) @interpolate(flat) n_ddx: vec3<f32>,
-    @location(7) @interpolate(flat) n_ddy: vec3<f32>,
-// #endif
-}
+// Flat and VertexOut are generated too (features.py, flat_values): the same planes, and the
+// constant normal, packed into as few flat vec4 outputs as hold them; pack_flat and
+// unpack_flat move them in and out.
 
 @vertex
 fn vs_main(in: VertexIn) -> VertexOut {
-    var out: VertexOut;
-    out.clip = frame.view_proj * vec4<f32>(in.position, 1.0);
-    out.anchor = in.anchor;
+    var v: Flat;
+    v.anchor = in.anchor;
 // #if !affine
-    out.sum = in.sum;
+    v.sum = in.sum;
 // #endif
-    out.p_value = in.p_value;
-    out.p_ddx = in.p_ddx;
-    out.p_ddy = in.p_ddy;
+    v.p_value = in.p_value;
+    v.p_ddx = in.p_ddx;
+    v.p_ddy = in.p_ddy;
 // #if constant_normals
-    out.normal = safe_normalize(in.normal);  // once per vertex, not per pixel: the same arithmetic
+    v.normal = safe_normalize(in.normal);  // once per vertex, not per pixel: the same arithmetic
 // #else
-    out.n_value = in.n_value;
-    out.n_ddx = in.n_ddx;
-    out.n_ddy = in.n_ddy;
+    v.n_value = in.n_value;
+    v.n_ddx = in.n_ddx;
+    v.n_ddy = in.n_ddy;
 // #endif
-    return out;
+    return pack_flat(frame.view_proj * vec4<f32>(in.position, 1.0), v);
 }
 
 @fragment
@@ -57,18 +41,19 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
 // #else
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
 // #endif
-    let d = in.clip.xy - in.anchor;  // exact: both are multiples of 1/2
+    let v = unpack_flat(in);
+    let d = in.clip.xy - v.anchor;  // exact: both are multiples of 1/2
 // #if affine
-    let P = plane3_at(in.p_value, in.p_ddx, in.p_ddy, d);  // the host divided by the constant sum
+    let P = plane3_at(v.p_value, v.p_ddx, v.p_ddy, d);  // the host divided by the constant sum
 // #else
-    let r = 1.0 / plane_at(in.sum, d);
-    let P = plane3_at(in.p_value, in.p_ddx, in.p_ddy, d) * r;
+    let r = 1.0 / plane_at(v.sum, d);
+    let P = plane3_at(v.p_value, v.p_ddx, v.p_ddy, d) * r;
 // #endif
 // #if constant_normals
-    var n = in.normal;
+    var n = v.normal;
 // #else
     // the sum is positive on every visible pixel: the numerator has the normal's direction
-    var n = safe_normalize(plane3_at(in.n_value, in.n_ddx, in.n_ddy, d));
+    var n = safe_normalize(plane3_at(v.n_value, v.n_ddx, v.n_ddy, d));
 // #endif
 // #if two_sided
     if (!front) {
