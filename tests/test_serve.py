@@ -138,6 +138,23 @@ def test_page_images_and_events(server):
         assert event["error"] == "x.wgsl:3:1: error: boom" and event["image_seq"] == 1 and event["seq"] == 2
 
 
+def test_a_page_that_goes_away_mid_answer_prints_nothing(server, capsys):
+    """A reload or a closed tab resets the connection while the server writes: not a fault,
+    so no traceback in the watcher's terminal (seen in the suite's own run before). Other
+    errors still show."""
+    for gone in (ConnectionResetError(104, "Connection reset by peer"), BrokenPipeError(32, "Broken pipe")):
+        try:
+            raise gone
+        except OSError:
+            server.httpd.handle_error(None, ("127.0.0.1", 1))
+    assert capsys.readouterr().err == ""
+    try:
+        raise ValueError("a real fault")
+    except ValueError:
+        server.httpd.handle_error(None, ("127.0.0.1", 1))
+    assert "ValueError: a real fault" in capsys.readouterr().err
+
+
 def test_a_port_in_use_is_a_clear_error(server):
     with pytest.raises(UsageError) as e:
         LiveServer(LiveState(), server.port)
