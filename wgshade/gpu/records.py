@@ -32,22 +32,25 @@ def flat_corners(mesh, key: PipelineKey) -> np.ndarray:
 def _fill(out: np.ndarray, layout: VertexLayout, buffer: int, rows: int, values: dict[str, np.ndarray]) -> None:
     """Write each named value into its columns (from the layout) of ``out``'s first ``rows``;
     every field of the buffer but the position of extra records must be given."""
+    columns = _columns_for(layout, buffer, values)
+    for name, value in values.items():
+        out[:rows, columns[name]] = value
+
+
+def _columns_for(layout: VertexLayout, buffer: int, values: dict) -> dict[str, slice]:
+    """The buffer's columns, once every field has a value."""
     columns = layout.columns(buffer)
     missing = set(columns) - set(values)
     if missing:
         raise ValueError(f"no values for the vertex inputs {sorted(missing)}")
-    for name, value in values.items():
-        out[:rows, columns[name]] = value
+    return columns
 
 
 def _fill_rows(layout: VertexLayout, buffer: int, records: int, rows: int, values: dict[str, np.ndarray]) -> np.ndarray:
     """As :func:`_fill`, from component-major values ((k, rows) each) into a new (records,
     width) float32 array: each is written as contiguous rows of the transposed array, which
     is then transposed once (0.14 against 0.33 ms for a camera's planes of 7 680 triangles)."""
-    columns = layout.columns(buffer)
-    missing = set(columns) - set(values)
-    if missing:
-        raise ValueError(f"no values for the vertex inputs {sorted(missing)}")
+    columns = _columns_for(layout, buffer, values)
     out = np.zeros((layout.width(buffer), records), np.float32)
     for name, value in values.items():
         out[columns[name], :rows] = value

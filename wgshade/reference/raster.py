@@ -130,15 +130,13 @@ def _spans(t: "_Triangles", boxes: np.ndarray, width: int, height: int) -> np.nd
     allowance (16u of the terms' magnitudes, four times what either way of evaluating lambda'
     can round) and then by a whole column each side, so that no pair that the exact test
     keeps is lost; a row whose bound is not finite keeps its whole box."""
-    tri_of, i0, i1, j0, j1 = boxes.T
+    _, i0, i1, j0, j1 = boxes.T
     wide = j1 - j0 >= SPAN_MIN_COLUMNS
-    n = np.where(wide, i1 - i0, 1)
-    first = np.cumsum(n) - n
-    box = np.repeat(np.arange(len(boxes)), n)
+    box, rows, _ = _lines(i0, np.where(wide, i1, i0 + 1))  # a wide box's rows, a narrow box once
     out = boxes[box]
     cut = np.flatnonzero(wide[box])
-    out[cut, 1] += np.arange(len(box))[cut] - first[box[cut]]
-    out[cut, 2] = out[cut, 1] + 1
+    out[cut, 1] = rows[cut]
+    out[cut, 2] = rows[cut] + 1
     tri, row = out[cut, 0], out[cut, 1]
     m = t.minv[tri]  # (R, 3, 3)
     yn = 1.0 - (2.0 * row + 1.0) / height

@@ -217,7 +217,7 @@ class FlatValues:
         slots = "\n".join(f"    @location({k}) @interpolate(flat) flat{k}: vec4<f32>," for k in range(self.slots()))
         sources: list[list[str]] = [[] for _ in range(self.slots())]  # per slot: what fills it, in order
         for name, typ in self.fields:
-            for (slot, _), i in zip(places[name], range(_VERTEX_TYPES[typ][0]), strict=True):
+            for i, (slot, _) in enumerate(places[name]):
                 sources[slot].append(f"v.{name}" if typ == "f32" else f"v.{name}.{_COMPONENTS[i]}")
         packs = []
         for k, parts in enumerate(sources):

@@ -104,7 +104,7 @@ def compare_images(gpu: np.ndarray, ref: np.ndarray, budget: np.ndarray, dont_ca
         over_goal = over_attainable = 0
     bad = cover_mismatch | not_finite.any(axis=1)
     bad[lit] |= (over_lit | np.isnan(err)).any(axis=1)
-    bad[bg] |= bg_over.any(axis=1) & (g[bg, 3] == 0.0)
+    bad[bg] |= bg_over.any(axis=1)  # where the GPU covers a background pixel, a mismatch already
     return Comparison(int(care.sum()), int(cover_mismatch.sum()), over, max_abs, rmse, goal, ratio, over_goal,
                       over_attainable, int(bad.sum()), **times)
 
