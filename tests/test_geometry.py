@@ -293,3 +293,67 @@ def test_a_mesh_file_is_parsed_once_for_validation_geometry_and_rendering_again(
     mesh = geometry.load_mesh(str(tmp_path / "m.obj"))
     with pytest.raises(ValueError):  # shared by every caller: read-only
         mesh.vertices[0, 0] = 1.0
+
+
+# --- which meshes enclose a solid, and when its back faces are hidden ------------------------
+
+def _obj_mesh(**kw):
+    return object_mesh(validate_scene(Scene(objects=[Object(**kw)])).objects[0])
+
+
+@pytest.mark.parametrize("kw", [dict(shape="sphere", segments=64), dict(shape="sphere", segments=3),
+                                dict(shape="torus"), dict(shape="sphere", subdivide=1),
+                                dict(shape="sphere", scale=(-1.0, 2.0, 0.5), rotate=(10, 20, 30)),
+                                dict(shape="implicit", f="x**2 + y**2 + z**2 - 1", bounds=[[-2] * 3, [2] * 3])],
+                         ids=["sphere", "coarse", "torus", "subdivided", "mirrored", "implicit"])
+def test_closed_outward_shapes_enclose_a_solid(kw):
+    m = _obj_mesh(**kw)
+    assert m.solid
+    p = m.positions.astype(np.float64)[m.faces]
+    assert np.einsum("ij,ij->", p[:, 0], np.cross(p[:, 1], p[:, 2])) > 0  # outward in world space too
+
+
+@pytest.mark.parametrize("kw", [dict(shape="plane"),
+                                dict(shape="implicit", f="1 - x**2 - y**2 - z**2", bounds=[[-2] * 3, [2] * 3]),
+                                dict(shape="implicit", f="x**2 + y**2 + z**2 - 1", bounds=[[-0.5, -2, -2], [2] * 3]),
+                                dict(shape="parametric", x="cos(u)*sin(v)", y="sin(u)*sin(v)", z="cos(v)",
+                                     u=[0, 2 * np.pi], v=[0, np.pi], segments=[16, 8])],
+                         ids=["plane", "inward", "cut-by-bounds", "parametric-seams"])
+def test_open_inward_or_split_shapes_do_not(kw):
+    assert not _obj_mesh(**kw).solid
+
+
+def test_a_mesh_file_encloses_a_solid_only_when_closed_consistent_and_outward(tmp_path):
+    from wgshade.geometry.objects import encloses_solid
+
+    box = trimesh.creation.box()
+    v, f = np.asarray(box.vertices), np.asarray(box.faces)
+    assert encloses_solid(v, f)
+    assert not encloses_solid(v, f[1:])  # a hole
+    assert not encloses_solid(v, np.concatenate([f[:1, ::-1], f[1:]]))  # one face the wrong way round
+    assert not encloses_solid(v, f[:, ::-1])  # closed, but inside out
+    assert not encloses_solid(v, np.concatenate([f, f]))  # every edge in four faces
+    assert encloses_solid(v, np.concatenate([f, [[0, 0, 1]]]))  # a degenerate face changes nothing
+    path = tmp_path / "box.obj"
+    box.export(path)
+    assert _obj_mesh(shape="mesh", path=str(path), normals="smooth").solid
+    assert _obj_mesh(shape="mesh", path=str(path), normals="face").solid  # the file's triangles, before the split
+    stl = tmp_path / "box.stl"  # every triangle its own three vertices: nothing shared to prove it closed
+    box.export(stl)
+    assert not _obj_mesh(shape="mesh", path=str(stl)).solid
+
+
+def test_back_faces_are_hidden_only_with_the_whole_solid_beyond_the_near_plane():
+    from wgshade.geometry.camera import view_projection
+    from wgshade.geometry.objects import back_faces_hidden
+
+    m = _obj_mesh(shape="sphere", segments=16)
+    def vp(**kw):
+        return view_projection(Camera(**kw), 64, 64)
+    assert back_faces_hidden(m, vp(eye=(0, 0, 5)))
+    assert back_faces_hidden(m, vp(eye=(0, 0, 5), projection="orthographic"))
+    assert not back_faces_hidden(m, vp(eye=(0, 0, 0.5)))  # the eye inside
+    assert not back_faces_hidden(m, vp(eye=(0, 0, 1.05), near=0.1))  # the near plane cuts the cap off
+    assert back_faces_hidden(m, vp(eye=(0, 0, 1.2), near=0.1))
+    assert not back_faces_hidden(m, vp(eye=(0, 0, 5), target=(0, 0, 10)))  # behind the eye
+    assert not back_faces_hidden(_obj_mesh(shape="plane"), vp(eye=(0, 0, 5)))

@@ -499,3 +499,74 @@ def test_an_edited_mesh_file_is_new_geometry_in_an_equal_scene(renderer, tmp_pat
     b = renderer.render(s)
     assert not np.array_equal(a, b)
     assert_matches_reference(renderer, s)
+
+
+# --- back faces left out where they cannot be seen -------------------------------------------
+
+@pytest.fixture(scope="module")
+def every_face(renderer):
+    """A renderer that draws every face (``cull=False``), to hold the culled images to."""
+    return wgshade.Renderer(cull=False)
+
+
+CLOSED = {
+    "phong": ([O(shape="sphere", segments=24, material=shiny(16))], {}),
+    "gouraud": ([O(shape="sphere", segments=24, shading="gouraud", material=shiny(16))], {}),
+    "flat": ([O(shape="torus", segments=(24, 12), shading="flat", rotate=(60, 0, 0))], {}),
+    "two-sided": ([O(shape="torus", segments=(32, 16), rotate=(70, 10, 0), material=shiny(8))],
+                  {"lighting": wgshade.Lighting(two_sided=True)}),
+    "orthographic": ([O(shape="sphere", segments=20, scale=(1.0, 0.5, 0.8), material=shiny(16))],
+                     {"camera": wgshade.Camera(projection="orthographic", height=3.0)}),
+    "mixed": ([O(shape="sphere", segments=16, scale=0.5, translate=(0.3, 0.2, 0.6), shading="gouraud"),
+               O(shape="plane", segments=2, scale=1.5, translate=(0, 0, -0.5), material=shiny(8))], {}),
+}
+
+
+@pytest.mark.parametrize("name", CLOSED)
+def test_culling_back_faces_changes_no_pixel(renderer, every_face, name):
+    """Closed shapes wholly beyond the near plane are drawn with their back faces culled: the
+    image is the one of every face drawn, bit for bit, wherever the reference cares."""
+    from wgshade.reference.raster import raster_reference
+
+    objects, sections = CLOSED[name]
+    s = wgshade.validate_scene(scene(objects, [POINT, SUN], size=128, **sections))
+    before = renderer.stats["culled_draws"]
+    culled = renderer.render(s)
+    solids = sum(o.shape != "plane" for o in objects)
+    assert renderer.stats["culled_draws"] - before == solids
+    drawn = every_face.render(s)
+    assert every_face.stats["culled_draws"] == 0
+    cares = ~raster_reference(s).fragments.dont_care
+    assert np.array_equal(culled[cares], drawn[cares])
+    assert (culled[..., 3] == 1).sum() > 500
+
+
+@pytest.mark.parametrize("camera", [wgshade.Camera(eye=(0.2, 0.1, 0.0), target=(0, 0, -1)),
+                                    wgshade.Camera(eye=(0.0, 0.0, 1.08), near=0.2)],
+                         ids=["eye-inside", "near-plane-cuts"])
+def test_back_faces_that_can_be_seen_are_drawn(renderer, camera):
+    """From inside a sphere, or where the near plane cuts it open, its inside (back faces) is
+    seen: nothing is culled and the image matches the reference."""
+    inside = L(type="point", position=(0.1, 0.3, 0.2), attenuation=(1.0, 0.5, 0.0))
+    s = scene([O(shape="sphere", segments=32, material=shiny(8))], [inside, POINT], size=96, camera=camera,
+              lighting=wgshade.Lighting(two_sided=True))
+    before = renderer.stats["culled_draws"]
+    assert_matches_reference(renderer, s)
+    assert renderer.stats["culled_draws"] == before
+
+
+def test_the_culling_pipeline_is_compiled_once_and_by_prepare(renderer):
+    """A camera that moves into a sphere and out again compiles one pipeline for each case,
+    once; ``prepare`` compiles the one that the next frame draws with."""
+    s = scene([O(shape="sphere", segments=12, material=shiny(23.5))], [POINT], size=32)
+    compiled = renderer.prepare(s)
+    assert compiled == 1
+    before = renderer.stats["pipelines"]
+    renderer.render(s)
+    assert renderer.stats["pipelines"] == before
+    for eye, new in (((0, 0, 0.1), 1), ((0, 0, 5), 0), ((0, 0, 0.2), 0)):
+        s.camera.eye = eye
+        s.camera.target = (0, 0, -5)
+        renderer.render(s)
+        assert renderer.stats["pipelines"] == before + new
+        before = renderer.stats["pipelines"]

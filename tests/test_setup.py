@@ -103,7 +103,7 @@ def test_two_objects_of_one_mesh_keep_their_own_interpolation(renderer):
     (one buffer rewritten for both would draw one of them with the other's weights)."""
     objs = [O(shape="sphere", segments=12, interpolation=i) for i in ("perspective", "screen")]
     renderer.render(scene(objs, [L(position=(1, 2, 3))], size=32))
-    (_, _, _, first), (_, _, _, second) = renderer._last_frame.draws
+    (_, _, _, first, _), (_, _, _, second, _) = renderer._last_frame.draws
     assert first is not None and second is not None and first is not second
 
 

@@ -36,6 +36,23 @@ def test_every_baseline_gives_wgshades_image(bench):
     assert set(bench.readback_share(32, 1, 1)) == {"with readback", "render only"}
 
 
+def test_the_peers_cull_back_faces_where_wgshade_does(bench, renderer):
+    """The same work: a closed sphere's back faces are culled by wgshade and by the peers, a
+    plane's by none of them."""
+    import tomllib
+
+    import wgshade
+
+    sphere, plane = (wgshade.scene_from_dict(tomllib.loads(t.format(size=32))) for t in (bench.SPHERE3, bench.PLANE))
+    for s, culls in ((sphere, True), (plane, False)):
+        before = renderer.stats["culled_draws"]
+        renderer.render(s)
+        assert renderer.stats["culled_draws"] - before == culls
+        assert bench.peer_culls(s) is culls
+    cases = bench.culling_case([32], 1, 1, frames=2)  # raises unless culled and uncut images are equal
+    assert len(cases) == 3 and all(len(t["culled"]) == len(t["every face"]) > 0 for _, t in cases)
+
+
 def test_the_reference_cases_scene_is_the_4608_triangle_torus(bench):
     """The `--only reference` case derives its scene from docs/orbit.toml: the issue's torus."""
     import tomllib

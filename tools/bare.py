@@ -102,12 +102,12 @@ struct V { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32>, @locat
 
 
 def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights, shininess: float,
-                    depth: bool = True, device=None):
+                    depth: bool = True, device=None, cull: bool = False):
     """The same per-pixel Phong work for any triangles and N point lights (no attenuation):
     ``lights`` is [(position, ρd·Id, ρs·Is), ...] with the colour products formed by the caller,
-    as wgshade does. Returns ``(frame, set_light)``: ``frame()`` renders and reads back,
-    ``set_light(i, position)`` rewrites one light's position and ``set_camera(vp, eye)`` the
-    camera (for frame sequences)."""
+    as wgshade does; ``cull`` draws front (counter-clockwise) faces only. Returns ``(frame,
+    set_light, set_camera)``: ``frame()`` renders and reads back, ``set_light(i, position)``
+    rewrites one light's position and ``set_camera(vp, eye)`` the camera (for frame sequences)."""
     dev = device or wgpu.gpu.request_adapter_sync(power_preference="high-performance").request_device_sync()
     mod = dev.create_shader_module(code=MESH_CODE.replace("{n}", str(len(lights))).replace(
         "{f:.1f}", f"{float(shininess):.1f}"))
@@ -116,7 +116,7 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
         vertex={"module": mod, "entry_point": "vs", "buffers": [
             {"array_stride": 24, "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0},
                                                 {"format": "float32x3", "offset": 12, "shader_location": 1}]}]},
-        primitive={"topology": "triangle-list"},
+        primitive={"topology": "triangle-list", "cull_mode": "back" if cull else "none"},
         depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"} if depth else None,
         fragment={"module": mod, "entry_point": "fs", "targets": [{"format": "rgba32float"}]})
     ub = np.zeros(24, np.float32)

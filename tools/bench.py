@@ -139,10 +139,22 @@ def peer_inputs(scene) -> tuple:
             m.shininess)
 
 
+def peer_culls(scene) -> bool:
+    """Whether the peers cull back faces: where wgshade does, the same work
+    (:func:`wgshade.geometry.objects.back_faces_hidden`)."""
+    from wgshade.geometry.camera import view_projection
+    from wgshade.geometry.objects import back_faces_hidden, object_mesh
+    from wgshade.scene.validate import validate_scene
+
+    s = validate_scene(scene)
+    vp = view_projection(s.camera, s.render.width, s.render.height)
+    return all(back_faces_hidden(object_mesh(o), vp) for o in s.objects)
+
+
 def bare_for(scene, device=None):
     """The bare mesh pipeline for ``scene`` (:func:`peer_inputs`), hand-written WGSL."""
     obj, *inputs = peer_inputs(scene)
-    return bare.make_mesh_frame(*inputs, depth=obj.shape != "plane", device=device)
+    return bare.make_mesh_frame(*inputs, depth=obj.shape != "plane", device=device, cull=peer_culls(scene))
 
 
 def mesh_case(text: str, repeat: int, rounds: int) -> dict[str, list[float]]:
@@ -308,7 +320,8 @@ def pygfx_case(repeat: int) -> dict[str, list[float]] | None:
         canvas = RenderCanvas(size=(1024, 1024), pixel_ratio=1)
         renderer = gfx.renderers.WgpuRenderer(canvas, **kw)
         scene = gfx.Scene()
-        scene.add(gfx.Mesh(gfx.sphere_geometry(1, 64, 32), gfx.MeshPhongMaterial(color=(0.8, 0.8, 0.8), shininess=32)))
+        scene.add(gfx.Mesh(gfx.sphere_geometry(1, 64, 32), gfx.MeshPhongMaterial(color=(0.8, 0.8, 0.8), shininess=32,
+                                                                                   side="front")))
         for pos in ((2, 2, 3), (-3, 1, 2), (0, -3, 2)):
             light = gfx.PointLight()
             light.local.position = pos
@@ -494,7 +507,7 @@ def gl_for(scene, shading: str = "phong"):
     import gl_peer  # noqa: PLC0415 (needs moderngl, the [bench] extra)
 
     _, *inputs = peer_inputs(scene)
-    return gl_peer.make_mesh_frame(*inputs, shading=shading)
+    return gl_peer.make_mesh_frame(*inputs, shading=shading, cull=peer_culls(scene))
 
 
 def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> list[tuple[str, dict[str, list[float]]]]:
@@ -628,6 +641,42 @@ def print_throughput(rounds: int) -> None:
           f"{fmt(t['encode from 8-bit'])} | {m['encode from float32'] / m['encode from 8-bit']:.2f}× | |", flush=True)
 
 
+def culling_case(sizes: list[int], repeat: int, rounds: int, frames: int = 30) -> list[tuple[str, dict[str, list[float]]]]:
+    """wgshade with back faces culled where they are hidden (the default) against
+    ``Renderer(cull=False)``, each checked to give the same image: single frames of the
+    3-light sphere (Phong and Gouraud), and the orbit's frames through render_frames."""
+    import tomllib  # noqa: PLC0415
+
+    import wgshade  # noqa: PLC0415
+
+    culled, every = _renderer(), wgshade.Renderer(cull=False)
+    out = []
+    for shading in ("phong", "gouraud"):
+        for size in sizes:
+            text = SPHERE3.format(size=size).replace("segments = 64", f'segments = 64\nshading = "{shading}"')
+            s = wgshade.scene_from_dict(tomllib.loads(text))
+            _same(culled.render(s), every.render(s), f"culled sphere {shading} {size}", 0.0)
+            out.append((f"sphere, {shading}, {size}²", alternate(
+                {"culled": lambda s=s: culled.render(s), "every face": lambda s=s: every.render(s)}, repeat, rounds)))
+    orbit = wgshade.scene_from_dict(tomllib.loads(CAMERA_SEQUENCE))
+    per_frame: dict[str, list[float]] = {"culled": [], "every face": []}
+    for _ in range(max(3, rounds // 2)):
+        for name, r in (("culled", culled), ("every face", every)):
+            t = time.perf_counter()
+            for _ in r.render_frames(orbit, frames):
+                pass
+            per_frame[name].append((time.perf_counter() - t) / frames)
+    out.append(("the orbit, 512², render_frames, per frame", per_frame))
+    return out
+
+
+def print_culling(sizes: list[int], repeat: int, rounds: int) -> None:
+    print("\n| 64-segment sphere, 3 point lights | every face drawn | back faces culled | gain |\n|---|---|---|---|")
+    for label, t in culling_case(sizes, repeat, rounds):
+        gain = statistics.median(t["every face"]) / statistics.median(t["culled"])
+        print(f"| {label} | {fmt(t['every face'])} | {fmt(t['culled'])} | {gain:.2f}× |", flush=True)
+
+
 def print_batch(rounds: int) -> None:
     t = batch_case(rounds)
     print("\n| batch --check, 16 scenes at 256² | in this process | 2 Dask workers | speed-up |\n|---|---|---|---|")
@@ -651,7 +700,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
-    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference"), help="run one case alone")
+    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference", "culling"),
+                    help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     sizes = [int(x) for x in args.sizes.split(",")]
@@ -669,6 +719,9 @@ def main() -> None:
         return
     if args.only == "reference":
         print_check(args.cold_repeat)
+        return
+    if args.only == "culling":
+        print_culling([s for s in sizes if s <= 1024], args.repeat, args.rounds)
         return
     rows = ["| case | bare wgpu-py | wgshade | ratio | goal |", "|---|---|---|---|---|"]
     goals = {256: "1.5", 1024: "1.3"}
@@ -723,6 +776,7 @@ def main() -> None:
     for name, ts in geometry_times(5).items():
         print(f"| {name} | {fmt(ts)} |")
     print_gl(sizes, args.repeat, args.rounds)
+    print_culling([s for s in sizes if s <= 1024], args.repeat, args.rounds)
     print_batch(max(3, args.rounds // 2))
 
 

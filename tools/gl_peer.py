@@ -144,9 +144,10 @@ def make_plane_frame(size: int):
 
 
 def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights, shininess: float, *,
-                    shading: str = "phong"):
+                    shading: str = "phong", cull: bool = False):
     """Indexed triangles lit by N point lights, Phong (per pixel) or Gouraud (per vertex,
-    colours interpolated), with a depth test; ``lights`` as in tools/bare.py."""
+    colours interpolated), with a depth test; ``lights`` as in tools/bare.py; ``cull`` draws
+    front (counter-clockwise) faces only."""
     ctx = context()
     lighting = LIGHTING.replace("@N@", str(len(lights))).replace("@F@", f"{float(shininess):.1f}")
     vs, fs = (PHONG_VS, PHONG_FS) if shading == "phong" else (GOURAUD_VS, GOURAUD_FS)
@@ -164,6 +165,7 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
         ctx.__enter__()
         fbo.use()
         ctx.enable(ctx.DEPTH_TEST)
+        (ctx.enable if cull else ctx.disable)(ctx.CULL_FACE)  # GL's defaults: cull back, front counter-clockwise
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         vao.render()
         return _read(fbo, size, size)

@@ -31,6 +31,7 @@ class Mesh:
     positions: np.ndarray
     normals: np.ndarray
     faces: np.ndarray
+    solid: bool = False  # see encloses_solid
 
     @property
     def triangles(self) -> int:
@@ -56,30 +57,106 @@ def has_constant_normals(obj: Object) -> bool:
     return obj.shape == "plane" or (obj.shape == "mesh" and obj.normals == "face")
 
 
-def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return subdivide(*_base_shape(obj), obj.subdivide) if obj.subdivide else _base_shape(obj)
+def encloses_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether the triangles are the outward boundary of a solid: every directed edge occurs
+    once and its reverse once (closed, consistently wound), and the signed volume is positive.
+
+    Then a ray from outside the solid enters it through a front face before it meets any
+    back face, provided the surface does not pass through itself inside out (winding number
+    below zero somewhere), which is not checked. Degenerate triangles (a repeated index)
+    are left out: their two real edges pair with each other.
+
+    Parameters
+    ----------
+    vertices : (N, 3) float
+    faces : (F, 3) int
+        Vertex indices: triangles meet where they share an index (equal positions at two
+        indices do not count, so a mesh split at its seams is not solid here).
+    """
+    f = np.asarray(faces, dtype=np.int64)
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    if not len(f):
+        return False
+    a, b = f.ravel(), f[:, [1, 2, 0]].ravel()
+    # each undirected edge twice, once either way: sorted by (edge, direction), the codes pair up
+    codes = np.sort(2 * (np.minimum(a, b) * (int(f.max()) + 1) + np.maximum(a, b)) + (a < b))
+    pairs = codes.reshape(-1, 2) if len(codes) % 2 == 0 else None
+    if pairs is None or not np.all(pairs[:, 1] - pairs[:, 0] == 1) or not np.all(pairs[:, 0] % 2 == 0):
+        return False
+    if not np.all(pairs[1:, 0] > pairs[:-1, 1]):  # a third face on an edge
+        return False
+    p = np.asarray(vertices, dtype=np.float64)[f]
+    p = p - p.reshape(-1, 3).mean(axis=0)  # the volume is the same about any point; the centre rounds least
+    return bool(np.einsum("ij,ij->", p[:, 0], np.cross(p[:, 1], p[:, 2])) > 0.0)
 
 
-def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def in_front_of_near_plane(positions: np.ndarray, view_proj: np.ndarray) -> bool:
+    """Whether every vertex lies beyond the near plane (clip z > 0 and w > 0, in float64).
+
+    Then so does the solid they bound, inside their convex hull: neither the eye nor the
+    start of an orthographic ray is inside it, and the near plane cuts none of it open.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    zw = np.einsum("vc,rc->vr", p, view_proj[2:, :3]) + view_proj[2:, 3]  # no BLAS: see gpu/setup._times
+    return bool(len(p)) and bool(np.all(zw > 0.0))
+
+
+def back_faces_hidden(mesh: "Mesh", view_proj: np.ndarray) -> bool:
+    """Whether no back face of ``mesh`` can be the nearest surface at any pixel, so that
+    drawing only its front faces gives the same image: it encloses a solid
+    (:func:`encloses_solid`) lying wholly beyond the near plane (:func:`in_front_of_near_plane`).
+
+    Only pixels that a front face and a back face share exactly (on the silhouette, within
+    the reference's don't-care band) can differ."""
+    return mesh.solid and in_front_of_near_plane(mesh.positions, view_proj)
+
+
+def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Vertices, normals and faces in object space, and whether they enclose a solid."""
+    vertices, normals, faces, topology = _base_shape(obj)
+    if obj.subdivide:  # midpoints on the edges: the same surface
+        vertices, normals, faces = subdivide(vertices, normals, faces, obj.subdivide)
+    return vertices, normals, faces, _solid(obj, *topology)
+
+
+_SOLID: dict[tuple, bool] = {}  # by shape: an animated transform does not change it
+
+
+def _solid(obj: Object, vertices: np.ndarray, faces: np.ndarray) -> bool:
+    key = (*geometry_key(obj)[:5], *geometry_key(obj)[8:])  # all but translate, rotate, scale
+    if key not in _SOLID:
+        if len(_SOLID) >= 256:
+            _SOLID.clear()
+        _SOLID[key] = encloses_solid(vertices, faces)
+    return _SOLID[key]
+
+
+def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """Vertices, normals and faces, and the same surface over shared vertices (vertices,
+    faces) for :func:`encloses_solid`: the shape itself, or for face normals the file's
+    triangles before they were split."""
     if obj.shape == "plane":
-        return plane(obj.segments)
-    if obj.shape == "sphere":
-        return sphere(obj.segments)
-    if obj.shape == "torus":
-        return torus(obj.major, obj.minor, *obj.segments)
-    if obj.shape == "parametric":
-        return parametric(obj)
-    if obj.shape == "implicit":
-        return implicit(obj)
-    mesh = load_mesh(obj.path)
-    if obj.group is not None:
-        mesh = mesh.group(obj.group)
-    if obj.normals == "face":
-        n = unit(face_normals(mesh.vertices, mesh.faces))
-        faces = np.arange(3 * len(mesh.faces)).reshape(-1, 3)
-        return mesh.vertices[mesh.faces].reshape(-1, 3), np.repeat(n, 3, axis=0), faces
-    normals = mesh.file_normals if obj.normals == "file" else mesh.smooth_normals
-    return mesh.vertices, normals, mesh.faces
+        shape = plane(obj.segments)
+    elif obj.shape == "sphere":
+        shape = sphere(obj.segments)
+    elif obj.shape == "torus":
+        shape = torus(obj.major, obj.minor, *obj.segments)
+    elif obj.shape == "parametric":
+        shape = parametric(obj)
+    elif obj.shape == "implicit":
+        shape = implicit(obj)
+    else:
+        mesh = load_mesh(obj.path)
+        if obj.group is not None:
+            mesh = mesh.group(obj.group)
+        if obj.normals == "face":
+            n = unit(face_normals(mesh.vertices, mesh.faces))
+            faces = np.arange(3 * len(mesh.faces)).reshape(-1, 3)
+            return (mesh.vertices[mesh.faces].reshape(-1, 3), np.repeat(n, 3, axis=0), faces,
+                    (mesh.vertices, mesh.faces))
+        normals = mesh.file_normals if obj.normals == "file" else mesh.smooth_normals
+        shape = mesh.vertices, normals, mesh.faces
+    return (*shape, (shape[0], shape[2]))
 
 
 def geometry_key(obj: Object) -> tuple:
@@ -108,7 +185,7 @@ def object_mesh(obj: Object) -> Mesh:
     renormalized; a mirroring transform (det M < 0) reverses the winding so
     that front faces stay counter-clockwise.
     """
-    vertices, normals, faces = _object_space(obj)
+    vertices, normals, faces, solid = _object_space(obj)
     m = model_matrix(obj.translate, obj.rotate, obj.scale)
     world = vertices @ m[:3, :3].T + m[:3, 3]
     normal_matrix = np.linalg.inv(m[:3, :3]).T
@@ -119,6 +196,7 @@ def object_mesh(obj: Object) -> Mesh:
         positions=np.ascontiguousarray(world, dtype=np.float32),
         normals=np.ascontiguousarray(n, dtype=np.float32),
         faces=np.ascontiguousarray(faces, dtype=np.uint32),
+        solid=solid,  # the winding was reversed with the volume's sign: still outward
     )
 
 

@@ -16,7 +16,7 @@ import wgpu
 
 from ..errors import SceneError, ShaderError
 from ..geometry.camera import render_space, view_projection
-from ..geometry.objects import geometry_key, object_mesh
+from ..geometry.objects import geometry_key, in_front_of_near_plane, object_mesh
 from ..output import SRGB8_BUCKET_SHIFT, srgb8_buckets, srgb8_edges, srgb_encode
 from ..scene.animation import frame_scenes
 from ..scene.model import Object, Scene
@@ -126,6 +126,8 @@ class _GeometryBuffers:
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine) they were set up for
     planes_data: np.ndarray | None = None  # what ``planes`` holds: tiles shift its anchors
     lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
+    solid: bool = False  # the mesh encloses a solid (geometry.objects.encloses_solid)
+    cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
 
 
 class Renderer:
@@ -147,11 +149,17 @@ class Renderer:
         are rendered in tiles of at most ``tile`` × ``tile`` pixels, each drawn with the
         viewport offset by its corner (past the device's largest viewport, with its own
         projection, :func:`tile_matrix`) and the same interpolation set-up.
+    cull : bool, optional
+        True (default) draws only the front faces of an object whose back faces cannot be
+        seen (:func:`wgshade.geometry.objects.back_faces_hidden`: a solid wholly beyond the
+        near plane); the image is the same. False draws every face (a debug switch, and the
+        way out for a mesh that passes through itself inside out).
     """
 
     def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True,
-                 tile: int = MAX_TILE):
+                 tile: int = MAX_TILE, cull: bool = True):
         self.specialize = specialize
+        self.cull = cull
         self.adapter = request_adapter()
         self.device = self.adapter.request_device_sync(required_limits={})
         self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
@@ -160,8 +168,8 @@ class Renderer:
         self.tile = max(1, min(int(tile), self.max_texture, buffer_side))
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.sources = read_sources(self.shader_dir)
-        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0}
-        self._pipelines: dict[PipelineKey, wgpu.GPURenderPipeline] = {}
+        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0}
+        self._pipelines: dict[tuple[PipelineKey, bool], wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
         self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()
@@ -240,12 +248,42 @@ class Renderer:
         return True
 
     def prepare(self, scene: Scene) -> int:
-        """Compile the pipelines ``scene`` needs that are not cached yet; returns how many."""
+        """Compile the pipelines ``scene`` needs that are not cached yet; returns how many.
+
+        The objects' triangles are made and uploaded too: whether a pipeline culls back
+        faces depends on them and on the camera."""
         before = self.stats["pipelines"]
-        s, f = self._plan(validate_scene(scene))
-        for key in pipeline_keys(s, f):
-            self._pipeline(key)
+        s = render_space(validate_scene(scene))
+        s, f = self._plan(s)
+        vp = view_projection(s.camera, s.render.width, s.render.height)
+        self._object_draws(s, pipeline_keys(s, f), vp)
         return self.stats["pipelines"] - before
+
+    def _object_draws(self, s: Scene, keys: list[PipelineKey], vp: np.ndarray) -> list[tuple]:
+        """(index, object, key, geometry buffers, pipeline, culls) of each object with
+        triangles, compiling what is missing: every shader module first, so that a shader's
+        fault is reported before any object's."""
+        for key in keys:
+            self._module(key)
+        out = []
+        for i, (obj, key) in enumerate(zip(s.objects, keys, strict=False)):
+            try:
+                gb = self._geometry_buffers(obj, key)
+            except SceneError as e:
+                raise e.within(f"object[{i}]", s.source) from None
+            if gb.count:
+                cull = self._culls(gb, vp)
+                out.append((i, obj, key, gb, self._pipeline(key, cull=cull), cull))
+        return out
+
+    def _culls(self, gb: "_GeometryBuffers", vp: np.ndarray) -> bool:
+        """Whether the geometry's back faces are left out for this camera (decided again only
+        when it moved): :func:`wgshade.geometry.objects.back_faces_hidden`."""
+        if not (self.cull and gb.solid):
+            return False
+        if gb.cull_for[0] != vp.tobytes():
+            gb.cull_for = (vp.tobytes(), in_front_of_near_plane(gb.positions, vp))
+        return gb.cull_for[1]
 
     def _bind_layouts(self, f: Features):
         if f not in self._layouts:
@@ -264,9 +302,7 @@ class Renderer:
             self._layouts[f] = (frame, material, layout)
         return self._layouts[f]
 
-    def _pipeline(self, key: PipelineKey) -> wgpu.GPURenderPipeline:
-        if key in self._pipelines:
-            return self._pipelines[key]
+    def _module(self, key: PipelineKey) -> wgpu.GPUShaderModule:
         module = self._modules.get(key.module_key())
         if module is None:
             composed = compose(key, self.sources, self.shader_dir)
@@ -277,23 +313,32 @@ class Renderer:
                 raise shader_error(composed, label, e, self.shader_dir) from None
             self._modules[key.module_key()] = module
             self.stats["shader_modules"] += 1
+        return module
+
+    def _pipeline(self, key: PipelineKey, *, cull: bool = False) -> wgpu.GPURenderPipeline:
+        """The render pipeline of ``key``; with ``cull``, drawing front faces only."""
+        if (key, cull) in self._pipelines:
+            return self._pipelines[key, cull]
+        module = self._module(key)
         constants = {"SHININESS": key.shininess} if key.features.specular else {}
         try:
-            pipeline = self._create_render_pipeline(key, module, constants, vertex_layout(key).buffers())
+            pipeline = self._create_render_pipeline(key, module, constants, vertex_layout(key).buffers(), cull)
         except wgpu.GPUError as e:  # e.g. an edited shader lost an entry point or changed a binding
             raw = str(getattr(e, "message", None) or e).strip()
             path = os.path.join(self.shader_dir, key.stage_file)
             raise ShaderError(f"{path}: error: {wgpu_cause(raw)}", path=path, raw=raw) from None
         self.stats["pipelines"] += 1
-        self._pipelines[key] = pipeline
+        self._pipelines[key, cull] = pipeline
         return pipeline
 
-    def _create_render_pipeline(self, key: PipelineKey, module, constants: dict, buffers: list) -> wgpu.GPURenderPipeline:
+    def _create_render_pipeline(self, key: PipelineKey, module, constants: dict, buffers: list,
+                                cull: bool = False) -> wgpu.GPURenderPipeline:
+        # front faces wind counter-clockwise (geometry.objects.object_mesh keeps them so)
         return self.device.create_render_pipeline(
             layout=self._bind_layouts(key.features)[2],
             vertex={"module": module, "entry_point": "vs_main", "constants": constants, "buffers": buffers},
-            primitive={"topology": wgpu.PrimitiveTopology.triangle_list,
-                       "front_face": wgpu.FrontFace.ccw, "cull_mode": wgpu.CullMode.none},
+            primitive={"topology": wgpu.PrimitiveTopology.triangle_list, "front_face": wgpu.FrontFace.ccw,
+                       "cull_mode": wgpu.CullMode.back if cull else wgpu.CullMode.none},
             depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True,
                            "depth_compare": wgpu.CompareFunction.less} if key.depth else None,
             multisample={"count": 1},
@@ -342,6 +387,7 @@ class Renderer:
                                   self.device.create_buffer_with_data(data=index, usage=wgpu.BufferUsage.INDEX),
                                   index.size, mesh.positions, mesh.normals, mesh.faces, obj.shading, constant_normals,
                                   len(data))
+        gb.solid = mesh.solid
         self._geometry[key] = gb
         while len(self._geometry) > 64:
             self._geometry.popitem(last=False)
@@ -456,21 +502,15 @@ class Renderer:
         tiles = tile_grid(w, h, self.tile)
         s, f = self._plan(s)
         keys = pipeline_keys(s, f)
-        pipelines = [self._pipeline(k) for k in keys]
         vp = view_projection(s.camera, w, h)
+        objects = self._object_draws(s, keys, vp)
         frame_group, frame = self._frame_bind_group(s, f, vp)
         draws = []
-        for i, (obj, key, pipeline) in enumerate(zip(s.objects, keys, pipelines, strict=False)):
-            try:
-                gb = self._geometry_buffers(obj, key)
-            except SceneError as e:
-                raise e.within(f"object[{i}]", s.source) from None
-            if not gb.count:
-                continue
+        for i, obj, key, gb, pipeline, cull in objects:
             planes = None
             if obj.shading != "flat":
                 planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen")
-            draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes))
+            draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), bool(keys and keys[0].depth),
                           frame_group, draws, tuple(s.render.background), (w, h), tiles, frame)
@@ -577,7 +617,7 @@ class Renderer:
                 if not offset:
                     tile_row = dict(row, view_proj=(tile_matrix(w, h, x0, y0, tw, th) @ vp).T)
                     self.device.queue.write_buffer(buffer, 0, st.pack([tile_row]).tobytes())
-                for _, _, gb, planes in plan.draws:
+                for _, _, gb, planes, _ in plan.draws:
                     if planes is not None:  # the same set-up; its anchors in the tile's pixels (exact)
                         shifted = gb.planes_data.copy()
                         shifted[:, :2] -= np.float32((x0, y0))
@@ -587,7 +627,7 @@ class Renderer:
         finally:  # what the buffers held before, for the next frame
             if not offset:
                 self.device.queue.write_buffer(buffer, 0, st.pack([row]).tobytes())
-            for _, _, gb, planes in plan.draws:
+            for _, _, gb, planes, _ in plan.draws:
                 if planes is not None:
                     self.device.queue.write_buffer(planes, 0, gb.planes_data)
         return image
@@ -623,7 +663,8 @@ class Renderer:
             rp.set_viewport(*viewport, 0.0, 1.0)
             rp.set_scissor_rect(0, 0, w, h)
         rp.set_bind_group(0, plan.frame_group)
-        for pipeline, group, gb, planes in plan.draws:
+        for pipeline, group, gb, planes, cull in plan.draws:
+            self.stats["culled_draws"] += cull
             rp.set_pipeline(pipeline)
             rp.set_bind_group(1, group)
             rp.set_vertex_buffer(0, gb.vertices)
