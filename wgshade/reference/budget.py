@@ -29,6 +29,7 @@ from ..geometry.objects import flat_attributes, has_constant_normals
 from ..scene.model import Light, Material, Scene
 from ..shading.features import affine_interpolation
 from .lighting import attenuation, dot, reflect_dir, safe_normalize, shade, spot_cos_cutoff
+from .parts import by_parts
 
 EPS = 2.0 ** -23
 ROUND = EPS / 2  # one correctly rounded operation
@@ -314,5 +315,7 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
         frag = {name: getattr(frags, name)[sel] for name in ("plane", "plane_grad", "clip_w", "linear", "anchor", "tri")}
         back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
-        out[sel] = BUDGET[obj.shading](obj, mesh, tri, b, back, frag, xy, scene)
+        bound = BUDGET[obj.shading]
+        out[sel] = by_parts(lambda p: bound(obj, mesh, tri[p], b[p], back[p], {k: v[p] for k, v in frag.items()},  # noqa: B023
+                                            xy[p], scene), len(tri))  # noqa: B023  # parts of the pixels in threads: the same bounds
     return out

@@ -19,6 +19,7 @@ from ..gpu.setup import anchors
 from ..limits import check_memory
 from ..scene.model import Scene
 from .lighting import safe_normalize, shade
+from .parts import ahead, by_parts
 
 # Pixel centres closer than this to a triangle edge are don't-care (in pixels).
 # lavapipe snaps vertices to 1/256 pixel, moving an edge by at most √2/512 px; the
@@ -288,8 +289,7 @@ def _visible(t: _Triangles, chunks: list, obj_of: np.ndarray, linear_of: np.ndar
     best_z = np.full(n_pix, np.inf)
     chunk_z = np.full(n_pix, np.inf)
     inside, band = [], []
-    for chunk in chunks:
-        v = _pair_values(t, chunk, width, height)
+    for v in ahead(lambda chunk: _pair_values(t, chunk, width, height), chunks):  # the next chunks in threads
         ins = np.flatnonzero(v.inside)
         inside.append((v.pix[ins], v.z[ins], obj_of[v.tri[ins]]))
         edge = np.flatnonzero(v.band)
@@ -431,6 +431,8 @@ def raster_reference(scene: Scene) -> RasterResult:
             continue
         tri, b = frags.tri[sel], frags.bary[sel]
         back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
-        image[sel, :3] = SHADE[obj.shading](mesh, tri, b, back, obj.material, scene)
+        shading = SHADE[obj.shading]
+        image[sel, :3] = by_parts(lambda p: shading(mesh, tri[p], b[p], back[p], obj.material, scene),  # noqa: B023
+                                  len(tri))  # parts of the pixels in threads: the same values
         image[sel, 3] = 1.0
     return RasterResult(image, frags, meshes)
