@@ -123,7 +123,8 @@ _SOLID: dict[tuple, bool] = {}  # by shape: an animated transform does not chang
 
 
 def _solid(obj: Object, vertices: np.ndarray, faces: np.ndarray) -> bool:
-    key = (*geometry_key(obj)[:5], *geometry_key(obj)[8:])  # all but translate, rotate, scale
+    shape = geometry_key(obj)
+    key = (*shape[:5], *shape[8:])  # all but translate, rotate, scale
     if key not in _SOLID:
         if len(_SOLID) >= 256:
             _SOLID.clear()

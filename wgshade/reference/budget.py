@@ -315,7 +315,12 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
         xy = np.stack([cols + 0.5, rows + 0.5], axis=1)
         frag = {name: getattr(frags, name)[sel] for name in ("plane", "plane_grad", "clip_w", "linear", "anchor", "tri")}
         back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
-        bound = BUDGET[obj.shading]
-        out[sel] = by_parts(lambda p: bound(obj, mesh, tri[p], b[p], back[p], {k: v[p] for k, v in frag.items()},  # noqa: B023
-                                            xy[p], scene), len(tri))  # noqa: B023  # parts of the pixels in threads: the same bounds
+        out[sel] = _in_parts(BUDGET[obj.shading], obj, mesh, tri, b, back, frag, xy, scene)
     return out
+
+
+def _in_parts(bound, obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
+    """``bound`` of consecutive parts of the pixels, in threads (:func:`parts.by_parts`):
+    each pixel's bound depends on that pixel alone, so the result is the same."""
+    return by_parts(lambda p: bound(obj, mesh, tri[p], b[p], back[p], {k: v[p] for k, v in frag.items()}, xy[p],
+                                    scene), len(tri))

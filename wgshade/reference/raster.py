@@ -402,6 +402,12 @@ def shade_phong(mesh, tri, b, back, material, scene) -> np.ndarray:
 SHADE = {"flat": shade_flat, "gouraud": shade_gouraud, "phong": shade_phong}
 
 
+def _in_parts(shading, mesh, tri, b, back, material, scene) -> np.ndarray:
+    """``shading`` of consecutive parts of the pixels, in threads (:func:`parts.by_parts`):
+    each pixel's colour depends on that pixel alone, so the image is the same."""
+    return by_parts(lambda p: shading(mesh, tri[p], b[p], back[p], material, scene), len(tri))
+
+
 @dataclass
 class RasterResult:
     image: np.ndarray  # (H, W, 4) float64
@@ -431,8 +437,6 @@ def raster_reference(scene: Scene) -> RasterResult:
             continue
         tri, b = frags.tri[sel], frags.bary[sel]
         back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
-        shading = SHADE[obj.shading]
-        image[sel, :3] = by_parts(lambda p: shading(mesh, tri[p], b[p], back[p], obj.material, scene),  # noqa: B023
-                                  len(tri))  # parts of the pixels in threads: the same values
+        image[sel, :3] = _in_parts(SHADE[obj.shading], mesh, tri, b, back, obj.material, scene)
         image[sel, 3] = 1.0
     return RasterResult(image, frags, meshes)
