@@ -357,3 +357,19 @@ def test_back_faces_are_hidden_only_with_the_whole_solid_beyond_the_near_plane()
     assert back_faces_hidden(m, vp(eye=(0, 0, 1.2), near=0.1))
     assert not back_faces_hidden(m, vp(eye=(0, 0, 5), target=(0, 0, 10)))  # behind the eye
     assert not back_faces_hidden(_obj_mesh(shape="plane"), vp(eye=(0, 0, 5)))
+
+
+def test_each_connected_part_must_be_outward():
+    """A part turned inside out counts against the mesh even where the total volume is positive:
+    poking out of the other part, its outside would be a back face seen first."""
+    from wgshade.geometry.objects import encloses_solid
+
+    big, small = trimesh.creation.icosphere(subdivisions=2), trimesh.creation.icosphere(subdivisions=1, radius=0.5)
+    def union(inner, offset):
+        v = np.concatenate([big.vertices, small.vertices + offset])
+        f = np.concatenate([big.faces, (small.faces[:, ::-1] if inner else small.faces) + len(big.vertices)])
+        return v, f
+    assert encloses_solid(*union(False, (0.9, 0, 0)))  # two outward parts, overlapping: still solid
+    assert not encloses_solid(*union(True, (0.9, 0, 0)))  # an inside-out part poking out: volume 4.2 − 0.5 > 0
+    assert not encloses_solid(*union(True, (0, 0, 0)))  # a hollow ball: seen from outside it could be culled,
+    # but parts are judged one by one, so it is drawn whole (the safe side)

@@ -570,3 +570,16 @@ def test_the_culling_pipeline_is_compiled_once_and_by_prepare(renderer):
         renderer.render(s)
         assert renderer.stats["pipelines"] == before + new
         before = renderer.stats["pipelines"]
+
+
+def test_an_object_with_cull_false_draws_every_face(renderer, every_face):
+    s = wgshade.validate_scene(scene([O(shape="sphere", segments=24, material=shiny(16), cull=False),
+                                      O(shape="sphere", segments=12, scale=0.3, translate=(0.8, 0.8, 0.5))],
+                                     [POINT], size=64))
+    before = renderer.stats["culled_draws"]
+    image = renderer.render(s)
+    assert renderer.stats["culled_draws"] - before == 1  # the second sphere only
+    from wgshade.reference.raster import raster_reference
+
+    cares = ~raster_reference(s).fragments.dont_care
+    assert np.array_equal(image[cares], every_face.render(s)[cares])

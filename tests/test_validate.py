@@ -58,6 +58,7 @@ BAD_FILES = [
     ("segments = 8", "segments = 0", "object[0].segments"),
     ("segments = 8", "segments = 8\nscale = [1, 0, 1]", "object[0].scale"),
     ("segments = 8", "segments = 8\nshading = \"toon\"", "object[0].shading"),
+    ("segments = 8", "segments = 8\ncull = \"no\"", "object[0].cull"),
     ("segments = 8", "segments = 8\ninterpolation = \"cubic\"", "object[0].interpolation"),
     ("segments = 8", "segments = 8\npath = \"x.obj\"", "object[0].path"),
     ("shininess = 10", "shininess = -1", "object[0].material.shininess"),
@@ -165,6 +166,7 @@ def test_bad_output_paths(tmp_path):
     (lambda s: setattr(s.objects[0], "scale", "big"), "object[0].scale"),
     (lambda s: setattr(s.render, "height", -3), "render.height"),
     (lambda s: setattr(s.lighting, "two_sided", "yes"), "lighting.two_sided"),
+    (lambda s: setattr(s.objects[0], "cull", 0), "object[0].cull"),
     (lambda s: (setattr(s.objects[0], "shape", "mesh"), setattr(s.objects[0], "segments", None)), "object[0].path"),
 ])
 def test_python_api_raises_scene_errors(renderer, mutate, key):

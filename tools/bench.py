@@ -148,7 +148,7 @@ def peer_culls(scene) -> bool:
 
     s = validate_scene(scene)
     vp = view_projection(s.camera, s.render.width, s.render.height)
-    return all(back_faces_hidden(object_mesh(o), vp) for o in s.objects)
+    return all(o.cull and back_faces_hidden(object_mesh(o), vp) for o in s.objects)
 
 
 def bare_for(scene, device=None):

@@ -59,12 +59,14 @@ def has_constant_normals(obj: Object) -> bool:
 
 def encloses_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
     """Whether the triangles are the outward boundary of a solid: every directed edge occurs
-    once and its reverse once (closed, consistently wound), and the signed volume is positive.
+    once and its reverse once (closed, consistently wound), and each connected part (triangles
+    joined through shared edges) has a positive signed volume.
 
     Then a ray from outside the solid enters it through a front face before it meets any
-    back face, provided the surface does not pass through itself inside out (winding number
-    below zero somewhere), which is not checked. Degenerate triangles (a repeated index)
-    are left out: their two real edges pair with each other.
+    back face, provided no part passes through itself inside out (a winding number below
+    zero somewhere), which is not checked. Parts are checked one by one, so a part turned
+    inside out that pokes out of another counts against it. Degenerate triangles (a
+    repeated index) are left out: their two real edges pair with each other.
 
     Parameters
     ----------
@@ -73,21 +75,31 @@ def encloses_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
         Vertex indices: triangles meet where they share an index (equal positions at two
         indices do not count, so a mesh split at its seams is not solid here).
     """
+    from scipy.sparse import coo_matrix  # noqa: PLC0415 (a dependency; heavy to import)
+    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+
     f = np.asarray(faces, dtype=np.int64)
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
     if not len(f):
         return False
     a, b = f.ravel(), f[:, [1, 2, 0]].ravel()
     # each undirected edge twice, once either way: sorted by (edge, direction), the codes pair up
-    codes = np.sort(2 * (np.minimum(a, b) * (int(f.max()) + 1) + np.maximum(a, b)) + (a < b))
-    pairs = codes.reshape(-1, 2) if len(codes) % 2 == 0 else None
+    codes = 2 * (np.minimum(a, b) * (int(f.max()) + 1) + np.maximum(a, b)) + (a < b)
+    order = np.argsort(codes)
+    pairs = codes[order].reshape(-1, 2) if len(codes) % 2 == 0 else None
     if pairs is None or not np.all(pairs[:, 1] - pairs[:, 0] == 1) or not np.all(pairs[:, 0] % 2 == 0):
         return False
     if not np.all(pairs[1:, 0] > pairs[:-1, 1]):  # a third face on an edge
         return False
-    p = np.asarray(vertices, dtype=np.float64)[f]
-    p = p - p.reshape(-1, 3).mean(axis=0)  # the volume is the same about any point; the centre rounds least
-    return bool(np.einsum("ij,ij->", p[:, 0], np.cross(p[:, 1], p[:, 2])) > 0.0)
+    edge_faces = (order // 3).reshape(-1, 2)  # the two triangles of each edge
+    n = len(f)
+    _, part = connected_components(coo_matrix((np.ones(len(edge_faces)), tuple(edge_faces.T)), shape=(n, n)),
+                                   directed=False)
+    v = np.asarray(vertices, dtype=np.float64)
+    v = v - v.mean(axis=0)  # a closed part's volume is the same about any point; the centre rounds least
+    (x0, x1, x2), (y0, y1, y2), (z0, z1, z2) = (v[:, k][f].T for k in range(3))
+    six_volumes = x0 * (y1 * z2 - z1 * y2) + y0 * (z1 * x2 - x1 * z2) + z0 * (x1 * y2 - y1 * x2)
+    return bool(np.all(np.bincount(part, weights=six_volumes) > 0.0))
 
 
 def in_front_of_near_plane(positions: np.ndarray, view_proj: np.ndarray) -> bool:

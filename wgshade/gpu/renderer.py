@@ -152,8 +152,8 @@ class Renderer:
     cull : bool, optional
         True (default) draws only the front faces of an object whose back faces cannot be
         seen (:func:`wgshade.geometry.objects.back_faces_hidden`: a solid wholly beyond the
-        near plane); the image is the same. False draws every face (a debug switch, and the
-        way out for a mesh that passes through itself inside out).
+        near plane); the image is the same. False draws every face of every object (a debug
+        switch; an object's own ``cull = false`` does it for that object).
     """
 
     def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True,
@@ -272,7 +272,7 @@ class Renderer:
             except SceneError as e:
                 raise e.within(f"object[{i}]", s.source) from None
             if gb.count:
-                cull = self._culls(gb, vp)
+                cull = obj.cull and self._culls(gb, vp)
                 out.append((i, obj, key, gb, self._pipeline(key, cull=cull), cull))
         return out
 

@@ -83,7 +83,8 @@ class Object:
     lighting samples on the same surface (the lecture's remedy for Gouraud on
     big polygons). ``path`` and ``normals`` apply to ``shape = "mesh"``; a
     relative ``path`` is resolved against the scene file's folder (the working
-    directory for scenes built in Python).
+    directory for scenes built in Python). ``cull = False`` draws every face of a closed
+    mesh too (see :func:`wgshade.geometry.objects.back_faces_hidden`).
     """
 
     shape: str = "sphere"
@@ -109,6 +110,7 @@ class Object:
     resolution: Optional[int] = None  # implicit: cells along the longest side (default 64)
     materials: Optional[str] = None  # mesh: "file" takes each face's material from the OBJ's MTL
     group: Optional[str] = None  # mesh: draw only this material group (usemtl name) of the file
+    cull: bool = True  # False: draw every face, even where back faces cannot be seen
 
 
 @dataclass

@@ -286,7 +286,7 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
     common = dict(shape=shape, shading=choice(o.shading, "shading", SHADINGS),
                   interpolation=choice(o.interpolation, "interpolation", INTERPOLATIONS), segments=segments,
                   translate=vec3(o.translate, "translate"), rotate=vec3(o.rotate, "rotate"), scale=scale, path=path,
-                  normals=normals, subdivide=subdivide, materials=o.materials, **extra)
+                  normals=normals, subdivide=subdivide, materials=o.materials, cull=boolean(o.cull, "cull"), **extra)
     out = []
     for group, material in groups:
         try:
