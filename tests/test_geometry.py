@@ -373,3 +373,29 @@ def test_each_connected_part_must_be_outward():
     assert not encloses_solid(*union(True, (0.9, 0, 0)))  # an inside-out part poking out: volume 4.2 − 0.5 > 0
     assert not encloses_solid(*union(True, (0, 0, 0)))  # a hollow ball: seen from outside it could be culled,
     # but parts are judged one by one, so it is drawn whole (the safe side)
+
+
+@pytest.mark.parametrize("segments,subdivide", [(1, 0), (3, 0), (2, 2)])
+def test_plane_corners_are_the_squares_corners_in_turn(segments, subdivide):
+    from wgshade.geometry.shapes import plane_corners
+
+    m = _obj_mesh(shape="plane", segments=segments, subdivide=subdivide)
+    assert m.positions[plane_corners(segments)].tolist() == [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]
+
+
+def test_covers_image_needs_every_pixel_centre_inside_and_nothing_clipped():
+    from wgshade.geometry.camera import view_projection
+    from wgshade.geometry.objects import covers_image
+
+    square = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float)
+    vp = view_projection(Camera(), 64, 48)  # eye at z = 5, 45° vertical: half-height 2.07 at z = 0
+    assert covers_image(3.0 * square, vp, 64, 48)
+    assert covers_image(3.0 * square[::-1], vp, 64, 48)  # either winding
+    assert not covers_image(2.5 * square, vp, 64, 48)  # half-width 2.76 at 64:48: the sides show
+    assert not covers_image(3.0 * square + [0, 0, 4.95], vp, 64, 48)  # in front of the near plane
+    assert not covers_image(3.0 * square - [0, 0, 200], vp, 64, 48)  # beyond the far plane
+    edge_on = np.array([[-3, 0, -3], [3, 0, -3], [3, 0, 3], [-3, 0, 3]], float)
+    assert not covers_image(edge_on, view_projection(Camera(eye=(0, 0, 5)), 64, 48), 64, 48)
+    ortho = view_projection(Camera(projection="orthographic", height=2.0), 64, 64)
+    assert covers_image(square, ortho, 64, 64)  # exactly the view: the pixel centres are half a pixel in
+    assert not covers_image(square * [0.99, 1, 1], ortho, 64, 64)

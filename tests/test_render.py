@@ -236,10 +236,11 @@ TILED = [
      O(shape="torus", segments=(24, 12), shading="gouraud", rotate=(60, 0, 0), translate=(0.6, 0, 0)),
      O(shape="plane", scale=2.5, translate=(0, 0, -1), shading="flat")],
     [O(shape="plane", scale=0.9, shading="phong", material=shiny(12))],  # no depth attachment
+    [O(shape="plane", scale=4.0, segments=3, shading="phong", material=shiny(12))],  # covers the image: no clear
 ]
 
 
-@pytest.mark.parametrize("objects", TILED, ids=["meshes", "plane"])
+@pytest.mark.parametrize("objects", TILED, ids=["meshes", "plane", "full-view-plane"])
 @pytest.mark.parametrize("tile", [37, 64])
 def test_tiles_are_bit_identical_to_one_pass(objects, tile):
     """Each tile is drawn with the viewport offset by its corner and the same interpolation
@@ -583,3 +584,41 @@ def test_an_object_with_cull_false_draws_every_face(renderer, every_face):
 
     cares = ~raster_reference(s).fragments.dont_care
     assert np.array_equal(image[cares], every_face.render(s)[cares])
+
+
+# --- no clear where a lone plane covers every pixel ------------------------------------------
+
+FULL_VIEW = [O(shape="plane", scale=4.0, segments=2, material=shiny(20)),
+             O(shape="plane", scale=(8.0, 6.0, 1.0), rotate=(-30, 10, 5), shading="gouraud", material=shiny(8)),
+             O(shape="plane", scale=2.0, shading="flat")]
+
+
+@pytest.mark.parametrize("obj", FULL_VIEW, ids=["phong", "tilted-gouraud", "flat-ortho"])
+def test_a_plane_over_the_whole_view_is_drawn_without_a_clear(renderer, obj):
+    """Every pixel is drawn, so the colour target is not cleared first: after a frame of
+    background alone (alpha 0 everywhere) every pixel has the plane's alpha, and the image
+    matches the reference."""
+    camera = wgshade.Camera(projection="orthographic", height=3.0) if obj.shading == "flat" else wgshade.Camera()
+    empty = scene([], [POINT], size=96, camera=camera)
+    empty.render.background = (0.9, 0.1, 0.4)
+    renderer.render(empty)
+    s = scene([obj], [POINT], size=96, camera=camera)
+    before = renderer.stats["clears_left_out"]
+    image = renderer.render(s)
+    assert renderer.stats["clears_left_out"] == before + 1
+    assert (image[..., 3] == 1.0).all()
+    assert_matches_reference(renderer, s)
+
+
+@pytest.mark.parametrize("obj,camera", [
+    (O(shape="plane", scale=1.5), wgshade.Camera()),  # inside the view
+    (O(shape="plane", scale=50.0, rotate=(-80, 0, 0)), wgshade.Camera()),  # a ground plane to the horizon
+    (O(shape="plane", scale=4.0), wgshade.Camera(eye=(0, 0, 0.05), near=0.1)),  # the near plane cuts it
+], ids=["inside", "horizon", "near-plane"])
+def test_a_plane_that_leaves_pixels_uncovered_is_cleared(renderer, obj, camera):
+    s = scene([obj], [POINT], size=96, camera=camera)
+    s.render.background = (0.25, 0.5, 0.75)
+    before = renderer.stats["clears_left_out"]
+    image = renderer.render(s)
+    assert renderer.stats["clears_left_out"] == before
+    assert (image[..., 3] == 0.0).any()

@@ -123,6 +123,35 @@ def back_faces_hidden(mesh: "Mesh", view_proj: np.ndarray) -> bool:
     return mesh.solid and in_front_of_near_plane(mesh.positions, view_proj)
 
 
+def covers_image(quad: np.ndarray, view_proj: np.ndarray, width: int, height: int) -> bool:
+    """Whether a convex planar quad covers every pixel centre of the image, each by at least
+    half a pixel, with nothing of it clipped by the near or far plane.
+
+    Then every pixel is drawn (the rasterizer's edges are watertight inside the quad), so
+    a lone plane needs no clear of the colour target first. Half a pixel is far more than
+    the rasterizer's snapping (1/256 px) and the float32 transform move an edge by; corners
+    more than 2^20 pixels out are not trusted to that and answer False.
+
+    Parameters
+    ----------
+    quad : (4, 3) float
+        The corners in turn round the quad, world space.
+    """
+    p = np.asarray(quad, dtype=np.float64)
+    clip = np.einsum("vc,rc->vr", p, view_proj[:, :3]) + view_proj[:, 3]  # no BLAS: see gpu/setup._times
+    x, y, z, w = clip.T
+    if not (np.all(w > 0.0) and np.all(z > 0.0) and np.all(z < w)):
+        return False
+    sx, sy = (x / w + 1.0) * (width / 2.0), (1.0 - y / w) * (height / 2.0)
+    if not (np.abs(sx).max() < 2.0 ** 20 and np.abs(sy).max() < 2.0 ** 20):
+        return False
+    ex, ey = np.roll(sx, -1) - sx, np.roll(sy, -1) - sy  # edge k from corner k to k + 1
+    area = np.sum(sx * np.roll(sy, -1) - np.roll(sx, -1) * sy)
+    cx, cy = np.array([0.0, width, width, 0.0]), np.array([0.0, 0.0, height, height])  # the image's corners
+    side = ex[:, None] * (cy[None] - sy[:, None]) - ey[:, None] * (cx[None] - sx[:, None])  # (edge, corner)
+    return bool(area != 0.0 and np.all(side * np.sign(area) >= 0.0))
+
+
 def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     """Vertices, normals and faces in object space, and whether they enclose a solid."""
     vertices, normals, faces, topology = _base_shape(obj)

@@ -27,6 +27,13 @@ def plane(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return vertices, normals, faces
 
 
+def plane_corners(segments: int) -> np.ndarray:
+    """(4,) indices of :func:`plane`'s corners (−1, −1), (1, −1), (1, 1), (−1, 1), in turn
+    round the square (subdivision appends vertices, so they stay)."""
+    s = segments + 1
+    return np.array([0, s - 1, s * s - 1, s * (s - 1)])
+
+
 def sphere(segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """trimesh's UV sphere, ``segments`` around and ``segments // 2`` (at least 3) from pole to pole."""
     import trimesh  # noqa: PLC0415 (heavy, 0.3 s: imported where first needed)

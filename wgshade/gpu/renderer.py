@@ -16,7 +16,8 @@ import wgpu
 
 from ..errors import SceneError, ShaderError
 from ..geometry.camera import render_space, view_projection
-from ..geometry.objects import geometry_key, in_front_of_near_plane, object_mesh
+from ..geometry.objects import covers_image, geometry_key, in_front_of_near_plane, object_mesh
+from ..geometry.shapes import plane_corners
 from ..output import SRGB8_BUCKET_SHIFT, srgb8_buckets, srgb8_edges, srgb_encode
 from ..scene.animation import frame_scenes
 from ..scene.model import Object, Scene
@@ -98,6 +99,7 @@ class _FramePlan:
     size: tuple = (0, 0)  # the image's (width, height)
     tiles: list | None = None  # (x0, y0, width, height) of each tile, or None for one pass
     frame: tuple | None = None  # (buffer, struct, row, view-projection) to rewrite per tile
+    clear: bool = True  # False: the draws cover every pixel (a lone plane over the view)
 
     def still_valid(self, scene: Scene) -> bool:
         if not same_values(scene, self.scene):
@@ -128,6 +130,15 @@ class _GeometryBuffers:
     lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
     solid: bool = False  # the mesh encloses a solid (geometry.objects.encloses_solid)
     cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
+
+
+def _covers(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> bool:
+    """Whether the draws cover every pixel: one plane whose square covers the image
+    (:func:`wgshade.geometry.objects.covers_image`)."""
+    if len(objects) != 1 or objects[0][1].shape != "plane":
+        return False
+    _, obj, _, gb, _, _ = objects[0]
+    return covers_image(gb.positions[plane_corners(obj.segments)], vp, w, h)
 
 
 class Renderer:
@@ -168,7 +179,8 @@ class Renderer:
         self.tile = max(1, min(int(tile), self.max_texture, buffer_side))
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.sources = read_sources(self.shader_dir)
-        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0}
+        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0,
+                      "clears_left_out": 0}
         self._pipelines: dict[tuple[PipelineKey, bool], wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
@@ -512,8 +524,9 @@ class Renderer:
                 planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen")
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
-        return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), bool(keys and keys[0].depth),
-                          frame_group, draws, tuple(s.render.background), (w, h), tiles, frame)
+        depth = bool(keys and keys[0].depth)
+        return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,
+                          tuple(s.render.background), (w, h), tiles, frame, clear=depth or not _covers(objects, vp, w, h))
 
     def _draw8(self, plan: "_FramePlan") -> np.ndarray:
         """The frame as 8-bit sRGB (H, W, 3): encoded on the device, or for tiled frames on
@@ -654,8 +667,9 @@ class Renderer:
         bg = plan.background
         depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
                  "depth_store_op": wgpu.StoreOp.discard, "depth_clear_value": 1.0}
-        rp = encoder.begin_render_pass(
-            color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear,
+        self.stats["clears_left_out"] += not plan.clear
+        rp = encoder.begin_render_pass(  # lavapipe clears in a pass of its own: 1 ms of a 256² frame
+            color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear if plan.clear else wgpu.LoadOp.load,
                                 "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],
             depth_stencil_attachment=depth if plan.depth else None,
         )
