@@ -38,7 +38,7 @@ def test_every_baseline_gives_wgshades_image(bench):
 
 def test_the_peers_cull_back_faces_where_wgshade_does(bench, renderer):
     """The same work: a closed sphere's back faces are culled by wgshade and by the peers, a
-    plane's by none of them."""
+    plane's by none of them; the full-view plane is drawn without a clear by all of them."""
     import tomllib
 
     import wgshade
@@ -49,6 +49,7 @@ def test_the_peers_cull_back_faces_where_wgshade_does(bench, renderer):
         renderer.render(s)
         assert renderer.stats["culled_draws"] - before == culls
         assert bench.peer_culls(s) is culls
+        assert bench.renders_with_clear(renderer, s) is culls  # the full-view plane needs no clear
     cases = bench.culling_case([32], 1, 1, frames=2)  # raises unless culled and uncut images are equal
     assert len(cases) == 3 and all(len(t["culled"]) == len(t["every face"]) > 0 for _, t in cases)
 

@@ -39,8 +39,9 @@ def submit_and_read(dev, enc, tex, rb, size: int, row: int) -> np.ndarray:
     return img
 
 
-def make_frame(size: int):
-    """A device and a pipeline; returns ``frame()`` -> (size, size, 4) float32 image."""
+def make_frame(size: int, clear: bool = True):
+    """A device and a pipeline; returns ``frame()`` -> (size, size, 4) float32 image.
+    ``clear=False`` loads the target instead of clearing it (the plane covers every pixel)."""
     dev = wgpu.gpu.request_adapter_sync(power_preference="high-performance").request_device_sync()
     mod = dev.create_shader_module(code=CODE)
     pipe = dev.create_render_pipeline(
@@ -66,8 +67,8 @@ def make_frame(size: int):
 
     def frame() -> np.ndarray:
         enc = dev.create_command_encoder()
-        rp = enc.begin_render_pass(color_attachments=[{"view": view, "load_op": "clear", "store_op": "store",
-                                                       "clear_value": (0, 0, 0, 0)}])
+        rp = enc.begin_render_pass(color_attachments=[{"view": view, "load_op": "clear" if clear else "load",
+                                                       "store_op": "store", "clear_value": (0, 0, 0, 0)}])
         rp.set_pipeline(pipe)
         rp.set_bind_group(0, bg)
         rp.set_vertex_buffer(0, vbuf)

@@ -102,7 +102,7 @@ def warm(size: int, repeat: int, rounds: int) -> tuple[list[float], list[float]]
 
     s = wgshade.scene_from_dict(tomllib.loads(PLANE.format(size=size)))
     renderer = _renderer()
-    bare_frame = bare.make_frame(size)
+    bare_frame = bare.make_frame(size, clear=renders_with_clear(renderer, s))
     _same(renderer.render(s), bare_frame(), f"plane {size}")
     t = alternate({"wgshade": lambda: renderer.render(s), "bare": bare_frame}, repeat, rounds)
     return t["wgshade"], t["bare"]
@@ -137,6 +137,14 @@ def peer_inputs(scene) -> tuple:
     vp = view_projection(s.camera, s.render.width, s.render.height)
     return (obj, s.render.width, mesh.positions, mesh.normals, mesh.faces, vp, s.camera.eye, base, lights,
             m.shininess)
+
+
+def renders_with_clear(renderer, scene) -> bool:
+    """Whether wgshade clears the colour target for ``scene`` (it does not where a lone plane
+    covers every pixel): the peers do the same."""
+    before = renderer.stats["clears_left_out"]
+    renderer.render(scene)
+    return renderer.stats["clears_left_out"] == before
 
 
 def peer_culls(scene) -> bool:
@@ -524,7 +532,7 @@ def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> 
     out = []
     for size in sizes:
         s = wgshade.scene_from_dict(tomllib.loads(PLANE.format(size=size)))
-        gl = gl_peer.make_plane_frame(size)
+        gl = gl_peer.make_plane_frame(size, clear=renders_with_clear(renderer, s))
         _same(renderer.render(s), gl(), f"moderngl plane {size}")
         t = alternate({"wgshade": lambda s=s: renderer.render(s), "moderngl": gl},
                       repeat if size < 2048 else max(3, repeat // 3), rounds)

@@ -121,8 +121,9 @@ def _read(fbo, w: int, h: int) -> np.ndarray:
     return np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1]
 
 
-def make_plane_frame(size: int):
-    """The full-view plane of tools/bare.py: one point light, per pixel."""
+def make_plane_frame(size: int, clear: bool = True):
+    """The full-view plane of tools/bare.py: one point light, per pixel; ``clear=False`` draws
+    over the last frame (the plane covers every pixel)."""
     ctx = context()
     prog = ctx.program(vertex_shader=PLANE_VS, fragment_shader=PLANE_FS)
     vp = np.eye(4)
@@ -136,7 +137,8 @@ def make_plane_frame(size: int):
     def frame() -> np.ndarray:
         ctx.__enter__()
         fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        if clear:
+            fbo.clear(0.0, 0.0, 0.0, 0.0)
         vao.render()
         return _read(fbo, size, size)
 
