@@ -75,9 +75,6 @@ def encloses_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
         Vertex indices: triangles meet where they share an index (equal positions at two
         indices do not count, so a mesh split at its seams is not solid here).
     """
-    from scipy.sparse import coo_matrix  # noqa: PLC0415 (a dependency; heavy to import)
-    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
-
     f = np.asarray(faces, dtype=np.int64)
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
     if not len(f):
@@ -91,6 +88,9 @@ def encloses_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
         return False
     if not np.all(pairs[1:, 0] > pairs[:-1, 1]):  # a third face on an edge
         return False
+    from scipy.sparse import coo_matrix  # noqa: PLC0415 (0.3 s to import: only for a closed mesh)
+    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+
     edge_faces = (order // 3).reshape(-1, 2)  # the two triangles of each edge
     n = len(f)
     _, part = connected_components(coo_matrix((np.ones(len(edge_faces)), tuple(edge_faces.T)), shape=(n, n)),
