@@ -616,9 +616,17 @@ def test_a_plane_over_the_whole_view_is_drawn_without_a_clear(renderer, obj):
     (O(shape="plane", scale=4.0), wgshade.Camera(eye=(0, 0, 0.05), near=0.1)),  # the near plane cuts it
 ], ids=["inside", "horizon", "near-plane"])
 def test_a_plane_that_leaves_pixels_uncovered_is_cleared(renderer, obj, camera):
-    s = scene([obj], [POINT], size=96, camera=camera)
+    """After a frame that covers every pixel, the pixels this plane leaves uncovered (the
+    reference's, where it cares) are exactly the background again."""
+    from wgshade.reference.raster import raster_reference
+
+    renderer.render(scene([O(shape="plane", scale=4.0, material=shiny(20))], [POINT], size=96))
+    s = wgshade.validate_scene(scene([obj], [POINT], size=96, camera=camera))
     s.render.background = (0.25, 0.5, 0.75)
     before = renderer.stats["clears_left_out"]
     image = renderer.render(s)
     assert renderer.stats["clears_left_out"] == before
-    assert (image[..., 3] == 0.0).any()
+    frags = raster_reference(s).fragments
+    uncovered = ~frags.covered & ~frags.dont_care
+    assert uncovered.sum() > 100
+    assert (image[uncovered] == np.float32([0.25, 0.5, 0.75, 0.0])).all()

@@ -16,7 +16,7 @@ import wgpu
 
 from ..errors import SceneError, ShaderError
 from ..geometry.camera import render_space, view_projection
-from ..geometry.objects import covers_image, geometry_key, in_front_of_near_plane, object_mesh
+from ..geometry.objects import Mesh, back_faces_hidden, covers_image, geometry_key, object_mesh
 from ..geometry.shapes import plane_corners
 from ..output import SRGB8_BUCKET_SHIFT, srgb8_buckets, srgb8_edges, srgb_encode
 from ..scene.animation import frame_scenes
@@ -291,10 +291,11 @@ class Renderer:
     def _culls(self, gb: "_GeometryBuffers", vp: np.ndarray) -> bool:
         """Whether the geometry's back faces are left out for this camera (decided again only
         when it moved): :func:`wgshade.geometry.objects.back_faces_hidden`."""
-        if not (self.cull and gb.solid):
+        if not self.cull:
             return False
         if gb.cull_for[0] != vp.tobytes():
-            gb.cull_for = (vp.tobytes(), in_front_of_near_plane(gb.positions, vp))
+            mesh = Mesh(gb.positions, gb.normals, gb.faces, gb.solid)
+            gb.cull_for = (vp.tobytes(), back_faces_hidden(mesh, vp))
         return gb.cull_for[1]
 
     def _bind_layouts(self, f: Features):
