@@ -38,6 +38,7 @@ from ..shading.features import (
     vertex_layout,
 )
 from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
+from .readback import ReadbackPool
 from .records import colour_row, flat_corners, light_row, record_planes, records
 from .setup import TriangleLines
 from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
@@ -60,6 +61,8 @@ class _Target:
     packed: wgpu.GPUBuffer | None = None  # the 8-bit sRGB frame, written by encode_srgb8
     encode_group: wgpu.GPUBindGroup | None = None
     readback8: tuple = ()  # two readback buffers for 8-bit frames
+    lent: ReadbackPool | None = None  # readback buffers lent to float frames (``copy=False``)
+    lent8: ReadbackPool | None = None  # and to 8-bit ones
 
 
 def same_values(a, b) -> bool:
@@ -77,6 +80,13 @@ def same_values(a, b) -> bool:
 @lru_cache(maxsize=None)
 def _field_names(cls) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _read_only(image: np.ndarray, copy: bool) -> np.ndarray:
+    """A frame made on the host, read-only where ``copy`` is False, as lent frames are."""
+    if not copy:
+        image.flags.writeable = False
+    return image
 
 
 def _mesh_mtimes(scene: Scene) -> tuple:
@@ -471,7 +481,7 @@ class Renderer:
 
     # --- rendering -------------------------------------------------------------------------
 
-    def render(self, scene: Scene, *, srgb8: bool = False) -> np.ndarray:
+    def render(self, scene: Scene, *, srgb8: bool = False, copy: bool = True) -> np.ndarray:
         """Render ``scene``.
 
         Parameters
@@ -479,6 +489,12 @@ class Renderer:
         srgb8 : bool, optional
             Return the 8-bit sRGB image a PNG or GIF stores instead, encoded on the device
             from the same float32 frame (a quarter of the bytes read back, no host arithmetic).
+        copy : bool, optional
+            False: return a read-only array over the memory the frame was read back into,
+            with no copy on the host (the same values). The renderer keeps that memory for the
+            array while it, or any view of it, is alive, and reuses it afterwards
+            (:mod:`wgshade.gpu.readback`). A float frame whose rows are padded on the device
+            (a width not a multiple of 16) is then not C-contiguous.
 
         Returns
         -------
@@ -499,8 +515,8 @@ class Renderer:
         if plan is None or not plan.still_valid(scene):
             plan = self._new_plan(validate_scene(scene))
         if srgb8:
-            return self._draw8(plan)
-        return self._draw(plan)
+            return self._draw8(plan, copy)
+        return self._draw(plan, copy)
 
     def _new_plan(self, v: Scene) -> "_FramePlan":
         self._last_frame = None  # a failing scene leaves no plan behind
@@ -529,17 +545,49 @@ class Renderer:
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,
                           tuple(s.render.background), (w, h), tiles, frame, clear=depth or not _covers(objects, vp, w, h))
 
-    def _draw8(self, plan: "_FramePlan") -> np.ndarray:
+    def _draw8(self, plan: "_FramePlan", copy: bool = True) -> np.ndarray:
         """The frame as 8-bit sRGB (H, W, 3): encoded on the device, or for tiled frames on
         the host from the float frame (the same bytes either way)."""
         if plan.tiles is not None:
-            return srgb_encode(self._draw(plan)[..., :3])
+            return _read_only(srgb_encode(self._draw(plan)[..., :3]), copy)
         self.stats["frames"] += 1
         w, h = plan.size
+        if not copy:
+            return self._lent_frame(plan, srgb8=True)
         readback = self._encoder(plan.target)[0]
         self._submit(plan, readback, srgb8=True)
         readback.map_sync(wgpu.MapMode.READ)
         return self._copy_out8(readback, w, h)
+
+    def _pool(self, target: _Target, srgb8: bool) -> ReadbackPool:
+        """The target's pool of readback buffers to lend (made when first needed)."""
+        if srgb8:
+            self._encoder(target)
+            if target.lent8 is None:
+                target.lent8 = ReadbackPool(self.device, 4 * target.width * target.height)
+            return target.lent8
+        if target.lent is None:
+            target.lent = ReadbackPool(self.device, target.readback.size)
+        return target.lent
+
+    def _lend(self, target: _Target, buffer: wgpu.GPUBuffer, w: int, h: int, srgb8: bool) -> np.ndarray:
+        """The mapped ``buffer`` as a read-only frame, lent from the target's pool."""
+        if srgb8:
+            return self._pool(target, True).lend(buffer, (h, w, 3), (4 * w, 4, 1), np.uint8)
+        return self._pool(target, False).lend(buffer, (h, w, 4), (target.row_bytes, 16, 4), np.float32)
+
+    def _lent_frame(self, plan: "_FramePlan", *, srgb8: bool) -> np.ndarray:
+        """Draw the plan into a buffer of the pool and lend it, with no copy on the host."""
+        pool = self._pool(plan.target, srgb8)
+        buffer = pool.acquire()
+        try:
+            self._submit(plan, buffer, srgb8=srgb8)
+            buffer.map_sync(wgpu.MapMode.READ)
+        except BaseException:
+            if buffer.map_state == "unmapped":
+                pool.release(buffer)
+            raise
+        return self._lend(plan.target, buffer, *plan.size, srgb8)
 
     def _encoder(self, target: _Target) -> tuple:
         """The 8-bit readback buffers of ``target`` (made when first needed), with the
@@ -614,11 +662,16 @@ class Renderer:
         finally:
             readback.unmap()
 
-    def _draw(self, plan: "_FramePlan") -> np.ndarray:
-        """Encode the plan's draws, submit, and read the image back (one copy)."""
+    def _draw(self, plan: "_FramePlan", copy: bool = True) -> np.ndarray:
+        """Encode the plan's draws, submit, and read the image back (one copy, or with
+        ``copy`` False none: lent)."""
         self.stats["frames"] += 1
         if plan.tiles is None:
-            return self._draw_pass(plan)
+            return self._draw_pass(plan) if copy else self._lent_frame(plan, srgb8=False)
+        return _read_only(self._draw_tiles(plan), copy)
+
+    def _draw_tiles(self, plan: "_FramePlan") -> np.ndarray:
+        """The plan's frame, tile by tile, into a new (H, W, 4) array."""
         w, h = plan.size
         image = np.empty((h, w, 4), np.float32)
         buffer, st, row, vp = plan.frame
@@ -715,7 +768,7 @@ class Renderer:
             readback.unmap()
         return out
 
-    def render_frames(self, scene: Scene, frames: int | None = None, *, srgb8: bool = False):
+    def render_frames(self, scene: Scene, frames: int | None = None, *, srgb8: bool = False, copy: bool = True):
         """Render the frames of ``scene``'s ``[animation]``, one after another.
 
         All frames are made and validated first (a bad frame raises before any is
@@ -727,6 +780,9 @@ class Renderer:
             How many (default: the animation's own ``frames``).
         srgb8 : bool, optional
             Yield 8-bit sRGB frames, as :meth:`render` with ``srgb8``.
+        copy : bool, optional
+            False: yield read-only frames with no copy on the host, as :meth:`render` with
+            ``copy``; each keeps its memory while it is alive.
 
         Yields
         ------
@@ -737,39 +793,50 @@ class Renderer:
         plan = self._new_plan(scenes[0])
         if plan.tiles is not None:  # tiles reuse one readback buffer: one frame at a time
             draw = self._draw8 if srgb8 else self._draw
-            yield draw(plan)
+            yield draw(plan, copy)
             for v in scenes[1:]:
-                yield draw(self._new_plan(v))
+                yield draw(self._new_plan(v), copy)
             return
-        yield from self._pipelined(plan, scenes[1:], srgb8)
+        yield from self._pipelined(plan, scenes[1:], srgb8, copy)
 
-    def _pipelined(self, plan: "_FramePlan", rest: list[Scene], srgb8: bool = False):
-        """Frames with two readback buffers in turn: frame k+1 is set up on the host while the
-        device draws frame k, and drawn while the host copies frame k out and the caller uses
-        it. Queue order keeps it exact: frame k+1's uploads land after frame k's draws, and its
-        draws after frame k's copy out of the shared target."""
+    def _pipelined(self, plan: "_FramePlan", rest: list[Scene], srgb8: bool = False, copy: bool = True):
+        """Frames with two readback buffers in turn (or, not copied, one lent per frame):
+        frame k+1 is set up on the host while the device draws frame k, and drawn while the
+        host copies frame k out and the caller uses it. Queue order keeps it exact: frame
+        k+1's uploads land after frame k's draws, and its draws after frame k's copy out of
+        the shared target."""
         target = plan.target
-        if srgb8:
+        w, h = plan.size
+        if not copy:
+            pool = self._pool(target, srgb8)
+            ring = [pool.acquire()]
+        elif srgb8:
             ring = self._encoder(target)
         else:
             if target.spare is None:
                 target.spare = self.device.create_buffer(size=target.readback.size,
                                                          usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
             ring = (target.readback, target.spare)
-        w, h = plan.size
         self.stats["frames"] += 1
         self._submit(plan, ring[0], size=(w, h), srgb8=srgb8)
-        mapped = None
+        mapped, pending = None, ring[0]
         try:
             for k in range(len(rest) + 1):
                 following = self._new_plan(rest[k]) if k < len(rest) else None  # while the device draws k
-                ring[k % 2].map_sync(wgpu.MapMode.READ)  # before k + 1 is submitted: the wait is for k alone
-                mapped = ring[k % 2]
+                current = pending
+                current.map_sync(wgpu.MapMode.READ)  # before k + 1 is submitted: the wait is for k alone
+                mapped, pending = current, None
                 if following is not None:
+                    pending = ring[(k + 1) % 2] if copy else pool.acquire()
                     self.stats["frames"] += 1
-                    self._submit(following, ring[(k + 1) % 2], size=(w, h), srgb8=srgb8)
+                    self._submit(following, pending, size=(w, h), srgb8=srgb8)
                 mapped = None
-                yield self._copy_out8(ring[k % 2], w, h) if srgb8 else self._copy_out(target, ring[k % 2], w, h)
+                if not copy:
+                    yield self._lend(target, current, w, h, srgb8)
+                else:
+                    yield self._copy_out8(current, w, h) if srgb8 else self._copy_out(target, current, w, h)
         finally:
             if mapped is not None:  # the caller stopped early: leave the buffers unmapped
                 mapped.unmap()
+            if not copy and pending is not None:  # submitted, never lent
+                pool.release(pending)

@@ -1,0 +1,130 @@
+"""Frames lent without a host copy (``copy=False``, wgshade/gpu/readback.py): the same values
+as copied frames, read-only, and their memory never reused while an array refers to it."""
+
+from __future__ import annotations
+
+import gc
+import threading
+
+import numpy as np
+import pytest
+
+from wgshade.gpu.readback import ReadbackPool
+from wgshade.scene.animation import frame_scenes
+from wgshade.scene.validate import loads_scene
+
+SCENE = """
+[render]
+width = {width}
+height = 32
+[camera]
+eye = [0, 1, 4]
+[[light]]
+type = "point"
+position = [2, 2, 3]
+[[object]]
+shape = "sphere"
+segments = 16
+shading = "phong"
+[object.material]
+specular = [1, 1, 1]
+shininess = 20
+[animation]
+frames = 5
+[[animation.path]]
+key = "camera.eye"
+orbit = 360
+[[animation.path]]
+key = "light[0].position"
+from = [2, 2, 3]
+to = [-2, 2, 3]
+"""
+
+
+def _scene(width=48):
+    return loads_scene(SCENE.format(width=width).encode(), path="/x/lent.toml")
+
+
+def _pool(renderer, srgb8=False) -> ReadbackPool:
+    return renderer._target.lent8 if srgb8 else renderer._target.lent
+
+
+@pytest.mark.parametrize("srgb8", [False, True])
+@pytest.mark.parametrize("width", [48, 37])  # 37: rows padded to 256 bytes on the device
+def test_lent_frames_equal_copied_ones_and_are_read_only(renderer, srgb8, width):
+    s = _scene(width)
+    copied = [renderer.render(f, srgb8=srgb8) for f in frame_scenes(s)]
+    lent = renderer.render(frame_scenes(s)[2], srgb8=srgb8, copy=False)
+    assert lent.shape == copied[2].shape and lent.dtype == copied[2].dtype
+    assert np.array_equal(lent, copied[2]) and not lent.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        lent[0, 0, 0] = 0
+    frames = list(renderer.render_frames(s, srgb8=srgb8, copy=False))
+    assert all(np.array_equal(a, b) for a, b in zip(copied, frames, strict=True))
+    assert all(not f.flags.writeable for f in frames)
+
+
+def test_a_lent_frame_keeps_its_memory_while_it_or_a_view_lives(renderer):
+    """Frames rendered after a lent one, lent and dropped or kept, never write into it: its
+    buffer comes back to the pool only once the array and its views are gone."""
+    s = _scene()
+    frames = frame_scenes(s)
+    expected = [renderer.render(f) for f in frames]
+    first = renderer.render(frames[0], copy=False)
+    corner = first[4:20, 8:30]  # a view outlives the array it came from
+    kept = renderer.render(frames[1], copy=False)
+    pool = _pool(renderer)
+    made = pool.made
+    del first
+    for _ in range(3):
+        for f in frames[2:]:
+            renderer.render(f, copy=False)  # dropped at once: its buffer comes back
+        for _image in renderer.render_frames(s, copy=False):  # three alive at most: k, k + 1, k + 2
+            pass
+    assert np.array_equal(corner, expected[0][4:20, 8:30]) and np.array_equal(kept, expected[1])
+    assert pool.made - made <= 3, "dropped frames' buffers are reused"
+    del corner
+    gc.collect()
+    for f in frames:
+        renderer.render(f, copy=False)
+    assert pool.made - made <= 3 and np.array_equal(kept, expected[1])
+
+
+def test_a_frame_dropped_in_another_thread_comes_back(renderer):
+    s = _scene()
+    frames = frame_scenes(s)
+    lent = [renderer.render(f, copy=False) for f in frames[:2]]
+    pool = _pool(renderer)
+    holder = {"frame": lent.pop()}
+    t = threading.Thread(target=holder.clear)
+    t.start()
+    t.join()
+    assert len(pool.returned) == 1
+    again = renderer.render(frames[3], copy=False)  # unmapped here, in the renderer's thread, and reused
+    assert not pool.returned and np.array_equal(again, renderer.render(frames[3]))
+    assert np.array_equal(lent[0], renderer.render(frames[0]))
+
+
+def test_a_sequence_stopped_early_leaves_its_buffers_reusable(renderer):
+    s = _scene()
+    frames = frame_scenes(s)
+    images = renderer.render_frames(s, copy=False)
+    first = next(images)
+    images.close()  # frame 2 was submitted into a buffer that is never lent
+    pool = _pool(renderer)
+    assert all(b.map_state == "unmapped" for b in pool.free)
+    assert np.array_equal(first, renderer.render(frames[0]))
+    del first
+    assert np.array_equal(renderer.render(frames[4], copy=False), renderer.render(frames[4]))
+
+
+def test_tiled_frames_are_read_only_copies(renderer, monkeypatch):
+    s = _scene()
+    frames = frame_scenes(s)
+    whole = [renderer.render(f) for f in frames]
+    monkeypatch.setattr(renderer, "tile", 16)
+    for srgb8 in (False, True):
+        for a, b in zip(frames, renderer.render_frames(s, srgb8=srgb8, copy=False), strict=True):
+            assert not b.flags.writeable
+            assert np.array_equal(renderer.render(a, srgb8=srgb8), b)
+    assert np.array_equal(renderer.render(frames[1], copy=False), whole[1])

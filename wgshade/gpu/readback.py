@@ -1,0 +1,68 @@
+"""Frames handed out without a host copy: read-only arrays over mapped readback buffers.
+
+A frame read back into a mapped buffer is normally copied into a NumPy array and the buffer
+unmapped for the next frame (lavapipe: about 2.7 ms for 16 MB at 1024², on top of the
+device's own copy out of the texture). Instead, a :class:`ReadbackPool` lends a buffer per
+frame and wraps its mapped memory in an array whose base is a :class:`_Lease`. The buffer
+stays mapped while the array, or any view of it, is alive: only when the lease is
+collected does the buffer go back, and the renderer unmaps it before reusing it, in its own
+thread. So the memory an array refers to is never unmapped under it.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import wgpu
+
+
+class _Lease:
+    """A mapped buffer's memory as an array interface; gives the buffer back when collected."""
+
+    def __init__(self, pool: ReadbackPool, buffer: wgpu.GPUBuffer, shape: tuple, strides: tuple, typestr: str):
+        self._pool, self._buffer = pool, buffer
+        self._view = buffer.read_mapped(copy=False)  # read-only; valid until the buffer is unmapped
+        address = np.frombuffer(self._view, np.uint8).ctypes.data
+        self.__array_interface__ = {"shape": shape, "strides": strides, "typestr": typestr,
+                                    "data": (address, True), "version": 3}
+
+    def __del__(self):
+        self._pool.returned.append(self._buffer)  # thread-safe: any thread may collect a lease
+
+
+class ReadbackPool:
+    """Readback buffers of one size, lent per frame and reused once their frame is gone.
+
+    Parameters
+    ----------
+    device : wgpu.GPUDevice
+    size : int
+        Bytes per buffer.
+    """
+
+    def __init__(self, device: wgpu.GPUDevice, size: int):
+        self.device, self.size = device, size
+        self.free: list[wgpu.GPUBuffer] = []
+        self.returned: collections.deque = collections.deque()  # leased buffers whose arrays are gone
+        self.made = 0
+
+    def acquire(self) -> wgpu.GPUBuffer:
+        """An unmapped buffer: one given back (unmapped here), or a new one."""
+        while self.returned:
+            buffer = self.returned.popleft()
+            buffer.unmap()
+            self.free.append(buffer)
+        if self.free:
+            return self.free.pop()
+        self.made += 1
+        return self.device.create_buffer(size=self.size, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+
+    def release(self, buffer: wgpu.GPUBuffer) -> None:
+        """Take back an unmapped buffer that was acquired but not lent (a frame not handed out)."""
+        self.free.append(buffer)
+
+    def lend(self, buffer: wgpu.GPUBuffer, shape: tuple, strides: tuple, dtype: type) -> np.ndarray:
+        """A read-only array of ``shape`` and byte ``strides`` over the mapped ``buffer``,
+        which comes back to the pool when the array and every view of it are gone."""
+        return np.asarray(_Lease(self, buffer, shape, strides, np.dtype(dtype).str))
