@@ -521,7 +521,8 @@ def gl_for(scene, shading: str = "phong"):
 def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> list[tuple[str, dict[str, list[float]]]]:
     """wgshade against moderngl on llvmpipe (OpenGL, the same Mesa), each checked to give the
     same image first: the plane at each size, and the 64-segment sphere with 3 point lights at
-    1024², Phong and Gouraud."""
+    1024², Phong and Gouraud. wgshade both copies its frame out (the default) and lends it
+    (``copy=False``: a read-only array, as moderngl's frame over the bytes glReadPixels wrote)."""
     import tomllib  # noqa: PLC0415
 
     import gl_peer  # noqa: PLC0415
@@ -534,15 +535,16 @@ def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> 
         s = wgshade.scene_from_dict(tomllib.loads(PLANE.format(size=size)))
         gl = gl_peer.make_plane_frame(size, clear=renders_with_clear(renderer, s))
         _same(renderer.render(s), gl(), f"moderngl plane {size}")
-        t = alternate({"wgshade": lambda s=s: renderer.render(s), "moderngl": gl},
-                      repeat if size < 2048 else max(3, repeat // 3), rounds)
+        t = alternate({"wgshade": lambda s=s: renderer.render(s), "lent": lambda s=s: renderer.render(s, copy=False),
+                       "moderngl": gl}, repeat if size < 2048 else max(3, repeat // 3), rounds)
         out.append((f"plane, 1 point light, {size}²", t))
     for shading in ("phong", "gouraud"):
         text = SPHERE3.format(size=sphere).replace('segments = 64', f'segments = 64\nshading = "{shading}"')
         s = wgshade.scene_from_dict(tomllib.loads(text))
         gl = gl_for(s, shading)
         _same(renderer.render(s), gl(), f"moderngl sphere {shading}", MESH_TOL)
-        t = alternate({"wgshade": lambda s=s: renderer.render(s), "moderngl": gl}, repeat, rounds)
+        t = alternate({"wgshade": lambda s=s: renderer.render(s), "lent": lambda s=s: renderer.render(s, copy=False),
+                       "moderngl": gl}, repeat, rounds)
         out.append((f"64-segment sphere, 3 point lights, {shading}, {sphere}²", t))
     return out
 
@@ -555,11 +557,12 @@ def print_gl(sizes: list[int], repeat: int, rounds: int) -> None:
     except ImportError:
         print("\nmoderngl is not installed (pip install 'wgshade[bench]'): no OpenGL figures")
         return
-    print(f"\n| against OpenGL ({name}), float32 render + readback | moderngl | wgshade | ratio | goal |"
-          "\n|---|---|---|---|---|")
+    print(f"\n| against OpenGL ({name}), float32 render + readback | moderngl | wgshade | ratio "
+          "| wgshade, `copy=False` | ratio | goal |\n|---|---|---|---|---|---|---|")
     for case, t in gl_cases(sizes, repeat, rounds):
-        ratio = statistics.median(t["wgshade"]) / statistics.median(t["moderngl"])
-        print(f"| {case} | {fmt(t['moderngl'])} | {fmt(t['wgshade'])} | {ratio:.2f} | 1.0 |", flush=True)
+        gl = statistics.median(t["moderngl"])
+        print(f"| {case} | {fmt(t['moderngl'])} | {fmt(t['wgshade'])} | {statistics.median(t['wgshade']) / gl:.2f} "
+              f"| {fmt(t['lent'])} | {statistics.median(t['lent']) / gl:.2f} | 1.0 |", flush=True)
 
 
 def batch_scenes(folder: str, count: int = 16, size: int = 256) -> list[str]:
@@ -621,14 +624,18 @@ def print_pygfx(repeat: int) -> None:
         return
     s = wgshade.scene_from_dict(tomllib.loads(SPHERE3.format(size=1024)))
     renderer = _renderer()
-    ours = alternate({"float32": lambda: renderer.render(s), "8-bit": lambda: renderer.render(s, srgb8=True)},
-                     repeat, 2)
-    eight = statistics.median(ours["8-bit"])
-    print("\n| peer, 64-segment sphere, 3 point lights, 1024² | frame | wgshade 8-bit / this |\n|---|---|---|")
-    print(f"| wgshade, float32 RGBA to NumPy | {fmt(ours['float32'])} | |")
-    print(f"| wgshade, 8-bit sRGB to NumPy (`srgb8=True`) | {fmt(ours['8-bit'])} | |")
+    ours = alternate({"float32": lambda: renderer.render(s), "lent": lambda: renderer.render(s, copy=False),
+                      "8-bit": lambda: renderer.render(s, srgb8=True)}, repeat, 2)
+    mine = {k: statistics.median(v) for k, v in ours.items()}
+    print("\n| peer, 64-segment sphere, 3 point lights, 1024² | frame | wgshade float32 / this "
+          "| float32, `copy=False` / this | 8-bit / this |\n|---|---|---|---|---|")
+    print(f"| wgshade, float32 RGBA to NumPy | {fmt(ours['float32'])} | | | |")
+    print(f"| wgshade, the same, `copy=False` | {fmt(ours['lent'])} | | | |")
+    print(f"| wgshade, 8-bit sRGB to NumPy (`srgb8=True`) | {fmt(ours['8-bit'])} | | | |")
     for name, ts in peer.items():
-        print(f"| {name} (8-bit RGBA to NumPy) | {fmt(ts)} | {eight / statistics.median(ts):.2f} |", flush=True)
+        theirs = statistics.median(ts)
+        print(f"| {name} (8-bit RGBA to NumPy) | {fmt(ts)} | {mine['float32'] / theirs:.2f} | {mine['lent'] / theirs:.2f} "
+              f"| {mine['8-bit'] / theirs:.2f} |", flush=True)
 
 
 def print_throughput(rounds: int) -> None:

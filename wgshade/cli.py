@@ -123,7 +123,7 @@ def cmd_render(args) -> int:
             print(code)
     if args.output is not None:  # an 8-bit PNG is encoded on the device: a quarter of the bytes back
         eight_bit = args.output.lower().endswith(".png") and args.depth == 8
-        image = renderer.render(scene, srgb8=eight_bit)
+        image = renderer.render(scene, srgb8=eight_bit, copy=False)  # only written: no host copy
         write_image(args.output, image, depth=args.depth, provenance=provenance(args.scene, scene, renderer))
     return 0
 
@@ -166,7 +166,7 @@ def _frames_here(args, scene, animation, count: int, renderer) -> int:
 
     def images():  # render_frames validates every frame before it yields the first: nothing is written before
         eight_bit = sequence_wants_srgb8(args.output, args.depth)
-        for i, image in enumerate(renderer.render_frames(scene, args.frames or None, srgb8=eight_bit)):
+        for i, image in enumerate(renderer.render_frames(scene, args.frames or None, srgb8=eight_bit, copy=False)):
             if i == 0:
                 first["pipelines"] = renderer.stats["pipelines"]
             yield image
