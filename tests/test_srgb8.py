@@ -64,6 +64,16 @@ def test_the_encoder_on_values_at_every_rounding_boundary(renderer):
     assert list(got[:6]) == [0, 255, 0, 0, 0, 0] and list(got[6:9]) == [255, 255, 255]  # NaN 0, Inf 255, clamped
 
 
+def test_the_encoder_on_a_dense_sweep_of_float32_values(renderer):
+    """Every 85th float32 bit pattern from 0 to 1 (12.5 M values): the arithmetic estimate
+    decides almost all of them, the edges the rest; every byte equals srgb_encode's."""
+    bits = np.arange(0, int(np.float32(1.0).view(np.uint32)) + 1, 85, dtype=np.uint32)
+    side = 2048
+    flat = np.resize(bits.view(np.float32), side * side * 3).reshape(side, side, 3)
+    image = np.concatenate([flat, np.ones((side, side, 1), np.float32)], axis=2)
+    assert np.array_equal(renderer.encode_srgb8(image), srgb_encode(flat))
+
+
 @pytest.mark.parametrize("name, build", [
     ("phong, 3 lights", lambda: scene([O(shape="sphere", segments=32, material=shiny(40))],
                                       [L(type="point", position=(2, 2, 3)), L(type="point", position=(-3, 1, 2)),

@@ -8,6 +8,15 @@
 // (output.srgb8_buckets checks it), so the value is the bucket's count of edges below it plus
 // one comparison. Comparing float32 values is exact: the device's bytes equal the float
 // path's, value for value (NaN as 0, clamped to [0, 1], as there).
+//
+// The lookups are per-lane gathers, which llvmpipe does one lane at a time, so most values
+// are decided without them: y = 255·encode(x) + 1/2 in float32, whose integer part is the
+// 8-bit value wherever y is more than 1/64 from an integer. Its error is far below that. By
+// WGSL's accuracy rules pow is exp2(e·log2 x): log2 x, for x in [0.0031308, 1], errs by at
+// most 3 ULP of 8.4 (2^-21 absolute in [0.5, 1]), about 3e-6; times 1/2.4 and the exp2 of
+// at most 3.5 (3 + 2·3.5 ULP), the power errs by at most about 2.2e-6 of itself, and with
+// the four correctly rounded operations y errs by less than 1e-3. Only the values within
+// 1/64 of a step (about 3 %) take the two lookups.
 
 override BUCKET_SHIFT: u32;  // output.SRGB8_BUCKET_SHIFT, set when the pipeline is made
 
@@ -18,6 +27,10 @@ override BUCKET_SHIFT: u32;  // output.SRGB8_BUCKET_SHIFT, set when the pipeline
 
 fn srgb8(c: f32) -> u32 {
     let x = select(min(c, 1.0), 0.0, !(c > 0.0));  // NaN, -0 and below to +0; above 1 to 1
+    let y = 255.0 * select(1.055 * pow(max(x, 0.0031308), 1.0 / 2.4) - 0.055, 12.92 * x, x <= 0.0031308) + 0.5;
+    if (abs(y - round(y)) > 1.0 / 64.0) {
+        return u32(y);
+    }
     let b = bitcast<u32>(x) >> BUCKET_SHIFT;
     var q = (buckets[b >> 2u] >> ((b & 3u) * 8u)) & 0xffu;
     if (x >= edges[q]) {
