@@ -80,6 +80,15 @@ def test_the_opengl_peer_gives_wgshades_image(bench):
     assert [len(t["moderngl"]) for _, t in cases] == [1, 1, 1]
 
 
+def test_the_overlap_probe_draws_what_it_times():
+    sys.path.insert(0, str(TOOLS))
+    try:
+        overlap = importlib.import_module("lavapipe_overlap")
+    finally:
+        sys.path.remove(str(TOOLS))
+    assert [way() for way in overlap.frames(32).values()] == [1, 2, 2]
+
+
 def test_the_minimal_pair_makes_one_image_on_both_drivers():
     import numpy as np
 
