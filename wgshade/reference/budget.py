@@ -250,55 +250,76 @@ def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bo
     return np.nan_to_num(err, nan=np.inf)
 
 
-# --- one function per shading mode, as the reference's (raster.SHADE) -----------------------
-# Each takes the object, its float32 mesh, the winning triangle and weights of each pixel,
-# whether the pixel sees the back, the rasterizer's plane data and the pixel centres; returns
-# the (N, 3) bound.
+# --- one pair of functions per shading mode, as the reference's (raster.SHADE) -------------
+# The first of each pair does the mode's once-per-vertex or per-face share; the second, per
+# pixel, takes what it returned, the winning triangle and weights of each pixel, whether the
+# pixel sees the back, the rasterizer's plane data and the pixel centres, and returns the
+# (N, 3) bound.
 
-def flat_budget(obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
-    """The face's colour, lit at its centroid: the lighting's own error, the normal normalized."""
+def flat_budget_faces(obj, mesh, scene, behind: bool) -> tuple:
+    """Each face's centroid and unit normal, in float64."""
     centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
-    nn = safe_normalize(normal)[tri]
+    return centroid, safe_normalize(normal), obj.material, scene
+
+
+def flat_budget(faces, tri, b, back, frag, xy) -> np.ndarray:
+    """The face's colour, lit at its centroid: the lighting's own error, the normal normalized."""
+    centroid, nn, material, scene = faces
     zeros = np.zeros(len(tri))
-    return shade_budget(centroid[tri], np.where(back, -nn, nn), obj.material, scene, zeros, zeros + NORMALIZE_ERR)[1]
+    return shade_budget(centroid[tri], np.where(back, -nn[tri], nn[tri]), material, scene, zeros,
+                        zeros + NORMALIZE_ERR)[1]
 
 
-def gouraud_budget(obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
-    """The vertices' bounds mixed with |weights|, plus the interpolation of their colours."""
+def gouraud_budget_vertices(obj, mesh, scene, behind: bool) -> tuple:
+    """Each vertex's bound and colour, lit with n (and −n with two-sided lighting)."""
     m, two_sided = obj.material, scene.lighting.two_sided
     P = mesh.positions.astype(np.float64)
     n = safe_normalize(mesh.normals.astype(np.float64))
     zeros = np.zeros(len(P))
     bnd_f = shade_budget(P, n, m, scene, zeros, zeros + NORMALIZE_ERR)[1]
     bnd_b = shade_budget(P, -n, m, scene, zeros, zeros + NORMALIZE_ERR)[1] if two_sided else bnd_f
-    idx = mesh.faces[tri]
     ref_f = shade(P, n, m, scene)
     ref_b = shade(P, -n, m, scene) if two_sided else ref_f
+    return mesh.faces, bnd_f, bnd_b, ref_f, ref_b
+
+
+def gouraud_budget(vertices, tri, b, back, frag, xy) -> np.ndarray:
+    """The vertices' bounds mixed with |weights|, plus the interpolation of their colours."""
+    faces, bnd_f, bnd_b, ref_f, ref_b = vertices
+    idx = faces[tri]
     bnd = np.where(back, np.einsum("ni,nic->nc", np.abs(b), bnd_b[idx]), np.einsum("ni,nic->nc", np.abs(b), bnd_f[idx]))
     colours = np.where(back[..., None], ref_b[idx], ref_f[idx])
     return bnd + interp_err(colours, frag, xy)
 
 
-def phong_budget(obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
+def phong_budget_vertices(obj, mesh, scene, behind: bool) -> tuple:
+    """What Phong interpolates, in float64, and how (affine, constant normals)."""
+    return (mesh.faces, mesh.positions.astype(np.float64), mesh.normals.astype(np.float64), obj.material, scene,
+            affine_interpolation(obj, scene), has_constant_normals(obj))
+
+
+def phong_budget(vertices, tri, b, back, frag, xy) -> np.ndarray:
     """The lighting's error at the pixel, fed the interpolated position's and normal's."""
-    idx = mesh.faces[tri]
-    Pv = mesh.positions.astype(np.float64)[idx]
-    nv = mesh.normals.astype(np.float64)[idx]
+    faces, positions, normals, material, scene, affine, constant_normals = vertices
+    idx = faces[tri]
+    Pv = positions[idx]
+    nv = normals[idx]
     P = np.einsum("ni,nic->nc", b, Pv)
     n_raw = np.einsum("ni,nic->nc", b, nv)
     n_len = np.linalg.norm(n_raw, axis=1)
     n = safe_normalize(n_raw)
     n = np.where(back, -n, n)
-    dP = np.linalg.norm(attribute_err(Pv, frag, xy, affine=affine_interpolation(obj, scene)), axis=1)
-    if has_constant_normals(obj):  # passed flat: the vertex normal itself
+    dP = np.linalg.norm(attribute_err(Pv, frag, xy, affine=affine), axis=1)
+    if constant_normals:  # passed flat: the vertex normal itself
         dn = np.full(len(tri), NORMALIZE_ERR)
     else:
         dn = np.minimum(np.linalg.norm(attribute_err(nv, frag, xy, divided=False), axis=1)
                         / np.maximum(n_len, 1e-300), 2.0) + NORMALIZE_ERR
-    return shade_budget(P, n, obj.material, scene, dP, dn)[1]
+    return shade_budget(P, n, material, scene, dP, dn)[1]
 
 
-BUDGET = {"flat": flat_budget, "gouraud": gouraud_budget, "phong": phong_budget}
+BUDGET = {"flat": (flat_budget_faces, flat_budget), "gouraud": (gouraud_budget_vertices, gouraud_budget),
+          "phong": (phong_budget_vertices, phong_budget)}
 
 
 def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
@@ -320,7 +341,10 @@ def raster_budget(scene: Scene, meshes, frags) -> np.ndarray:
 
 
 def _in_parts(bound, obj, mesh, tri, b, back, frag, xy, scene) -> np.ndarray:
-    """``bound`` of consecutive parts of the pixels, in threads (:func:`parts.by_parts`):
-    each pixel's bound depends on that pixel alone, so the result is the same."""
-    return by_parts(lambda p: bound(obj, mesh, tri[p], b[p], back[p], {k: v[p] for k, v in frag.items()}, xy[p],
-                                    scene), len(tri))
+    """The mode's once-per-mesh stage, then its pixels' bounds in consecutive parts, in
+    threads (:func:`parts.by_parts`): each pixel's bound depends on that pixel alone, so the
+    result is the same."""
+    per_mesh, per_pixel = bound
+    done = per_mesh(obj, mesh, scene, bool(back.any()))
+    return by_parts(lambda p: per_pixel(done, tri[p], b[p], back[p], {k: v[p] for k, v in frag.items()}, xy[p]),
+                    len(tri))

@@ -369,43 +369,68 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     return _payload(winners, t, det, obj_of, first, linear_of, width, height)
 
 
-# --- one function per shading mode: the colour of each covered pixel ----------------------
-# Each takes the object's float32 mesh, the winning triangle and weights of each pixel, whether
-# that pixel sees the triangle's back (two-sided lighting) and the material; returns (N, 3).
+# --- one pair of functions per shading mode: the colour of each covered pixel -------------
+# The first of each pair does what the mode does once per vertex or face (the vertex stage's
+# share: Gouraud lights the vertices); the second, per pixel, takes what it returned, the
+# winning triangle and weights of each pixel and whether that pixel sees the triangle's back
+# (two-sided lighting), and returns (N, 3). The pixels are shaded in parts side by side, and
+# the first runs once for all of them.
 
-def shade_flat(mesh, tri, b, back, material, scene) -> np.ndarray:
-    """One colour per face: the centroid lit with the face normal (−n from behind)."""
+def flat_faces(mesh, material, scene, behind: bool) -> tuple:
+    """What flat shading sends per face: its centroid and unit normal, in float64."""
     centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
-    n = safe_normalize(normal)
+    return centroid, safe_normalize(normal), material, scene
+
+
+def shade_flat(faces, tri, b, back) -> np.ndarray:
+    """One colour per face: the centroid lit with the face normal (−n from behind). Lit per
+    pixel, which costs less than per face wherever faces outnumber the pixels."""
+    centroid, n, material, scene = faces
     return np.where(back, shade(centroid[tri], -n[tri], material, scene), shade(centroid[tri], n[tri], material, scene))
 
 
-def shade_gouraud(mesh, tri, b, back, material, scene) -> np.ndarray:
-    """Light the vertices, mix the colours with the weights."""
+def gouraud_vertices(mesh, material, scene, behind: bool) -> tuple:
+    """Light the vertices (with −n too where a pixel may see a back)."""
     P = mesh.positions.astype(np.float64)
     n = safe_normalize(mesh.normals.astype(np.float64))
-    colours = np.einsum("ni,nic->nc", b, shade(P, n, material, scene)[mesh.faces[tri]])
-    if back.any():
-        behind = np.einsum("ni,nic->nc", b, shade(P, -n, material, scene)[mesh.faces[tri]])
-        colours = np.where(back, behind, colours)
+    return mesh.faces, shade(P, n, material, scene), shade(P, -n, material, scene) if behind else None
+
+
+def shade_gouraud(lit, tri, b, back) -> np.ndarray:
+    """Mix the vertices' colours (:func:`gouraud_vertices`) with the weights."""
+    faces, front, behind = lit
+    colours = np.einsum("ni,nic->nc", b, front[faces[tri]])
+    if behind is not None and back.any():
+        colours = np.where(back, np.einsum("ni,nic->nc", b, behind[faces[tri]]), colours)
     return colours
 
 
-def shade_phong(mesh, tri, b, back, material, scene) -> np.ndarray:
+def phong_vertices(mesh, material, scene, behind: bool) -> tuple:
+    """What Phong interpolates: the vertices' positions and normals, in float64."""
+    return mesh.faces, mesh.positions.astype(np.float64), mesh.normals.astype(np.float64), material, scene
+
+
+def shade_phong(vertices, tri, b, back) -> np.ndarray:
     """Mix the positions and normals with the weights, renormalize, light every pixel."""
-    idx = mesh.faces[tri]
-    P = np.einsum("ni,nic->nc", b, mesh.positions.astype(np.float64)[idx])
-    n = safe_normalize(np.einsum("ni,nic->nc", b, mesh.normals.astype(np.float64)[idx]))
+    faces, positions, normals, material, scene = vertices
+    idx = faces[tri]
+    P = np.einsum("ni,nic->nc", b, positions[idx])
+    n = safe_normalize(np.einsum("ni,nic->nc", b, normals[idx]))
     return shade(P, np.where(back, -n, n), material, scene)
 
 
-SHADE = {"flat": shade_flat, "gouraud": shade_gouraud, "phong": shade_phong}
+SHADE = {"flat": (flat_faces, shade_flat), "gouraud": (gouraud_vertices, shade_gouraud),
+         "phong": (phong_vertices, shade_phong)}
 
 
-def _in_parts(shading, mesh, tri, b, back, material, scene) -> np.ndarray:
-    """``shading`` of consecutive parts of the pixels, in threads (:func:`parts.by_parts`):
-    each pixel's colour depends on that pixel alone, so the image is the same."""
-    return by_parts(lambda p: shading(mesh, tri[p], b[p], back[p], material, scene), len(tri))
+def shade_pixels(shading: str, mesh, tri, b, back, material, scene) -> np.ndarray:
+    """(N, 3): the colour of N pixels of one object in ``shading`` mode: the mode's
+    once-per-mesh stage, then its pixels in consecutive parts, in threads
+    (:func:`parts.by_parts`). Each pixel's colour depends on that pixel alone, so the
+    result is the same in any number of parts."""
+    per_mesh, per_pixel = SHADE[shading]
+    done = per_mesh(mesh, material, scene, bool(back.any()))
+    return by_parts(lambda p: per_pixel(done, tri[p], b[p], back[p]), len(tri))
 
 
 @dataclass
@@ -437,6 +462,6 @@ def raster_reference(scene: Scene) -> RasterResult:
             continue
         tri, b = frags.tri[sel], frags.bary[sel]
         back = (~frags.front[sel] if scene.lighting.two_sided else np.zeros(len(tri), bool))[:, None]
-        image[sel, :3] = _in_parts(SHADE[obj.shading], mesh, tri, b, back, obj.material, scene)
+        image[sel, :3] = shade_pixels(obj.shading, mesh, tri, b, back, obj.material, scene)
         image[sel, 3] = 1.0
     return RasterResult(image, frags, meshes)

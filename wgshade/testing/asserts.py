@@ -17,7 +17,7 @@ from ..gpu.renderer import Renderer
 from ..output import atomic_open, png8, write_image
 from ..reference import reference as analytic_or_raster
 from ..reference.budget import raster_budget
-from ..reference.raster import SHADE, raster_reference
+from ..reference.raster import raster_reference, shade_pixels
 from ..scene.model import Material, Scene
 from ..scene.validate import load_scene, validate_scene
 from ..verify.compare import compare_images, heatmap, pixel_verdicts
@@ -66,14 +66,18 @@ def pixel_terms(scene: Scene, res, row: int, col: int) -> list[tuple[str, np.nda
     k, tri, b = res.fragments.obj[row, col], res.fragments.tri[row, col:col + 1], res.fragments.bary[row, col][None]
     back = np.array([[s.lighting.two_sided and not res.fragments.front[row, col]]])
     obj, mesh = s.objects[k], res.meshes[k]
-    m, shade = obj.material, SHADE[obj.shading]
+    m = obj.material
+
+    def shade(material, scene):
+        return shade_pixels(obj.shading, mesh, tri, b, back, material, scene)[0]
+
     dark = dataclasses.replace(s.lighting, global_ambient=(0.0, 0.0, 0.0))
-    terms = [("emission + global ambient", shade(mesh, tri, b, back, _only(m, emission=m.emission, ambient=m.ambient),
-                                                 dataclasses.replace(s, lights=[]))[0])]
+    terms = [("emission + global ambient", shade(_only(m, emission=m.emission, ambient=m.ambient),
+                                                 dataclasses.replace(s, lights=[])))]
     for i, light in enumerate(s.lights):
         alone = dataclasses.replace(s, lights=[light], lighting=dark)
         for name in ("ambient", "diffuse", "specular"):
-            value = shade(mesh, tri, b, back, _only(m, **{name: getattr(m, name)}), alone)[0]
+            value = shade(_only(m, **{name: getattr(m, name)}), alone)
             terms.append((f"light[{i}] ({light.type}) {name}", value))
     return terms
 
