@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pytest
+import trimesh  # noqa: F401  (before pytester's in-process runs, which unload what they import: numpy.fft cannot load twice)
 from helpers import L, M, O, scene
 
 import wgshade
