@@ -314,9 +314,10 @@ def specialization_case(text: str, repeat: int, rounds: int, compiles: int = 3) 
     return out
 
 
-def pygfx_case(repeat: int) -> dict[str, list[float]] | None:
+def pygfx_frames() -> dict | None:
     """The peer: the same sphere and lights in pygfx's offscreen renderer, at its default
-    settings (which supersample) and at one sample per pixel without anti-aliasing."""
+    settings (which supersample) and at one sample per pixel without anti-aliasing; a
+    callable per setting that draws a frame and returns it as an array."""
     try:
         import pygfx as gfx
         from rendercanvas.offscreen import RenderCanvas
@@ -337,12 +338,7 @@ def pygfx_case(repeat: int) -> dict[str, list[float]] | None:
         camera = gfx.PerspectiveCamera(45, 1)
         camera.local.position = (0, 0, 5)
         canvas.request_draw(lambda renderer=renderer, scene=scene, camera=camera: renderer.render(scene, camera))
-        np.asarray(canvas.draw())
-        out[name] = []
-        for _ in range(repeat):
-            t = time.perf_counter()
-            np.asarray(canvas.draw())
-            out[name].append(time.perf_counter() - t)
+        out[name] = lambda canvas=canvas: np.asarray(canvas.draw())
     return out
 
 
@@ -612,30 +608,33 @@ def batch_case(rounds: int) -> dict[str, list[float]]:
 
 
 def print_pygfx(repeat: int) -> None:
-    """The same sphere and lights in pygfx against wgshade's float32 frame and its 8-bit sRGB
-    frame (what pygfx returns), in one run."""
+    """The same sphere and lights in pygfx against wgshade's float32 frame (copied and lent)
+    and its 8-bit sRGB frame (what pygfx returns), alternating in one run; pygfx's
+    supersampled default, at about a second a frame, is timed on its own after."""
     import tomllib  # noqa: PLC0415
 
     import wgshade  # noqa: PLC0415
 
-    peer = pygfx_case(repeat)
+    peer = pygfx_frames()
     if peer is None:
         print("\npygfx is not installed (pip install 'wgshade[bench]'): no peer figures")
         return
     s = wgshade.scene_from_dict(tomllib.loads(SPHERE3.format(size=1024)))
     renderer = _renderer()
-    ours = alternate({"float32": lambda: renderer.render(s), "lent": lambda: renderer.render(s, copy=False),
-                      "8-bit": lambda: renderer.render(s, srgb8=True)}, repeat, 2)
-    mine = {k: statistics.median(v) for k, v in ours.items()}
+    one = "pygfx, 1 sample per pixel"
+    t = alternate({"float32": lambda: renderer.render(s), "lent": lambda: renderer.render(s, copy=False),
+                   "8-bit": lambda: renderer.render(s, srgb8=True), one: peer[one]}, repeat, 3)
+    t["pygfx, defaults"] = alternate({"d": peer["pygfx, defaults"]}, max(2, repeat // 3), 1)["d"]
+    mine = {k: statistics.median(t[k]) for k in ("float32", "lent", "8-bit")}
     print("\n| peer, 64-segment sphere, 3 point lights, 1024² | frame | wgshade float32 / this "
           "| float32, `copy=False` / this | 8-bit / this |\n|---|---|---|---|---|")
-    print(f"| wgshade, float32 RGBA to NumPy | {fmt(ours['float32'])} | | | |")
-    print(f"| wgshade, the same, `copy=False` | {fmt(ours['lent'])} | | | |")
-    print(f"| wgshade, 8-bit sRGB to NumPy (`srgb8=True`) | {fmt(ours['8-bit'])} | | | |")
-    for name, ts in peer.items():
-        theirs = statistics.median(ts)
-        print(f"| {name} (8-bit RGBA to NumPy) | {fmt(ts)} | {mine['float32'] / theirs:.2f} | {mine['lent'] / theirs:.2f} "
-              f"| {mine['8-bit'] / theirs:.2f} |", flush=True)
+    print(f"| wgshade, float32 RGBA to NumPy | {fmt(t['float32'])} | | | |")
+    print(f"| wgshade, the same, `copy=False` | {fmt(t['lent'])} | | | |")
+    print(f"| wgshade, 8-bit sRGB to NumPy (`srgb8=True`) | {fmt(t['8-bit'])} | | | |")
+    for name in ("pygfx, defaults", one):
+        theirs = statistics.median(t[name])
+        print(f"| {name} (8-bit RGBA to NumPy) | {fmt(t[name])} | {mine['float32'] / theirs:.2f} "
+              f"| {mine['lent'] / theirs:.2f} | {mine['8-bit'] / theirs:.2f} |", flush=True)
 
 
 def print_throughput(rounds: int) -> None:
