@@ -15,6 +15,35 @@ from wgshade.verify.compare import Comparison, compare_images
 
 L, O, M = wgshade.Light, wgshade.Object, wgshade.Material
 
+# A 40 × 32 sphere whose camera orbits while its light moves: 40 is not a multiple of 16, so
+# the device pads its readback rows.
+ANIMATED = """
+[render]
+width = 40
+height = 32
+[camera]
+eye = [0, 1, 4]
+[[light]]
+type = "point"
+position = [2, 2, 3]
+[[object]]
+shape = "sphere"
+segments = 16
+[object.material]
+specular = [1, 1, 1]
+shininess = 20
+[animation]
+frames = 6
+fps = 12
+[[animation.path]]
+key = "camera.eye"
+orbit = 360
+[[animation.path]]
+key = "light[0].position"
+from = [2, 2, 3]
+to = [-2, 2, 3]
+"""
+
 
 def scene(objects, lights, *, size=96, **sections) -> wgshade.Scene:
     return wgshade.Scene(render=wgshade.RenderSettings(width=size, height=size), objects=list(objects),

@@ -8,39 +8,14 @@ import os
 import imageio.v3 as iio
 import numpy as np
 import pytest
-from helpers import assert_matches_reference, run_cli
+from helpers import ANIMATED, assert_matches_reference, run_cli
 
 import wgshade
 from wgshade.errors import SceneError
 from wgshade.scene.animation import frame_scenes
 from wgshade.scene.validate import loads_scene
 
-SCENE = """
-[render]
-width = 40
-height = 32
-[camera]
-eye = [0, 1, 4]
-[[light]]
-type = "point"
-position = [2, 2, 3]
-[[object]]
-shape = "sphere"
-segments = 16
-[object.material]
-specular = [1, 1, 1]
-shininess = 20
-[animation]
-frames = 6
-fps = 12
-[[animation.path]]
-key = "camera.eye"
-orbit = 360
-[[animation.path]]
-key = "light[0].position"
-from = [2, 2, 3]
-to = [-2, 2, 3]
-"""
+SCENE = ANIMATED
 
 
 def _load(text=SCENE, path="/x/anim.toml"):

@@ -8,41 +8,17 @@ import threading
 
 import numpy as np
 import pytest
+from helpers import ANIMATED
 
 from wgshade.gpu.readback import ReadbackPool
 from wgshade.scene.animation import frame_scenes
 from wgshade.scene.validate import loads_scene
 
-SCENE = """
-[render]
-width = {width}
-height = 32
-[camera]
-eye = [0, 1, 4]
-[[light]]
-type = "point"
-position = [2, 2, 3]
-[[object]]
-shape = "sphere"
-segments = 16
-shading = "phong"
-[object.material]
-specular = [1, 1, 1]
-shininess = 20
-[animation]
-frames = 5
-[[animation.path]]
-key = "camera.eye"
-orbit = 360
-[[animation.path]]
-key = "light[0].position"
-from = [2, 2, 3]
-to = [-2, 2, 3]
-"""
+PHONG = ANIMATED.replace("segments = 16", 'segments = 16\nshading = "phong"')
 
 
 def _scene(width=48):
-    return loads_scene(SCENE.format(width=width).encode(), path="/x/lent.toml")
+    return loads_scene(PHONG.replace("width = 40", f"width = {width}").encode(), path="/x/lent.toml")
 
 
 def _pool(renderer, srgb8=False) -> ReadbackPool:
@@ -50,7 +26,7 @@ def _pool(renderer, srgb8=False) -> ReadbackPool:
 
 
 @pytest.mark.parametrize("srgb8", [False, True])
-@pytest.mark.parametrize("width", [48, 37])  # 37: rows padded to 256 bytes on the device
+@pytest.mark.parametrize("width", [48, 37])  # 37: rows padded to 256 bytes on the device, 48 not
 def test_lent_frames_equal_copied_ones_and_are_read_only(renderer, srgb8, width):
     s = _scene(width)
     copied = [renderer.render(f, srgb8=srgb8) for f in frame_scenes(s)]
