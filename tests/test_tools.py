@@ -89,6 +89,18 @@ def test_the_overlap_probe_draws_what_it_times():
     assert [way() for way in overlap.frames(32).values()] == [1, 2, 2]
 
 
+def test_the_compute_probe_computes_its_chains():
+    import numpy as np
+
+    sys.path.insert(0, str(TOOLS))
+    try:
+        probe = importlib.import_module("lavapipe_compute")
+    finally:
+        sys.path.remove(str(TOOLS))
+    out = probe.dispatch(32, invocations=64)()  # two turns of a = a·c + d, b = b·d + c
+    assert out.shape == (256,) and np.isfinite(out).all() and not np.allclose(out, probe.dispatch(0, invocations=64)())
+
+
 def test_the_minimal_pair_makes_one_image_on_both_drivers():
     import numpy as np
 
