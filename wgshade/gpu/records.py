@@ -109,7 +109,7 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     vertices, as the raster reference projects them.
     """
     layout = vertex_layout(key)
-    clip = np.einsum("vc,rc->vr", gb.positions.astype(np.float64), vp[:, :3]) + vp[:, 3]  # no BLAS: see setup._times
+    clip = (np.einsum("rc,cv->rv", vp[:, :3], gb.positions64) + vp[:, 3:]).T  # (N, 4); no BLAS: see setup._times
     phong = key.shading == "phong"
     if gb.lines is None:  # the same for every camera
         corners = [gb.positions] + ([] if gb.constant_normals else [gb.normals])

@@ -138,8 +138,13 @@ class _GeometryBuffers:
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine) they were set up for
     planes_data: np.ndarray | None = None  # what ``planes`` holds: tiles shift its anchors
     lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
+    positions64: np.ndarray | None = None  # (3, N) float64 copy of the positions, for each camera's clip coordinates
     solid: bool = False  # the mesh encloses a solid (geometry.objects.encloses_solid)
     cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
+
+    def __post_init__(self):
+        if self.positions64 is None:
+            self.positions64 = np.ascontiguousarray(self.positions.T, dtype=np.float64)
 
 
 def _covers(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> bool:
@@ -304,7 +309,7 @@ class Renderer:
         if not self.cull:
             return False
         if gb.cull_for[0] != vp.tobytes():
-            mesh = Mesh(gb.positions, gb.normals, gb.faces, gb.solid)
+            mesh = Mesh(gb.positions64.T, gb.normals, gb.faces, gb.solid)  # the same values, converted once
             gb.cull_for = (vp.tobytes(), back_faces_hidden(mesh, vp))
         return gb.cull_for[1]
 
@@ -518,16 +523,18 @@ class Renderer:
             return self._draw8(plan, copy)
         return self._draw(plan, copy)
 
-    def _new_plan(self, v: Scene) -> "_FramePlan":
+    def _new_plan(self, v: Scene, *, check_memory: bool = True) -> "_FramePlan":
         self._last_frame = None  # a failing scene leaves no plan behind
-        self._last_frame = self._frame_plan(v)
+        self._last_frame = self._frame_plan(v, check_memory)
         return self._last_frame
 
-    def _frame_plan(self, v: Scene) -> "_FramePlan":
-        """For a validated scene: compile what is missing, upload what changed, list the draws."""
+    def _frame_plan(self, v: Scene, check_memory: bool = True) -> "_FramePlan":
+        """For a validated scene: compile what is missing, upload what changed, list the
+        draws. A sequence's later frames, of the first one's size, skip the memory check."""
         s = render_space(v)
         w, h = s.render.width, s.render.height
-        check_image_memory(w, h, s.source)
+        if check_memory:
+            check_image_memory(w, h, s.source)
         tiles = tile_grid(w, h, self.tile)
         s, f = self._plan(s)
         keys = pipeline_keys(s, f)
@@ -795,7 +802,7 @@ class Renderer:
             draw = self._draw8 if srgb8 else self._draw
             yield draw(plan, copy)
             for v in scenes[1:]:
-                yield draw(self._new_plan(v), copy)
+                yield draw(self._new_plan(v, check_memory=False), copy)
             return
         yield from self._pipelined(plan, scenes[1:], srgb8, copy)
 
@@ -822,7 +829,7 @@ class Renderer:
         mapped, pending = None, ring[0]
         try:
             for k in range(len(rest) + 1):
-                following = self._new_plan(rest[k]) if k < len(rest) else None  # while the device draws k
+                following = self._new_plan(rest[k], check_memory=False) if k < len(rest) else None  # while k draws
                 current = pending
                 current.map_sync(wgpu.MapMode.READ)  # before k + 1 is submitted: the wait is for k alone
                 mapped, pending = current, None
