@@ -64,6 +64,15 @@ def test_the_encoder_on_values_at_every_rounding_boundary(renderer):
     assert list(got[:6]) == [0, 255, 0, 0, 0, 0] and list(got[6:9]) == [255, 255, 255]  # NaN 0, Inf 255, clamped
 
 
+@pytest.mark.parametrize("width, height", [(1, 1), (3, 1), (1, 5), (37, 5), (64, 3)])
+def test_the_packed_rgb_rows_of_any_size(renderer, width, height):
+    """Four pixels an invocation, packed across rows: sizes whose pixels are not a multiple
+    of four, single rows and columns, every pixel in its place."""
+    rng = np.random.default_rng(width * 100 + height)
+    image = rng.uniform(-0.1, 1.1, (height, width, 4)).astype(np.float32)
+    assert np.array_equal(renderer.encode_srgb8(image), srgb_encode(image[..., :3]))
+
+
 def test_the_encoder_on_a_dense_sweep_of_float32_values(renderer):
     """Every 85th float32 bit pattern from 0 to 1 (12.5 M values): the arithmetic estimate
     decides almost all of them, the edges the rest; every byte equals srgb_encode's."""

@@ -571,7 +571,7 @@ class Renderer:
         if srgb8:
             self._encoder(target)
             if target.lent8 is None:
-                target.lent8 = ReadbackPool(self.device, 4 * target.width * target.height)
+                target.lent8 = ReadbackPool(self.device, target.packed.size)
             return target.lent8
         if target.lent is None:
             target.lent = ReadbackPool(self.device, target.readback.size)
@@ -580,7 +580,7 @@ class Renderer:
     def _lend(self, target: _Target, buffer: wgpu.GPUBuffer, w: int, h: int, srgb8: bool) -> np.ndarray:
         """The mapped ``buffer`` as a read-only frame, lent from the target's pool."""
         if srgb8:
-            return self._pool(target, True).lend(buffer, (h, w, 3), (4 * w, 4, 1), np.uint8)
+            return self._pool(target, True).lend(buffer, (h, w, 3), (3 * w, 3, 1), np.uint8)
         return self._pool(target, False).lend(buffer, (h, w, 4), (target.row_bytes, 16, 4), np.float32)
 
     def _lent_frame(self, plan: "_FramePlan", *, srgb8: bool) -> np.ndarray:
@@ -622,7 +622,7 @@ class Renderer:
                            self.device.create_buffer_with_data(data=edges, usage=wgpu.BufferUsage.STORAGE),
                            self.device.create_buffer_with_data(data=words.view(np.uint32), usage=wgpu.BufferUsage.STORAGE))
         if target.packed is None:
-            size = 4 * target.width * target.height
+            size = 12 * -(-target.width * target.height // 4)  # three words for each four pixels
             target.packed = self.device.create_buffer(size=size, usage=wgpu.BufferUsage.STORAGE
                                                       | wgpu.BufferUsage.COPY_SRC)
             target.encode_group = self.device.create_bind_group(layout=self._srgb8[0], entries=[
@@ -657,7 +657,9 @@ class Renderer:
         cp = encoder.begin_compute_pass()
         cp.set_pipeline(self._srgb8[1])
         cp.set_bind_group(0, target.encode_group)
-        cp.dispatch_workgroups(-(-target.width // 8), -(-target.height // 8))
+        groups = -(-target.width * target.height // 256)  # 64 invocations of four pixels each
+        across = min(groups, 65535)  # the least maxComputeWorkgroupsPerDimension
+        cp.dispatch_workgroups(across, -(-groups // across))
         cp.end()
         encoder.copy_buffer_to_buffer(target.packed, 0, readback, 0, target.packed.size)
 
@@ -665,7 +667,7 @@ class Renderer:
     def _copy_out8(readback: wgpu.GPUBuffer, w: int, h: int) -> np.ndarray:
         try:
             mapped = np.frombuffer(readback.read_mapped(copy=False), dtype=np.uint8)
-            return mapped[: 4 * w * h].reshape(h, w, 4)[..., :3].copy()
+            return mapped[: 3 * w * h].reshape(h, w, 3).copy()  # packed RGB rows (srgb8.wgsl)
         finally:
             readback.unmap()
 

@@ -39,12 +39,36 @@ fn srgb8(c: f32) -> u32 {
     return q;
 }
 
-@compute @workgroup_size(8, 8)
-fn encode_srgb8(@builtin(global_invocation_id) id: vec3<u32>) {
+fn rgb8(at: vec2<u32>, size: vec2<u32>) -> vec3<u32> {
+    if (at.y >= size.y) {
+        return vec3<u32>(0u);  // past the last pixel
+    }
+    let c = textureLoad(frame, vec2<i32>(at), 0);
+    return vec3<u32>(srgb8(c.r), srgb8(c.g), srgb8(c.b));
+}
+
+fn next(at: vec2<u32>, size: vec2<u32>) -> vec2<u32> {
+    return select(vec2<u32>(at.x + 1u, at.y), vec2<u32>(0u, at.y + 1u), at.x + 1u == size.x);
+}
+
+// Four pixels an invocation (in row-major order, across rows), their 12 bytes in three words:
+// the frame comes back as packed RGB rows, which the host takes as they are (a strided copy
+// of RGB out of RGBA bytes took 12 ms of a 1024² frame in NumPy).
+@compute @workgroup_size(64)
+fn encode_srgb8(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let size = textureDimensions(frame);
-    if (id.x >= size.x || id.y >= size.y) {
+    let k = id.x + id.y * groups.x * 64u;
+    if (4u * k >= size.x * size.y) {
         return;
     }
-    let c = textureLoad(frame, vec2<i32>(id.xy), 0);
-    packed[id.y * size.x + id.x] = srgb8(c.r) | (srgb8(c.g) << 8u) | (srgb8(c.b) << 16u) | (255u << 24u);
+    let p0 = vec2<u32>((4u * k) % size.x, (4u * k) / size.x);  // one division; the others step
+    let p1 = next(p0, size);
+    let p2 = next(p1, size);
+    let c0 = rgb8(p0, size);
+    let c1 = rgb8(p1, size);
+    let c2 = rgb8(p2, size);
+    let c3 = rgb8(next(p2, size), size);
+    packed[3u * k] = c0.x | (c0.y << 8u) | (c0.z << 16u) | (c1.x << 24u);
+    packed[3u * k + 1u] = c1.y | (c1.z << 8u) | (c2.x << 16u) | (c2.y << 24u);
+    packed[3u * k + 2u] = c2.z | (c3.x << 8u) | (c3.y << 16u) | (c3.z << 24u);
 }
