@@ -488,6 +488,21 @@ def test_an_equal_scene_reuses_the_last_frames_work_and_a_changed_one_does_not(r
         renderer.render(v)
 
 
+def test_a_scene_that_does_not_pickle_is_validated_again(renderer, monkeypatch):
+    """The equal-scene check compares pickled bytes; a scene that cannot be pickled (here a
+    lambda hung on it) is never taken for equal, and renders the same through validation."""
+    import wgshade.gpu.renderer as gpu
+
+    v = wgshade.validate_scene(scene([O(shape="sphere", segments=12, material=shiny(16))], [L(position=(1.0, 1.0, 3.0))]))
+    first = renderer.render(v)
+    calls = []
+    real = gpu.validate_scene
+    monkeypatch.setattr(gpu, "validate_scene", lambda x: calls.append(1) or real(x))
+    assert np.array_equal(renderer.render(v), first) and not calls
+    v.note = lambda: None
+    assert np.array_equal(renderer.render(v), first) and calls
+
+
 def test_an_edited_mesh_file_is_new_geometry_in_an_equal_scene(renderer, tmp_path):
     import trimesh
 
