@@ -122,12 +122,11 @@ class _FramePlan:
     tiles: list | None = None  # (x0, y0, width, height) of each tile, or None for one pass
     frame: tuple | None = None  # (buffer, struct, row, view-projection) to rewrite per tile
     clear: bool = True  # False: the draws cover every pixel (a lone plane over the view)
-    fingerprint: bytes | None = None  # the validated scene pickled, when it pickles
-
-    def __post_init__(self):
-        self.fingerprint = _pickled(self.scene)
+    fingerprint: bytes | None | bool = False  # the validated scene pickled (None: it does not pickle)
 
     def still_valid(self, scene: Scene) -> bool:
+        if self.fingerprint is False:  # made when first asked: the plan's scene is wgshade's own copy
+            self.fingerprint = _pickled(self.scene)
         if self.fingerprint is not None:  # equal bytes: equal values of equal types (:func:`same_values`)
             if _pickled(scene) != self.fingerprint:
                 return False
