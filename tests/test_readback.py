@@ -66,6 +66,17 @@ def test_a_lent_frame_keeps_its_memory_while_it_or_a_view_lives(renderer):
     assert pool.made - made <= 3 and np.array_equal(kept, expected[1])
 
 
+def test_frames_kept_and_dropped_do_not_hold_their_memory_on(renderer):
+    s = _scene()
+    kept = list(renderer.render_frames(s, copy=False))  # six buffers lent at once
+    pool = _pool(renderer)
+    assert pool.made >= len(kept)
+    del kept
+    frame = renderer.render(frame_scenes(s)[1], copy=False)
+    assert len(pool.free) <= ReadbackPool.KEEP - 1 and not pool.returned  # the rest destroyed
+    assert np.array_equal(frame, renderer.render(frame_scenes(s)[1]))
+
+
 def test_a_frame_dropped_in_another_thread_comes_back(renderer):
     s = _scene()
     frames = frame_scenes(s)

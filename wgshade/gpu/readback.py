@@ -47,12 +47,19 @@ class ReadbackPool:
         self.returned: collections.deque = collections.deque()  # leased buffers whose arrays are gone
         self.made = 0
 
+    KEEP = 3  # free buffers kept for reuse: a sequence has three in use at most
+
     def acquire(self) -> wgpu.GPUBuffer:
-        """An unmapped buffer: one given back (unmapped here), or a new one."""
+        """An unmapped buffer: one given back (unmapped here), or a new one. Of the buffers
+        given back, at most :attr:`KEEP` are kept free; the others are destroyed, so frames
+        a caller kept and then dropped do not hold their memory on."""
         while self.returned:
             buffer = self.returned.popleft()
-            buffer.unmap()
-            self.free.append(buffer)
+            if len(self.free) < self.KEEP:
+                buffer.unmap()
+                self.free.append(buffer)
+            else:
+                buffer.destroy()
         if self.free:
             return self.free.pop()
         self.made += 1
