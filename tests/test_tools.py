@@ -13,6 +13,15 @@ import pytest
 TOOLS = pathlib.Path(__file__).resolve().parent.parent / "tools"
 
 
+def _tool(name: str):
+    """tools/NAME.py as a module (it imports its neighbours, so tools/ is on the path meanwhile)."""
+    sys.path.insert(0, str(TOOLS))
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(str(TOOLS))
+
+
 @pytest.fixture(scope="module")
 def bench(renderer):
     sys.path.insert(0, str(TOOLS))
@@ -81,22 +90,14 @@ def test_the_opengl_peer_gives_wgshades_image(bench):
 
 
 def test_the_overlap_probe_draws_what_it_times():
-    sys.path.insert(0, str(TOOLS))
-    try:
-        overlap = importlib.import_module("lavapipe_overlap")
-    finally:
-        sys.path.remove(str(TOOLS))
+    overlap = _tool("lavapipe_overlap")
     assert [way() for way in overlap.frames(32).values()] == [1, 2, 2]
 
 
 def test_the_compute_probe_computes_its_chains():
     import numpy as np
 
-    sys.path.insert(0, str(TOOLS))
-    try:
-        probe = importlib.import_module("lavapipe_compute")
-    finally:
-        sys.path.remove(str(TOOLS))
+    probe = _tool("lavapipe_compute")
     out = probe.dispatch(32, invocations=64)()  # two turns of a = a·c + d, b = b·d + c
     assert out.shape == (256,) and np.isfinite(out).all() and not np.allclose(out, probe.dispatch(0, invocations=64)())
 
@@ -104,11 +105,7 @@ def test_the_compute_probe_computes_its_chains():
 def test_the_minimal_pair_makes_one_image_on_both_drivers():
     import numpy as np
 
-    sys.path.insert(0, str(TOOLS))
-    try:
-        pair = importlib.import_module("lavapipe_pair")
-    finally:
-        sys.path.remove(str(TOOLS))
+    pair = _tool("lavapipe_pair")
     vk, gl = pair.vulkan_steps(32), pair.opengl_steps(32)
     last = pair.STEPS[-1]
     assert np.array_equal(vk[last](), gl[last]())
