@@ -121,7 +121,7 @@ def cmd_render(args) -> int:
             print(f"// ===== pipeline: shading={key.shading}, "
                   f"features={sorted(key.features.names())}")
             print(code)
-    if args.output is not None:  # an 8-bit PNG is encoded on the device: a quarter of the bytes back
+    if args.output is not None:  # an 8-bit PNG is encoded on the device: 3 bytes a pixel back, not 16
         eight_bit = args.output.lower().endswith(".png") and args.depth == 8
         image = renderer.render(scene, srgb8=eight_bit, copy=False)  # only written: no host copy
         write_image(args.output, image, depth=args.depth, provenance=provenance(args.scene, scene, renderer))

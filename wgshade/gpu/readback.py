@@ -41,13 +41,13 @@ class ReadbackPool:
         Bytes per buffer.
     """
 
+    KEEP = 3  # free buffers kept for reuse: a sequence has three in use at most
+
     def __init__(self, device: wgpu.GPUDevice, size: int):
         self.device, self.size = device, size
         self.free: list[wgpu.GPUBuffer] = []
         self.returned: collections.deque = collections.deque()  # leased buffers whose arrays are gone
         self.made = 0
-
-    KEEP = 3  # free buffers kept for reuse: a sequence has three in use at most
 
     def acquire(self) -> wgpu.GPUBuffer:
         """An unmapped buffer: one given back (unmapped here), or a new one. Of the buffers

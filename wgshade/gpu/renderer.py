@@ -511,7 +511,7 @@ class Renderer:
         ----------
         srgb8 : bool, optional
             Return the 8-bit sRGB image a PNG or GIF stores instead, encoded on the device
-            from the same float32 frame (a quarter of the bytes read back, no host arithmetic).
+            from the same float32 frame (3 bytes a pixel read back instead of 16, no host arithmetic).
         copy : bool, optional
             False: return a read-only array over the memory the frame was read back into,
             with no copy on the host (the same values). The renderer keeps that memory for the
@@ -576,9 +576,9 @@ class Renderer:
         if plan.tiles is not None:
             return _read_only(srgb_encode(self._draw(plan)[..., :3]), copy)
         self.stats["frames"] += 1
-        w, h = plan.size
         if not copy:
             return self._lent_frame(plan, srgb8=True)
+        w, h = plan.size
         readback = self._encoder(plan.target)[0]
         self._submit(plan, readback, srgb8=True)
         readback.map_sync(wgpu.MapMode.READ)

@@ -1,5 +1,5 @@
 // 8-bit sRGB output: the float32 frame encoded on the device, so that a PNG or GIF reads back
-// a quarter of the bytes and the host does no per-pixel arithmetic.
+// 3 bytes a pixel instead of 16 and the host does no per-pixel arithmetic.
 //
 // srgb_encode (wgshade.output, float64) is monotonic in its float32 input, so the 8-bit value
 // of c is the number of edges at or below c, where edge k is the smallest float32 whose
