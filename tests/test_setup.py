@@ -174,6 +174,27 @@ def test_the_line_form_equals_the_clip_space_definitions(linear):
     np.testing.assert_array_equal(got.weights[:, :, :3], np.array([[1.0, 0.0, 0.0]] * 3)[..., None].repeat(3, 2))
 
 
+@pytest.mark.parametrize("shading", ["phong", "gouraud"])
+def test_a_mesh_set_up_in_parts_gets_the_same_bits_as_in_one(renderer, monkeypatch, shading):
+    """record_planes sets up PART triangles at a time. Each triangle's planes are its own,
+    so parts of 7 triangles (none a divisor of the mesh's 880) give the same float32
+    records, bit for bit, as the whole mesh at once."""
+    import wgshade.gpu.records as records
+    from wgshade.geometry.camera import view_projection
+    from wgshade.shading.features import pipeline_keys
+
+    s = scene([O(shape="torus", segments=(22, 20), shading=shading)], [L(position=(1, 2, 3))], size=48)
+    renderer.render(s)
+    gb = next(g for g in renderer._geometry.values() if g.shading == shading and len(g.faces) == 880)
+    (key,) = pipeline_keys(wgshade.validate_scene(s))
+    vp = view_projection(s.camera, W, H)
+    whole = records.record_planes(gb, key, vp, W, H, linear=False)
+    monkeypatch.setattr(records, "PART", 7)
+    parts = records.record_planes(gb, key, vp, W, H, linear=False)
+    np.testing.assert_array_equal(parts, whole)
+    assert np.abs(whole[: len(gb.faces)]).min(axis=0).max() > 0  # every triangle's row was written
+
+
 def _exact_planes(pos, face, vp, anchor) -> np.ndarray:
     """(9,) the weight planes of one triangle in exact rational arithmetic, from the float32
     corners and the float64 matrix as given, normalized as weight_planes does."""

@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry.objects import flat_attributes
 from ..shading.features import Features, PipelineKey, vertex_layout
 from ..shading.layout import VertexLayout
-from .setup import camera_planes, triangle_lines
+from .setup import camera_vertices, part_planes, triangle_lines
 
 if TYPE_CHECKING:  # the renderer imports this module
     from .renderer import _GeometryBuffers
@@ -46,15 +46,15 @@ def _columns_for(layout: VertexLayout, buffer: int, values: dict) -> dict[str, s
     return columns
 
 
-def _fill_rows(layout: VertexLayout, buffer: int, records: int, rows: int, values: dict[str, np.ndarray]) -> np.ndarray:
-    """As :func:`_fill`, from component-major values ((k, rows) each) into a new (records,
-    width) float32 array: each is written as contiguous rows of the transposed array, which
-    is then transposed once (0.14 against 0.33 ms for a camera's planes of 7 680 triangles)."""
+def _write_rows(out: np.ndarray, layout: VertexLayout, buffer: int, part: slice, values: dict[str, np.ndarray]) -> None:
+    """As :func:`_fill`, from component-major values ((k, rows) each) into the rows ``part``
+    of ``out``: each is written as contiguous rows of a transposed block, which is then
+    copied across once (0.14 against 0.33 ms for a camera's planes of 7 680 triangles)."""
     columns = _columns_for(layout, buffer, values)
-    out = np.zeros((layout.width(buffer), records), np.float32)
+    block = np.zeros((out.shape[1], out[part].shape[0]), np.float32)
     for name, value in values.items():
-        out[columns[name], :rows] = value
-    return np.ascontiguousarray(out.T)
+        block[columns[name]] = value
+    out[part] = block.T
 
 
 def records(mesh, key: PipelineKey) -> tuple[np.ndarray, np.ndarray]:
@@ -95,6 +95,9 @@ def records(mesh, key: PipelineKey) -> tuple[np.ndarray, np.ndarray]:
     return data, indices
 
 
+PART = 16384  # triangles set up at a time: the temporaries stay in the cache and memory stays bounded
+
+
 def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
                   linear: bool) -> np.ndarray:
     """(F + E, K) float32: what each triangle's record needs of this camera (zeros in the
@@ -103,10 +106,10 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`). Phong: the
     anchor, the plane of the weights' sum, and the planes of the position and, unless
     constant, the normal (:func:`setup.attribute_planes`). Both come from the mesh's lines,
-    kept across cameras (:func:`setup.camera_planes`); with ``key.affine`` interpolation
-    (:func:`wgshade.shading.features.affine_interpolation`) the attribute planes are divided by
-    the constant sum here and the sum is left out. The set-up runs in float64 from the float32
-    vertices, as the raster reference projects them.
+    kept across cameras (:func:`setup.part_planes`, :data:`PART` triangles at a time); with
+    ``key.affine`` interpolation (:func:`wgshade.shading.features.affine_interpolation`) the
+    attribute planes are divided by the constant sum here and the sum is left out. The set-up
+    runs in float64 from the float32 vertices, as the raster reference projects them.
     """
     layout = vertex_layout(key)
     clip = (np.einsum("rc,cv->rv", vp[:, :3], gb.positions64) + vp[:, 3:]).T  # (N, 4); no BLAS: see setup._times
@@ -114,18 +117,23 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     if gb.lines is None:  # the same for every camera
         corners = [gb.positions] + ([] if gb.constant_normals else [gb.normals])
         gb.lines = triangle_lines(gb.positions, gb.faces, np.concatenate(corners, axis=1) if phong else None)
-    planes = camera_planes(gb.lines, clip, vp, width, height, linear=linear)
-    values = {"anchor": planes.anchor}  # component-major: (k, F) each
-    if phong:
-        attributes = planes.attributes / planes.total[0] if key.affine else planes.attributes
-        for i, prefix in enumerate(("p", "n")[:attributes.shape[1] // 3]):
-            plane = attributes[:, 3 * i: 3 * i + 3]  # ([value, ddx, ddy], xyz, F)
-            values.update({f"{prefix}_value": plane[0], f"{prefix}_ddx": plane[1], f"{prefix}_ddy": plane[2]})
-        if not key.affine:
-            values["sum"] = planes.total
-    else:
-        values.update({f"w{i}": planes.weights[i] for i in range(3)})
-    return _fill_rows(layout, 1, gb.n_records, len(gb.faces), values)  # straight into float32
+    camera = camera_vertices(clip, vp)
+    out = np.zeros((gb.n_records, layout.width(1)), np.float32)
+    for start in range(0, len(gb.faces), PART):
+        part = slice(start, min(start + PART, len(gb.faces)))
+        planes = part_planes(gb.lines, camera, width, height, linear=linear, part=part)
+        values = {"anchor": planes.anchor}  # component-major: (k, part) each
+        if phong:
+            attributes = planes.attributes / planes.total[0] if key.affine else planes.attributes
+            for i, prefix in enumerate(("p", "n")[:attributes.shape[1] // 3]):
+                plane = attributes[:, 3 * i: 3 * i + 3]  # ([value, ddx, ddy], xyz, part)
+                values.update({f"{prefix}_value": plane[0], f"{prefix}_ddx": plane[1], f"{prefix}_ddy": plane[2]})
+            if not key.affine:
+                values["sum"] = planes.total
+        else:
+            values.update({f"w{i}": planes.weights[i] for i in range(3)})
+        _write_rows(out, layout, 1, part, values)  # straight into float32
+    return out
 
 
 def colour_row(m, light, f: Features) -> dict:

@@ -16,7 +16,9 @@ the sum's plane.
 A camera move sets up the same planes from what does not depend on the camera
 (:class:`TriangleLines`): each edge as a line in Plücker coordinates, so that the adjugate
 is one matrix product per camera (the Cauchy–Binet formula). That is faster and no less
-accurate; tests/test_setup.py holds the two forms to each other.
+accurate; tests/test_setup.py holds the two forms to each other. What is per vertex is worked
+out once per camera (:class:`CameraVertices`), and the triangles are set up a part at a time
+(:func:`part_planes`), with the same bits as all at once.
 """
 
 from __future__ import annotations
@@ -29,16 +31,22 @@ _J, _K = [1, 2, 0], [2, 0, 1]  # the edge opposite vertex i runs from vertex j t
 _PAIRS = [(0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3)]  # Plücker coordinates of 4-vectors
 
 
-def _anchors(x: np.ndarray, y: np.ndarray, w: np.ndarray, width: int, height: int) -> np.ndarray:
-    """(2, T) anchors from the clip coordinates (3 vertices, T) of :func:`anchors`."""
-    in_front = (w > 0).all(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        centroid = (((x / w).sum(axis=0) / 3.0 + 1.0) * (width / 2.0), (1.0 - (y / w).sum(axis=0) / 3.0) * (height / 2.0))
-    out = np.empty((2, x.shape[1]))
+def _anchors(in_front: np.ndarray, sx: np.ndarray, sy: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(2, T) anchors from whether each triangle is in front of the eye (T,) and its corners'
+    x/w and y/w (3 vertices, T), as :func:`anchors` defines them."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        centroid = ((sx.sum(axis=0) / 3.0 + 1.0) * (width / 2.0), (1.0 - sy.sum(axis=0) / 3.0) * (height / 2.0))
+    out = np.empty((2, in_front.shape[0]))
     for axis, (c, size) in enumerate(zip(centroid, (width, height), strict=True)):
         # fmax and fmin take a NaN centroid (a vertex at infinity) to the first pixel
         out[axis] = np.where(in_front, np.fmin(np.fmax(np.floor(c) + 0.5, 0.5), size - 0.5), size / 2.0)
     return out
+
+
+def _projected(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x/w and y/w, whatever the shape (a vertex at or behind the eye gives Inf or NaN)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return x / w, y / w
 
 
 def _columns(clip: np.ndarray) -> np.ndarray:
@@ -58,7 +66,8 @@ def anchors(clip: np.ndarray, width: int, height: int) -> np.ndarray:
     clip : (T, 3, 4) float64
         Clip-space vertices of each triangle.
     """
-    return _anchors(*_columns(clip), width, height).T
+    x, y, w = _columns(clip)
+    return _anchors((w > 0).all(axis=0), *_projected(x, y, w), width, height).T
 
 
 def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = False) -> np.ndarray:
@@ -90,34 +99,37 @@ def weight_planes(clip: np.ndarray, width: int, height: int, *, linear: bool = F
     adjugate = (y[_J] * w[_K] - w[_J] * y[_K],  # row i of the adjugate: c_j × c_k
                 w[_J] * x[_K] - x[_J] * w[_K],
                 x[_J] * y[_K] - y[_J] * x[_K])
-    anchor, planes = _scaled_planes(adjugate, x, y, w, width, height, linear)
+    det = x[0] * adjugate[0][0] + y[0] * adjugate[1][0] + w[0] * adjugate[2][0]
+    n2 = x * x + y * y + w * w
+    anchor = _anchors((w > 0).all(axis=0), *_projected(x, y, w), width, height)
+    planes = _scaled_planes(adjugate, det, n2[0] * n2[1] * n2[2], anchor, w if linear else None, width, height)
     return np.concatenate([anchor, planes.reshape(9, -1)]).T
 
 
-def _scaled_planes(adjugate: tuple, x: np.ndarray, y: np.ndarray, w: np.ndarray, width: int, height: int,
-                   linear: bool) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`weight_planes` from the adjugate's rows (ax, ay, aw) and the clip coordinates,
-    each (3 vertices, T), as the anchors (2, T) and the planes (vertex, [value, ddx, ddy], T)."""
+def _scaled_planes(adjugate: tuple, det: np.ndarray, n2: np.ndarray, anchor: np.ndarray, w: np.ndarray | None,
+                   width: int, height: int) -> np.ndarray:
+    """:func:`weight_planes` (vertex, [value, ddx, ddy], T) from the adjugate's rows (ax, ay,
+    aw; each (3 vertices, T)), det(M) and the product of the corners' |c|² (T each), the
+    anchors (2, T) and, for screen-linear weights, the corners' w (3 vertices, T)."""
     ax, ay, aw = adjugate
-    det = x[0] * ax[0] + y[0] * ay[0] + w[0] * aw[0]
-    if linear:
+    if w is not None:
         ax, ay, aw = ax * w, ay * w, aw * w
-    anchor = _anchors(x, y, w, width, height)
     nx = 2.0 * anchor[0] / width - 1.0
     ny = 1.0 - 2.0 * anchor[1] / height
-    planes = np.empty((3, 3, x.shape[1]))  # (vertex, [value, ddx, ddy], T)
-    planes[:, 0] = ax * nx + ay * ny + aw
-    planes[:, 1] = ax * (2.0 / width)
-    planes[:, 2] = ay * (-2.0 / height)
-    flat = planes.reshape(9, x.shape[1])
+    planes = np.empty((3, 3, det.shape[0]))  # (vertex, [value, ddx, ddy], T)
+    value = np.multiply(ax, nx, out=planes[:, 0])
+    value += ay * ny
+    value += aw
+    np.multiply(ax, 2.0 / width, out=planes[:, 1])
+    np.multiply(ay, -2.0 / height, out=planes[:, 2])
+    flat = planes.reshape(9, det.shape[0])
     scale = np.abs(flat).max(axis=0)
     # degenerate: det is rounding noise (e.g. two vertices equal on screen; Σ e_j would be 0)
-    n2 = x * x + y * y + w * w
-    ok = np.isfinite(scale) & (scale > 0) & (det * det > 1e-24 * (n2[0] * n2[1] * n2[2]))
+    ok = np.isfinite(scale) & (scale > 0) & (det * det > 1e-24 * n2)
     flat /= np.where(ok, scale * np.sign(det), 1.0)
     if not ok.all():
         flat[:, ~ok] = np.array([1.0, 0.0, 0.0] * 3)[:, None]
-    return anchor, planes
+    return planes
 
 
 def attribute_planes(planes: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -230,6 +242,38 @@ class CameraPlanes:
     attributes: np.ndarray | None
 
 
+@dataclass
+class CameraVertices:
+    """What of one camera's set-up is per vertex, worked out once for every part of a mesh.
+
+    Attributes
+    ----------
+    x, y, w : (N,) float64
+        The clip coordinates.
+    n2 : (N,) float64
+        x² + y² + w².
+    sx, sy : (N,) float64
+        x/w and y/w.
+    minors : (3, 6) float64
+        :func:`clip_minors` of the view-projection.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    w: np.ndarray
+    n2: np.ndarray
+    sx: np.ndarray
+    sy: np.ndarray
+    minors: np.ndarray
+
+
+def camera_vertices(clip: np.ndarray, vp: np.ndarray) -> CameraVertices:
+    """:class:`CameraVertices` from the clip-space vertices (N, 4) and the view-projection
+    (4×4) that gave them."""
+    x, y, w = clip.T[[0, 1, 3]]
+    return CameraVertices(x, y, w, x * x + y * y + w * w, *_projected(x, y, w), clip_minors(vp))
+
+
 def camera_planes(lines: TriangleLines, clip: np.ndarray, vp: np.ndarray, width: int, height: int, *,
                   linear: bool = False) -> CameraPlanes:
     """:func:`weight_planes`, :func:`denominator_plane` and :func:`attribute_planes` from the
@@ -245,11 +289,26 @@ def camera_planes(lines: TriangleLines, clip: np.ndarray, vp: np.ndarray, width:
     linear : bool
         Screen-linear weights.
     """
-    n = lines.corners.shape[1]
-    xyw = np.ascontiguousarray(clip[:, [0, 1, 3]].T).take(lines.corners, axis=1)  # (coordinate, vertex, T)
-    adjugate = _times(clip_minors(vp), lines.lines).reshape(3, 3, n)
-    anchor, weights = _scaled_planes(tuple(adjugate), *xyw, width, height, linear)
-    attributes = None if lines.values is None else np.einsum("irt,ict->rct", weights, lines.values)
+    return part_planes(lines, camera_vertices(clip, vp), width, height, linear=linear)
+
+
+def part_planes(lines: TriangleLines, camera: CameraVertices, width: int, height: int, *, linear: bool = False,
+                part: slice = slice(None)) -> CameraPlanes:
+    """:func:`camera_planes` of the triangles ``part`` (a slice of them, component-major
+    like :class:`CameraPlanes`): each triangle's planes are its own, so a mesh set up in parts
+    gets the same bits as in one, and its temporaries stay small (:data:`PART`)."""
+    corners = lines.corners[:, part]
+    first = corners[0]
+    adjugate = _times(camera.minors, lines.lines.reshape(6, 3, -1)[:, :, part])  # (component, vertex, T)
+    det = camera.x.take(first) * adjugate[0][0] + camera.y.take(first) * adjugate[1][0] \
+        + camera.w.take(first) * adjugate[2][0]
+    squares = camera.n2.take(corners)
+    anchor = _anchors((camera.w > 0).take(corners).all(axis=0), camera.sx.take(corners), camera.sy.take(corners),
+                      width, height)
+    weights = _scaled_planes(tuple(adjugate), det, squares[0] * squares[1] * squares[2], anchor,
+                             camera.w.take(corners) if linear else None, width, height)
+    values = None if lines.values is None else lines.values[:, :, part]
+    attributes = None if values is None else np.einsum("irt,ict->rct", weights, values)
     return CameraPlanes(anchor, weights, weights.sum(axis=0), attributes)
 
 
@@ -257,4 +316,4 @@ def _times(g: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """g @ rows without BLAS: its threads would spin beside lavapipe's rasterizer threads
     while the previous frame draws (measured: 1.9× instead of 1.4× the bare pipeline per
     frame of an orbit), and its kernels round differently from one CPU to the next."""
-    return np.einsum("rl,ln->rn", g, rows)
+    return np.einsum("rl,l...->r...", g, rows)
