@@ -181,7 +181,7 @@ def test_a_mesh_set_up_in_parts_gets_the_same_bits_as_in_one(renderer, monkeypat
     records, bit for bit, as the whole mesh at once."""
     import wgshade.gpu.records as records
     from wgshade.geometry.camera import view_projection
-    from wgshade.shading.features import pipeline_keys
+    from wgshade.shading.features import pipeline_keys, vertex_layout
 
     s = scene([O(shape="torus", segments=(22, 20), shading=shading)], [L(position=(1, 2, 3))], size=48)
     renderer.render(s)
@@ -192,7 +192,8 @@ def test_a_mesh_set_up_in_parts_gets_the_same_bits_as_in_one(renderer, monkeypat
     monkeypatch.setattr(records, "PART", 7)
     parts = records.record_planes(gb, key, vp, W, H, linear=False)
     np.testing.assert_array_equal(parts, whole)
-    assert np.abs(whole[: len(gb.faces)]).min(axis=0).max() > 0  # every triangle's row was written
+    anchor = vertex_layout(key).columns(1)["anchor"]
+    assert (whole[: len(gb.faces), anchor] >= 0.5).all()  # every triangle's row was written: anchors are pixel centres
 
 
 def _exact_planes(pos, face, vp, anchor) -> np.ndarray:

@@ -51,7 +51,7 @@ def _write_rows(out: np.ndarray, layout: VertexLayout, buffer: int, part: slice,
     of ``out``: each is written as contiguous rows of a transposed block, which is then
     copied across once (0.14 against 0.33 ms for a camera's planes of 7 680 triangles)."""
     columns = _columns_for(layout, buffer, values)
-    block = np.zeros((out.shape[1], out[part].shape[0]), np.float32)
+    block = np.zeros((out.shape[1], part.stop - part.start), np.float32)
     for name, value in values.items():
         block[columns[name]] = value
     out[part] = block.T
