@@ -1,8 +1,19 @@
-"""Host memory: what the system can give, and a clear error before asking for more."""
+"""Host resources: the memory the system can give, with a clear error before asking for more,
+and the cores this process may run on."""
 
 from __future__ import annotations
 
+import os
+
 from .errors import SceneError
+
+
+def host_cores() -> int:
+    """The cores this process may run on (a CI runner's share, where affinity limits it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def available_memory() -> int | None:

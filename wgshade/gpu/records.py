@@ -5,11 +5,13 @@ formed on the host."""
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry.objects import flat_attributes
+from ..limits import host_cores
 from ..shading.features import Features, PipelineKey, vertex_layout
 from ..shading.layout import VertexLayout
 from .setup import camera_vertices, part_planes, triangle_lines
@@ -96,6 +98,7 @@ def records(mesh, key: PipelineKey) -> tuple[np.ndarray, np.ndarray]:
 
 
 PART = 16384  # triangles set up at a time: the temporaries stay in the cache and memory stays bounded
+THREADS = max(1, min(4, host_cores()))  # beyond 4, memory bandwidth, not cores, bounds NumPy here
 
 
 def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
@@ -106,10 +109,12 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`). Phong: the
     anchor, the plane of the weights' sum, and the planes of the position and, unless
     constant, the normal (:func:`setup.attribute_planes`). Both come from the mesh's lines,
-    kept across cameras (:func:`setup.part_planes`, :data:`PART` triangles at a time); with
-    ``key.affine`` interpolation (:func:`wgshade.shading.features.affine_interpolation`) the
-    attribute planes are divided by the constant sum here and the sum is left out. The set-up
-    runs in float64 from the float32 vertices, as the raster reference projects them.
+    kept across cameras (:func:`setup.part_planes`, :data:`PART` triangles at a time, the
+    parts in up to :data:`THREADS` threads: NumPy releases the GIL in its loops, and each
+    part writes its own rows); with ``key.affine`` interpolation
+    (:func:`wgshade.shading.features.affine_interpolation`) the attribute planes are divided
+    by the constant sum here and the sum is left out. The set-up runs in float64 from the
+    float32 vertices, as the raster reference projects them.
     """
     layout = vertex_layout(key)
     clip = (np.einsum("rc,cv->rv", vp[:, :3], gb.positions64) + vp[:, 3:]).T  # (N, 4); no BLAS: see setup._times
@@ -119,8 +124,8 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
         gb.lines = triangle_lines(gb.positions, gb.faces, np.concatenate(corners, axis=1) if phong else None)
     camera = camera_vertices(clip, vp)
     out = np.zeros((gb.n_records, layout.width(1)), np.float32)
-    for start in range(0, len(gb.faces), PART):
-        part = slice(start, min(start + PART, len(gb.faces)))
+
+    def set_up(part: slice) -> None:
         planes = part_planes(gb.lines, camera, width, height, linear=linear, part=part)
         values = {"anchor": planes.anchor}  # component-major: (k, part) each
         if phong:
@@ -133,6 +138,16 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
         else:
             values.update({f"w{i}": planes.weights[i] for i in range(3)})
         _write_rows(out, layout, 1, part, values)  # straight into float32
+
+    n = len(gb.faces)
+    parts = [slice(start, min(start + PART, n)) for start in range(0, n, PART)]
+    if len(parts) == 1 or THREADS == 1:
+        for part in parts:
+            set_up(part)
+    else:
+        with ThreadPoolExecutor(min(THREADS, len(parts)), thread_name_prefix="wgshade-setup") as pool:
+            for _ in pool.map(set_up, parts):  # re-raises a part's error
+                pass
     return out
 
 

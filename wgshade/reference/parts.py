@@ -8,22 +8,15 @@ result: the parts are put back together in order.
 
 from __future__ import annotations
 
-import os
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ..limits import host_cores
 
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))  # what this process may run on (a CI runner's share)
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-THREADS = max(1, min(4, _cores()))  # beyond 4, memory bandwidth, not cores, bounds NumPy here
+THREADS = max(1, min(4, host_cores()))  # beyond 4, memory bandwidth, not cores, bounds NumPy here
 MIN_PART = 16384  # pixels: a smaller part costs more to start than it saves
 
 
