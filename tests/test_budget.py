@@ -17,10 +17,12 @@ from wgshade.reference.raster import raster_reference
 from wgshade.shading.compose import builtin_shader_dir
 from wgshade.verify.compare import compare_images
 
-# (file, exact text, replacement): each a small, plausible shader bug
+# (file, exact text, replacement[, shininess]): each a small, plausible shader bug. A whole
+# shininess takes pow_whole, any other pow (lighting.wgsl's specular_power).
 DEFECTS = [
     ("lighting.wgsl", "return 2.0 * dot(n, l) * n - l;", "return 2.0 * dot(n, l) * n - 1.0001 * l;"),
-    ("lighting.wgsl", "return pow(x, f);", "return pow(x, f * 1.001);"),
+    ("lighting.wgsl", "return pow(x, f);", "return pow(x, f * 1.001);", 30.5),
+    ("lighting.wgsl", "            y = y * b;", "            y = y * b * 1.0001;"),
     ("lighting.wgsl", "return max(dot(n, l), 0.0);", "return max(dot(n, l), 0.0) * 1.0001;"),
     ("lighting.wgsl", "return 1.0 / max(a.x + a.y * d + a.z * d * d, ATT_MIN);",
      "return 1.0 / max(a.x + a.y * d + a.z * d * d + 1e-4, ATT_MIN);"),
@@ -36,7 +38,7 @@ DEFECTS = [
 
 @pytest.mark.parametrize("defect", DEFECTS, ids=lambda d: d[2][:40])
 def test_budget_catches_small_shader_defects(renderer, tmp_path, defect):
-    name, old, new = defect
+    name, old, new, *shininess = defect
     for f in builtin_shader_dir().glob("*.wgsl"):
         shutil.copy(f, tmp_path)
     text = (tmp_path / name).read_text()
@@ -44,7 +46,7 @@ def test_budget_catches_small_shader_defects(renderer, tmp_path, defect):
     (tmp_path / name).write_text(text.replace(old, new))
     broken = wgshade.Renderer(shader_dir=tmp_path)
     s = wgshade.validate_scene(scene(
-        [O(shape="sphere", segments=16, scale=1.2, material=shiny(30))],
+        [O(shape="sphere", segments=16, scale=1.2, material=shiny(*shininess or [30]))],
         [L(type="point", position=(1, 2, 2), attenuation=(1, 0.1, 0.05))], size=64))
     res = raster_reference(s)
     budget = raster_budget(s, res.meshes, res.fragments)

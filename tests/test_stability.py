@@ -40,8 +40,8 @@ def test_render_case(results, name):
 @pytest.mark.parametrize("name", [f.__name__ for f in FUNCTION_CASES])
 def test_function_case(results, name):
     r = next(r for r in results.values() if r.kind == "function" and r.name.startswith(
-        {"fn_pow": "pow_guarded", "fn_normalize": "safe_normalize", "fn_attenuation": "attenuation",
-         "fn_spot": "spot_factor", "fn_lambert_reflect": "lambert"}[name]))
+        {"fn_pow": "pow_guarded", "fn_specular_power": "specular_power", "fn_normalize": "safe_normalize",
+         "fn_attenuation": "attenuation", "fn_spot": "spot_factor", "fn_lambert_reflect": "lambert"}[name]))
     assert r.compared >= INPUTS and r.nan == 0 and r.inf == 0 and r.passed, r
 
 
@@ -79,6 +79,22 @@ def test_a_missing_normalize_clamp_fails_the_catalogue(renderer):
     finally:
         renderer.set_sources(builtin)
     assert failed == ["safe_normalize(v), |v| = 0, 10^-18 … 10^18"]
+
+
+def test_a_whole_shininess_through_pow_fails_the_squarings_bound(renderer):
+    """specular_power raises a whole f below 256 by squaring, within γ(f − 1) (budget.whole_rel_err);
+    lavapipe's pow errs by about twice that near x = 1, so it fails the same case."""
+    from wgshade.verify import stability
+
+    builtin = dict(renderer.sources)
+    head = "fn pow_whole(x: f32, e: u32) -> f32 {\n"
+    renderer.set_sources(_broken(renderer, head, head + "    return pow(x, f32(e));\n"))
+    try:
+        broken = stability.function_case(renderer, stability.fn_specular_power, INPUTS, seed=3)
+    finally:
+        renderer.set_sources(builtin)
+    assert not broken.passed and broken.max_ratio > 1.5, broken
+    assert stability.function_case(renderer, stability.fn_specular_power, INPUTS, seed=3).passed
 
 
 def test_bad_arguments_exit_2(tmp_path, capsys):

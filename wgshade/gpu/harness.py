@@ -14,7 +14,7 @@ from ..shading.features import Features, light_colours_struct, surface_struct
 from .compute import WgslFunction, signature
 
 # the functions that can be called (their types come from their WGSL signatures)
-FUNCTIONS = ("pow_guarded", "lambert", "safe_normalize", "reflect_dir", "attenuation", "spot_factor")
+FUNCTIONS = ("pow_guarded", "specular_power", "lambert", "safe_normalize", "reflect_dir", "attenuation", "spot_factor")
 _ALL = Features(point=True, directional=True, spot=True, attenuation=True, ambient=True, specular=True,
                 model="phong", viewer="local", two_sided=True, counts=(1, 1, 1))
 

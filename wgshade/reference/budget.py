@@ -8,7 +8,8 @@ EPS = 2^-23 (one ULP at 1.0):
 - + − × are correctly rounded: EPS/2 relative each;
 - x/y is 2.5 ULP, inverseSqrt 2 ULP, so normalize() is within NORMALIZE_ERR;
 - pow(x, y) = exp2(y·log2 x): log2 is within 2^-21 absolute on [0.5, 2]
-  (3 ULP elsewhere), exp2 within 3 + 2|y·log2 x| ULP;
+  (3 ULP elsewhere), exp2 within 3 + 2|y·log2 x| ULP; the specular factor's x^f for a
+  whole f below 256 is raised by repeated squaring instead, within γ(f − 1);
 - interpolation: plane equations set up in float64 on the host, rounded to float32
   and evaluated at dx, dy pixels from an anchor next to the triangle, each within
   PLANE_ERR · (|p_anchor| + |px·dx| + |py·dy|). Gouraud normalizes three weight planes
@@ -52,16 +53,34 @@ def pow_rel_err(x: np.ndarray, f: float) -> np.ndarray:
     return np.log(2.0) * arg_err + (3.0 + 2.0 * f * lg) * EPS
 
 
-def pow_err(x: np.ndarray, f: float, dx: np.ndarray, value: np.ndarray | None = None) -> np.ndarray:
-    """Absolute error bound of pow_guarded(x, f) given an input error dx (x ≥ 0); ``value``,
-    where the caller has it, is that pow_guarded(x, f) in float64."""
+def whole_rel_err(e: int) -> float:
+    """Relative error bound of pow_whole(x, e): each rounding of a product holding x^(2^k) is
+    carried into the result 2^k times, and the roundings counted so add up to e − 1, so
+    the result is x^e·Π(1 + δ_i), within γ(e − 1) = (e − 1)u / (1 − (e − 1)u), u = EPS/2."""
+    n = (e - 1) * ROUND
+    return n / (1.0 - n)
+
+
+def specular_rel_err(x: np.ndarray, f: float) -> np.ndarray:
+    """Relative error bound of specular_power(x, f) for 0 < x: pow_whole's for a whole f in
+    [1, 256), else pow's."""
+    if 1.0 <= f < 256.0 and f == np.floor(f):
+        return np.full(np.shape(x), whole_rel_err(int(f)))
+    return pow_rel_err(x, f)
+
+
+def pow_err(x: np.ndarray, f: float, dx: np.ndarray, value: np.ndarray | None = None, *,
+            rel=pow_rel_err) -> np.ndarray:
+    """Absolute error bound of pow_guarded(x, f) (or, with ``rel`` = :func:`specular_rel_err`,
+    of specular_power) given an input error dx (x ≥ 0); ``value``, where the caller has it,
+    is that power in float64."""
     if f == 0.0:
         return np.zeros_like(x)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if value is None:
             value = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0)
         hi = np.power(np.maximum(x + dx, 0.0), f)  # f·x^(f−1)·dx, exact for f ≤ 1 too
-    return np.maximum(hi - value, 0.0) + value * pow_rel_err(x, f)
+    return np.maximum(hi - value, 0.0) + value * rel(x, f)
 
 
 def light_budget(L: Light, m: Material, scene: Scene, P, n, dP, dn):
@@ -112,7 +131,7 @@ def light_budget(L: Light, m: Material, scene: Scene, P, n, dP, dn):
     lit = nl > 0
     S_near = np.where(x > 0, np.power(np.maximum(x, 0.0), f), 0.0) if f else np.ones_like(x)  # unguarded by n·l
     S = np.where(lit, S_near, 0.0)
-    dS = np.where(lit, pow_err(x, f, dx, S_near), 0.0)
+    dS = np.where(lit, pow_err(x, f, dx, S_near, rel=specular_rel_err), 0.0)
     specular = rs_is * S[:, None]
     b_specular = rs_is * dS[:, None] + specular * 2 * ROUND
     # the guard n·l > 0 may flip within the error of n·l: allow the whole jump

@@ -37,6 +37,18 @@ def pow_guarded(x: np.ndarray, f: float) -> np.ndarray:
         return np.where(x <= 0.0, 0.0, np.power(np.maximum(x, 0.0), f))
 
 
+def pow_whole(x: np.ndarray, e: int) -> np.ndarray:
+    with np.errstate(over="ignore", under="ignore"):
+        return np.power(x, float(e))  # the squarings' exact value
+
+
+def specular_power(x: np.ndarray, f: float) -> np.ndarray:
+    if 1.0 <= f < 256.0 and f == np.floor(f):
+        with np.errstate(invalid="ignore"):
+            return np.where(x <= 0.0, 0.0, pow_whole(x, int(f)))
+    return pow_guarded(x, f)
+
+
 def lambert(n, l):
     return np.maximum(dot(n, l), 0.0)
 
@@ -68,12 +80,12 @@ def reflect_dir(n, l):
 
 
 def specular_factor_phong(n, l, v, f):
-    return pow_guarded(np.maximum(dot(reflect_dir(n, l), v), 0.0), f)
+    return specular_power(np.maximum(dot(reflect_dir(n, l), v), 0.0), f)
 
 
 def specular_factor_blinn(n, l, v, f):
     h = safe_normalize(l + v)
-    return pow_guarded(np.maximum(dot(n, h), 0.0), f)
+    return specular_power(np.maximum(dot(n, h), 0.0), f)
 
 
 def specular_term(m: Material, model: str, n, l, v, c: LightColours):

@@ -33,7 +33,7 @@ from ..gpu.harness import evaluate_wgsl
 from ..output import atomic_open
 from ..reference import lighting as ref
 from ..reference.analytic import analytic_reference
-from ..reference.budget import DOT_ERR, EPS, NORMALIZE_ERR, ROUND, pow_rel_err, raster_budget
+from ..reference.budget import DOT_ERR, EPS, NORMALIZE_ERR, ROUND, pow_rel_err, raster_budget, specular_rel_err
 from ..reference.raster import raster_reference
 from ..scene.model import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
 from ..scene.validate import validate_scene
@@ -237,6 +237,22 @@ def fn_pow(renderer, n: int, rng) -> Result:
                   np.concatenate(gots), np.concatenate(wants), np.concatenate(bounds))
 
 
+def fn_specular_power(renderer, n: int, rng) -> Result:
+    k = n // 3
+    x = _f32(np.concatenate([rng.uniform(0, 1, k), 1 - np.logspace(-7.5, -1, k), np.logspace(-38, 0, n - 2 * k - 5),
+                             [0.0, 1.0, 0.5, -0.5, -1e-30]]))
+    gots, bounds, wants = [], [], []
+    for f in (1.0, 2.0, 5.0, 32.0, 128.0, 255.0, 31.5, 256.0):
+        got = evaluate_wgsl(renderer, "specular_power", x, np.full_like(x, f)).astype(np.float64)
+        want = ref.specular_power(x, f)
+        bound = np.where(x > 0, want * specular_rel_err(np.maximum(x, 1e-300), f) + 2.0 ** -126, 0.0)
+        gots.append(got)
+        wants.append(want)
+        bounds.append(bound)
+    return _tally("specular_power(x, f), whole f = 1 … 255 and others", "x^f by squaring within γ(f − 1); "
+                  "f = 31.5 and 256 through pow", np.concatenate(gots), np.concatenate(wants), np.concatenate(bounds))
+
+
 def fn_normalize(renderer, n: int, rng) -> Result:
     v = _f32(np.concatenate([rng.normal(size=(n - 6, 3)) * np.logspace(-18, 18, n - 6)[:, None], np.zeros((4, 3)),
                              [[1e-20, 0, 0], [0, 3e-38, 0]]]))
@@ -311,7 +327,7 @@ def fn_lambert_reflect(renderer, n: int, rng) -> Result:
     return _tally("lambert(n, l), reflect_dir(n, l)", "n·l = 0 and n·l → 1 exactly", got, want, bound)
 
 
-FUNCTION_CASES = (fn_pow, fn_normalize, fn_attenuation, fn_spot, fn_lambert_reflect)
+FUNCTION_CASES = (fn_pow, fn_specular_power, fn_normalize, fn_attenuation, fn_spot, fn_lambert_reflect)
 
 
 # A function case of more inputs runs in batches of at most this many, each drawing its random

@@ -27,6 +27,34 @@ fn pow_guarded(x: f32, f: f32) -> f32 {
 }
 // #endif
 
+// #if specular
+// x^e for a whole e in [1, 256), by repeated squaring. Its correctly rounded products err by
+// less than (e − 1)·EPS/2 relative, to first order (docs/error-budget.md); lavapipe's
+// exp2(f·log2 x) errs by about twice that.
+fn pow_whole(x: f32, e: u32) -> f32 {
+    var y = 1.0;
+    var b = x;  // x^(2^k)
+    for (var k = 0u; k < 8u; k++) {
+        if ((e & (1u << k)) != 0u) {
+            y = y * b;
+        }
+        b = b * b;
+    }
+    return y;
+}
+
+// x^f of the specular factor: pow_whole for a whole f in [1, 256), else pow_guarded. The
+// shininess is a pipeline constant, so the branches and the bits' tests fold away; with the
+// spot's exponent, read from a uniform, they do not (measured slower), so it keeps pow_guarded.
+fn specular_power(x: f32, f: f32) -> f32 {
+    if (f >= 1.0 && f < 256.0 && f == floor(f)) {
+        // a select, not a branch on x: lanes on both sides would run pow_guarded's pow too
+        return select(pow_whole(x, u32(f)), 0.0, x <= 0.0);
+    }
+    return pow_guarded(x, f);
+}
+// #endif
+
 // Lambert: max(n·l, 0).
 fn lambert(n: vec3<f32>, l: vec3<f32>) -> f32 {
     return max(dot(n, l), 0.0);
@@ -52,7 +80,7 @@ fn reflect_dir(n: vec3<f32>, l: vec3<f32>) -> vec3<f32> {
 
 // The lecture's specular factor: max(r·v, 0)^f.
 fn specular_factor(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, f: f32) -> f32 {
-    return pow_guarded(max(dot(reflect_dir(n, l), v), 0.0), f);
+    return specular_power(max(dot(reflect_dir(n, l), v), 0.0), f);
 }
 // #endif
 
@@ -60,7 +88,7 @@ fn specular_factor(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, f: f32) -> f32 {
 // OpenGL's specular factor: max(n·h, 0)^f, h = normalize(l + v) (h = 0 when l = −v).
 fn specular_factor(n: vec3<f32>, l: vec3<f32>, v: vec3<f32>, f: f32) -> f32 {
     let h = safe_normalize(l + v);
-    return pow_guarded(max(dot(n, h), 0.0), f);
+    return specular_power(max(dot(n, h), 0.0), f);
 }
 // #endif
 
