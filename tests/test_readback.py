@@ -1,5 +1,6 @@
 """Frames lent without a host copy (``copy=False``, wgshade/gpu/readback.py): the same values
-as copied frames, read-only, and their memory never reused while an array refers to it."""
+as copied frames, read-only, and their memory never reused while an array refers to it; and
+the host copy itself, in bands of rows across threads."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ import numpy as np
 import pytest
 from helpers import ANIMATED
 
-from wgshade.gpu.readback import ReadbackPool
+from wgshade.gpu import readback
+from wgshade.gpu.readback import ReadbackPool, copy_rows
 from wgshade.scene.animation import frame_scenes
 from wgshade.scene.validate import loads_scene
 
@@ -115,3 +117,38 @@ def test_tiled_frames_are_read_only_copies(renderer, monkeypatch):
             assert not b.flags.writeable
             assert np.array_equal(renderer.render(a, srgb8=srgb8), b)
     assert np.array_equal(renderer.render(frames[1], copy=False), whole[1])
+
+
+def _bands_everywhere(monkeypatch, threads=4):
+    """Every copy split into as many bands as it has rows, up to ``threads``, each its own task."""
+    monkeypatch.setattr(readback, "BAND_BYTES", 1)
+    monkeypatch.setattr(readback, "THREADS", threads)
+    monkeypatch.setattr("wgshade.limits.THREADS", threads)
+
+
+@pytest.mark.parametrize("rows", [1, 2, 7, 64])
+def test_rows_copied_in_bands_are_the_rows(monkeypatch, rows):
+    """copy_rows from a strided view (the device's padded rows), into a new array and into a
+    given one: every row once, in its place, whatever the number of bands."""
+    _bands_everywhere(monkeypatch)
+    padded = np.random.default_rng(rows).random((rows, 13, 4), np.float32)
+    view = padded[:, :11]
+    np.testing.assert_array_equal(copy_rows(view), view)
+    into = np.full((rows, 11, 4), np.nan, np.float32)
+    assert copy_rows(view, into) is into
+    np.testing.assert_array_equal(into, view)
+    np.testing.assert_array_equal(copy_rows(view, bands=False), view)
+
+
+@pytest.mark.parametrize("srgb8", [False, True])
+def test_frames_copied_in_bands_equal_the_lent_memory(renderer, monkeypatch, srgb8):
+    """A single frame is copied in bands of rows across the host's threads; a sequence only
+    after its last frame. Both equal the mapped memory itself (a lent frame), float and 8-bit,
+    with rows padded on the device."""
+    s = _scene(37)
+    _bands_everywhere(monkeypatch)
+    lent = np.array(renderer.render(frame_scenes(s)[1], srgb8=srgb8, copy=False))
+    np.testing.assert_array_equal(renderer.render(frame_scenes(s)[1], srgb8=srgb8), lent)
+    frames = list(renderer.render_frames(s, srgb8=srgb8))
+    np.testing.assert_array_equal(frames[1], lent)
+    np.testing.assert_array_equal(frames[-1], renderer.render(frame_scenes(s)[-1], srgb8=srgb8, copy=False))

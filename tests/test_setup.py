@@ -177,7 +177,7 @@ def test_the_line_form_equals_the_clip_space_definitions(linear):
 @pytest.mark.parametrize("threads", [1, 4])
 @pytest.mark.parametrize("shading", ["phong", "gouraud"])
 def test_a_mesh_set_up_in_parts_gets_the_same_bits_as_in_one(renderer, monkeypatch, shading, threads):
-    """record_planes sets up PART triangles at a time, in THREADS threads. Each triangle's
+    """record_planes sets up PART triangles at a time, in limits.THREADS threads. Each triangle's
     planes are its own, so parts of 7 triangles (none a divisor of the mesh's 880), one
     thread or four, give the same float32 records, bit for bit, as the whole mesh at once."""
     import wgshade.gpu.records as records
@@ -191,7 +191,7 @@ def test_a_mesh_set_up_in_parts_gets_the_same_bits_as_in_one(renderer, monkeypat
     vp = view_projection(s.camera, W, H)
     whole = records.record_planes(gb, key, vp, W, H, linear=False)
     monkeypatch.setattr(records, "PART", 7)
-    monkeypatch.setattr(records, "THREADS", threads)
+    monkeypatch.setattr("wgshade.limits.THREADS", threads)
     parts = records.record_planes(gb, key, vp, W, H, linear=False)
     np.testing.assert_array_equal(parts, whole)
     anchor = vertex_layout(key).columns(1)["anchor"]

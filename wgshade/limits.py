@@ -1,9 +1,12 @@
 """Host resources: the memory the system can give, with a clear error before asking for more,
-and the cores this process may run on."""
+and the cores this process may run on, with threads for NumPy work split across them."""
 
 from __future__ import annotations
 
 import os
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 from .errors import SceneError
 
@@ -14,6 +17,24 @@ def host_cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+THREADS = max(1, min(4, host_cores()))  # beyond 4, memory bandwidth, not cores, bounds NumPy here
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def threaded_map(fn: Callable, items: Sequence) -> list:
+    """``[fn(item) for item in items]``, in order, the items spread over :data:`THREADS`
+    threads kept for the process (NumPy releases the GIL in its array loops); a failing
+    item's error is raised here. Meant for work that does not itself call this."""
+    if THREADS == 1 or len(items) < 2:
+        return [fn(item) for item in items]
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(THREADS, thread_name_prefix="wgshade-host")
+    return list(_pool.map(fn, items))
 
 
 def available_memory() -> int | None:

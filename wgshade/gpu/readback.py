@@ -16,6 +16,27 @@ import collections
 import numpy as np
 import wgpu
 
+from ..limits import THREADS, threaded_map
+
+BAND_BYTES = 1 << 21  # a frame copied in bands of at least 2 MiB: a smaller one costs more to hand over
+
+
+def copy_rows(rows: np.ndarray, out: np.ndarray | None = None, *, bands: bool = True) -> np.ndarray:
+    """A frame's rows (H, ...) copied out of mapped memory into ``out`` (default: a new array).
+
+    With ``bands``, for a frame copied while the device is idle, the rows go in bands across
+    the host's threads (:func:`wgshade.limits.threaded_map`): one thread fills a new array's
+    pages, the kernel's zeroing included, at about two thirds of the speed of two (3.4
+    against 2.1 ms for 16 MB, 1024² float32 RGBA). Not while the device draws the next frame
+    of a sequence: there the threads take the CPU from lavapipe's (measured: 0.91× at 512²).
+    """
+    if out is None:
+        out = np.empty(rows.shape, rows.dtype)
+    n = max(1, min(THREADS, rows.nbytes // BAND_BYTES, rows.shape[0])) if bands else 1
+    bounds = np.linspace(0, rows.shape[0], n + 1).astype(int)
+    threaded_map(lambda b: np.copyto(out[bounds[b]:bounds[b + 1]], rows[bounds[b]:bounds[b + 1]]), range(n))
+    return out
+
 
 class _Lease:
     """A mapped buffer's memory as an array interface; gives the buffer back when collected."""

@@ -5,13 +5,12 @@ formed on the host."""
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry.objects import flat_attributes
-from ..limits import host_cores
+from ..limits import threaded_map
 from ..shading.features import Features, PipelineKey, vertex_layout
 from ..shading.layout import VertexLayout
 from .setup import camera_vertices, part_planes, triangle_lines
@@ -98,7 +97,6 @@ def records(mesh, key: PipelineKey) -> tuple[np.ndarray, np.ndarray]:
 
 
 PART = 16384  # triangles set up at a time: the temporaries stay in the cache and memory stays bounded
-THREADS = max(1, min(4, host_cores()))  # beyond 4, memory bandwidth, not cores, bounds NumPy here
 
 
 def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
@@ -110,8 +108,7 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     anchor, the plane of the weights' sum, and the planes of the position and, unless
     constant, the normal (:func:`setup.attribute_planes`). Both come from the mesh's lines,
     kept across cameras (:func:`setup.part_planes`, :data:`PART` triangles at a time, the
-    parts in up to :data:`THREADS` threads: NumPy releases the GIL in its loops, and each
-    part writes its own rows); with ``key.affine`` interpolation
+    parts in threads (:func:`wgshade.limits.threaded_map`): each part writes its own rows); with ``key.affine`` interpolation
     (:func:`wgshade.shading.features.affine_interpolation`) the attribute planes are divided
     by the constant sum here and the sum is left out. The set-up runs in float64 from the
     float32 vertices, as the raster reference projects them.
@@ -140,14 +137,7 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
         _write_rows(out, layout, 1, part, values)  # straight into float32
 
     n = len(gb.faces)
-    parts = [slice(start, min(start + PART, n)) for start in range(0, n, PART)]
-    if len(parts) == 1 or THREADS == 1:
-        for part in parts:
-            set_up(part)
-    else:
-        with ThreadPoolExecutor(min(THREADS, len(parts)), thread_name_prefix="wgshade-setup") as pool:
-            for _ in pool.map(set_up, parts):  # re-raises a part's error
-                pass
+    threaded_map(set_up, [slice(start, min(start + PART, n)) for start in range(0, n, PART)])
     return out
 
 

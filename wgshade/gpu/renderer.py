@@ -39,7 +39,7 @@ from ..shading.features import (
     vertex_layout,
 )
 from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
-from .readback import ReadbackPool
+from .readback import ReadbackPool, copy_rows
 from .records import colour_row, flat_corners, light_row, record_planes, records
 from .setup import TriangleLines
 from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
@@ -682,10 +682,11 @@ class Renderer:
         encoder.copy_buffer_to_buffer(target.packed, 0, readback, 0, target.packed.size)
 
     @staticmethod
-    def _copy_out8(readback: wgpu.GPUBuffer, w: int, h: int) -> np.ndarray:
+    def _copy_out8(readback: wgpu.GPUBuffer, w: int, h: int, *, bands: bool = True) -> np.ndarray:
+        """The mapped 8-bit ``readback`` copied out (:func:`readback.copy_rows`); unmaps it."""
         try:
             mapped = np.frombuffer(readback.read_mapped(copy=False), dtype=np.uint8)
-            return mapped[: 3 * w * h].reshape(h, w, 3).copy()  # packed RGB rows (srgb8.wgsl)
+            return copy_rows(mapped[: 3 * w * h].reshape(h, w, 3), bands=bands)  # packed RGB rows (srgb8.wgsl)
         finally:
             readback.unmap()
 
@@ -782,15 +783,13 @@ class Renderer:
 
     @staticmethod
     def _copy_out(target: _Target, readback: wgpu.GPUBuffer, w: int, h: int,
-                  out: np.ndarray | None = None) -> np.ndarray:
-        """The mapped ``readback`` into ``out`` (default: a new array) in one copy; unmaps it."""
+                  out: np.ndarray | None = None, *, bands: bool = True) -> np.ndarray:
+        """The mapped ``readback`` into ``out`` (default: a new array) in one copy
+        (:func:`readback.copy_rows`, in bands where the device is idle); unmaps it."""
         try:
             mapped = np.frombuffer(readback.read_mapped(copy=False), dtype=np.float32)
             rows = mapped[: h * target.row_bytes // 4].reshape(h, target.row_bytes // 4)[:, : 4 * w].reshape(h, w, 4)
-            if out is None:
-                out = rows.copy()
-            else:
-                out[...] = rows
+            out = copy_rows(rows, out, bands=bands)
         finally:
             readback.unmap()
         return out
@@ -860,8 +859,10 @@ class Renderer:
                 mapped = None
                 if not copy:
                     yield self._lend(target, current, w, h, srgb8)
-                else:
-                    yield self._copy_out8(current, w, h) if srgb8 else self._copy_out(target, current, w, h)
+                else:  # in bands only after the last frame: before, the device draws the next
+                    bands = following is None
+                    yield self._copy_out8(current, w, h, bands=bands) if srgb8 else \
+                        self._copy_out(target, current, w, h, bands=bands)
         finally:
             if mapped is not None:  # the caller stopped early: leave the buffers unmapped
                 mapped.unmap()

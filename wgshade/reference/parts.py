@@ -14,9 +14,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ..limits import host_cores
+from ..limits import THREADS
 
-THREADS = max(1, min(4, host_cores()))  # beyond 4, memory bandwidth, not cores, bounds NumPy here
 MIN_PART = 16384  # pixels: a smaller part costs more to start than it saves
 
 
