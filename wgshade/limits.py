@@ -20,7 +20,7 @@ def host_cores() -> int:
 
 
 THREADS = max(1, min(4, host_cores()))  # beyond 4, memory bandwidth, not cores, bounds NumPy here
-_pool: ThreadPoolExecutor | None = None
+_pool: tuple[int, ThreadPoolExecutor] | None = None  # (the process that made it, the pool)
 _pool_lock = threading.Lock()
 
 
@@ -32,9 +32,10 @@ def threaded_map(fn: Callable, items: Sequence) -> list:
         return [fn(item) for item in items]
     global _pool
     with _pool_lock:
-        if _pool is None:
-            _pool = ThreadPoolExecutor(THREADS, thread_name_prefix="wgshade-host")
-    return list(_pool.map(fn, items))
+        if _pool is None or _pool[0] != os.getpid():  # a forked child has the pool but not its threads
+            _pool = os.getpid(), ThreadPoolExecutor(THREADS, thread_name_prefix="wgshade-host")
+        pool = _pool[1]
+    return list(pool.map(fn, items))
 
 
 def available_memory() -> int | None:
