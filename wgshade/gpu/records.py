@@ -108,10 +108,10 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     anchor, the plane of the weights' sum, and the planes of the position and, unless
     constant, the normal (:func:`setup.attribute_planes`). Both come from the mesh's lines,
     kept across cameras (:func:`setup.part_planes`, :data:`PART` triangles at a time, the
-    parts in threads (:func:`wgshade.limits.threaded_map`): each part writes its own rows); with ``key.affine`` interpolation
-    (:func:`wgshade.shading.features.affine_interpolation`) the attribute planes are divided
-    by the constant sum here and the sum is left out. The set-up runs in float64 from the
-    float32 vertices, as the raster reference projects them.
+    parts in threads by :func:`wgshade.limits.threaded_map`, each writing its own rows); with
+    ``key.affine`` interpolation (:func:`wgshade.shading.features.affine_interpolation`) the
+    attribute planes are divided by the constant sum here and the sum is left out. The set-up
+    runs in float64 from the float32 vertices, as the raster reference projects them.
     """
     layout = vertex_layout(key)
     clip = (np.einsum("rc,cv->rv", vp[:, :3], gb.positions64) + vp[:, 3:]).T  # (N, 4); no BLAS: see setup._times
