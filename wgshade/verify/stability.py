@@ -218,10 +218,15 @@ def _tally(name, what, got, want, bound, extra_ok=True, note="", dont_care=None)
                   worst, nan, inf, passed, note)
 
 
-def fn_pow(renderer, n: int, rng) -> Result:
+def _pow_bases(n: int, rng) -> np.ndarray:
+    """(n,) bases of x^f: uniform on [0, 1], within 10^-7.5 … 10^-1 below 1, 10^-38 … 1, and x ≤ 0."""
     k = n // 3
-    x = _f32(np.concatenate([rng.uniform(0, 1, k), 1 - np.logspace(-7.5, -1, k), np.logspace(-38, 0, n - 2 * k - 5),
-                             [0.0, 1.0, 0.5, -0.5, -1e-30]]))
+    return _f32(np.concatenate([rng.uniform(0, 1, k), 1 - np.logspace(-7.5, -1, k), np.logspace(-38, 0, n - 2 * k - 5),
+                                [0.0, 1.0, 0.5, -0.5, -1e-30]]))
+
+
+def fn_pow(renderer, n: int, rng) -> Result:
+    x = _pow_bases(n, rng)
     gots, bounds, wants = [], [], []
     for f in (0.0, 1.0, 128.0, 1e3, 1e4, 1e5):
         got = evaluate_wgsl(renderer, "pow_guarded", x, np.full_like(x, f)).astype(np.float64)
@@ -238,9 +243,7 @@ def fn_pow(renderer, n: int, rng) -> Result:
 
 
 def fn_specular_power(renderer, n: int, rng) -> Result:
-    k = n // 3
-    x = _f32(np.concatenate([rng.uniform(0, 1, k), 1 - np.logspace(-7.5, -1, k), np.logspace(-38, 0, n - 2 * k - 5),
-                             [0.0, 1.0, 0.5, -0.5, -1e-30]]))
+    x = _pow_bases(n, rng)
     gots, bounds, wants = [], [], []
     for f in (1.0, 2.0, 5.0, 32.0, 128.0, 255.0, 31.5, 256.0):
         got = evaluate_wgsl(renderer, "specular_power", x, np.full_like(x, f)).astype(np.float64)
