@@ -375,6 +375,43 @@ def test_each_connected_part_must_be_outward():
     # but parts are judged one by one, so it is drawn whole (the safe side)
 
 
+def test_a_convex_solid_is_one_closed_part_convex_at_every_edge():
+    from wgshade.geometry.objects import convex_solid
+    from wgshade.geometry.shapes import torus
+
+    box = trimesh.creation.box()
+    v, f = np.asarray(box.vertices), np.asarray(box.faces)
+    assert convex_solid(v, f)  # coplanar halves of each face count as convex
+    assert convex_solid(*sphere(24)[::2]) and convex_solid(*sphere(3)[::2])
+    # small triangles far from the centre: the slack is the vertices' rounding, not the edges'
+    assert convex_solid(*sphere(256)[::2])
+    ico = trimesh.creation.icosphere(subdivisions=2)
+    assert convex_solid(ico.vertices, ico.faces)
+    rotated = box.copy().apply_transform(trimesh.transformations.rotation_matrix(0.3, [1, 2, 3]))
+    assert convex_solid(rotated.vertices, rotated.faces)
+    assert not convex_solid(*torus(1.0, 0.3, 24, 12)[::2])
+    assert not convex_solid(v, f[1:])  # open
+    assert not convex_solid(v, f[:, ::-1])  # inside out
+    two = (np.concatenate([ico.vertices, ico.vertices + (3, 0, 0)]),
+           np.concatenate([ico.faces, ico.faces + len(ico.vertices)]))
+    assert not convex_solid(*two)  # two convex parts: one can hide the other
+    fine = box.subdivide()
+    centre = int(np.argmin(np.linalg.norm(fine.vertices - (0.5, 0, 0), axis=1)))
+    for push in (-1e-9, 0.1):  # a dent in a face, or a bump on it: concave round its foot
+        bent = fine.vertices.copy()
+        bent[centre, 0] += push
+        assert not convex_solid(bent, fine.faces), push
+    assert convex_solid(fine.vertices, fine.faces)
+
+
+def test_the_built_in_sphere_and_a_scaled_one_are_convex_the_torus_is_not():
+    assert _obj_mesh(shape="sphere", segments=16).convex
+    assert _obj_mesh(shape="sphere", segments=16, scale=(2.0, 0.5, 1.0), rotate=(10, 20, 30)).convex
+    assert _obj_mesh(shape="sphere", segments=16, scale=(-1.0, 1.0, 1.0)).convex  # mirrored: still outward
+    assert not _obj_mesh(shape="torus").convex
+    assert not _obj_mesh(shape="plane").convex
+
+
 @pytest.mark.parametrize("segments,subdivide", [(1, 0), (3, 0), (2, 2)])
 def test_plane_corners_are_the_squares_corners_in_turn(segments, subdivide):
     from wgshade.geometry.shapes import plane_corners

@@ -557,6 +557,68 @@ def test_culling_back_faces_changes_no_pixel(renderer, every_face, name):
     assert (culled[..., 3] == 1).sum() > 500
 
 
+CONVEX = {
+    "phong": [O(shape="sphere", segments=24, material=shiny(16))],
+    "gouraud": [O(shape="sphere", segments=24, shading="gouraud", material=shiny(16))],
+    "flat": [O(shape="sphere", segments=12, shading="flat", rotate=(30, 40, 0))],
+    "ellipsoid": [O(shape="sphere", segments=20, scale=(1.2, 0.5, 0.8), rotate=(20, 0, 50), material=shiny(40))],
+}
+
+
+@pytest.mark.parametrize("name", CONVEX)
+def test_a_lone_convex_solid_is_drawn_without_a_depth_test(renderer, every_face, name):
+    """One convex solid with its back faces culled: no triangle can hide another, so it is
+    drawn with no depth attachment, and the image is the one of every face drawn with the
+    depth test, bit for bit, wherever the reference cares."""
+    from wgshade.reference.raster import raster_reference
+
+    s = wgshade.validate_scene(scene(CONVEX[name], [POINT, SUN], size=128))
+    before = renderer.stats["depth_tests_left_out"]
+    image = renderer.render(s)
+    assert renderer.stats["depth_tests_left_out"] == before + 1
+    drawn = every_face.render(s)
+    assert every_face.stats["depth_tests_left_out"] == 0
+    cares = ~raster_reference(s).fragments.dont_care
+    assert np.array_equal(image[cares], drawn[cares])
+    assert (image[..., 3] == 1).sum() > 500
+
+
+@pytest.mark.parametrize("case", ["torus", "two spheres", "near plane cuts", "cull = false"])
+def test_the_depth_test_stays_unless_one_convex_solid_is_culled(renderer, case):
+    sphere = O(shape="sphere", segments=16, material=shiny(8))
+    objects, camera = {"torus": ([O(shape="torus", rotate=(60, 0, 0))], wgshade.Camera()),
+                       "two spheres": ([sphere, O(shape="sphere", segments=12, scale=0.3, translate=(0.3, 0.3, 1.2))],
+                                       wgshade.Camera()),
+                       "near plane cuts": ([sphere], wgshade.Camera(eye=(0.0, 0.0, 1.08), near=0.2)),
+                       "cull = false": ([O(shape="sphere", segments=16, cull=False)], wgshade.Camera())}[case]
+    s = scene(objects, [POINT], size=64, camera=camera, lighting=wgshade.Lighting(two_sided=True))
+    before = renderer.stats["depth_tests_left_out"]
+    assert_matches_reference(renderer, s)
+    assert renderer.stats["depth_tests_left_out"] == before
+
+
+def test_a_torus_taken_for_convex_shows_through_itself(renderer, monkeypatch):
+    """The convexity test is what keeps the image right: a torus seen nearly edge-on, drawn
+    culled without a depth test, shows its far side through its near side (118 pixels)."""
+    from wgshade.gpu import renderer as gpu_renderer
+    from wgshade.reference.raster import raster_reference
+
+    s = wgshade.validate_scene(scene([O(shape="torus", segments=(32, 16), rotate=(80, 0, 0))], [POINT], size=96))
+    cares = ~raster_reference(s).fragments.dont_care
+    right = wgshade.Renderer().render(s)
+    monkeypatch.setattr(gpu_renderer, "_GeometryBuffers", _convex_buffers(gpu_renderer._GeometryBuffers))
+    wrong = wgshade.Renderer().render(s)
+    assert (np.abs(wrong - right)[cares] > 1e-3).any(axis=-1).sum() > 20
+
+
+def _convex_buffers(cls):
+    """_GeometryBuffers whose mesh is always taken for convex."""
+    class Convex(cls):
+        def __setattr__(self, name, value):
+            super().__setattr__(name, True if name == "convex" else value)
+    return Convex
+
+
 @pytest.mark.parametrize("camera", [wgshade.Camera(eye=(0.2, 0.1, 0.0), target=(0, 0, -1)),
                                     wgshade.Camera(eye=(0.0, 0.0, 1.08), near=0.2)],
                          ids=["eye-inside", "near-plane-cuts"])

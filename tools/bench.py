@@ -159,10 +159,22 @@ def peer_culls(scene) -> bool:
     return all(o.cull and back_faces_hidden(object_mesh(o), vp) for o in s.objects)
 
 
+def peer_tests_depth(scene) -> bool:
+    """Whether the peers test depth: not where wgshade leaves it out, for a lone plane or a
+    lone convex solid whose back faces are culled (:func:`wgshade.geometry.objects.convex_solid`)."""
+    from wgshade.geometry.objects import object_mesh
+    from wgshade.scene.validate import validate_scene
+
+    objects = validate_scene(scene).objects
+    if len(objects) != 1:
+        return True
+    return not (objects[0].shape == "plane" or (peer_culls(scene) and object_mesh(objects[0]).convex))
+
+
 def bare_for(scene, device=None):
     """The bare mesh pipeline for ``scene`` (:func:`peer_inputs`), hand-written WGSL."""
-    obj, *inputs = peer_inputs(scene)
-    return bare.make_mesh_frame(*inputs, depth=obj.shape != "plane", device=device, cull=peer_culls(scene))
+    _, *inputs = peer_inputs(scene)
+    return bare.make_mesh_frame(*inputs, depth=peer_tests_depth(scene), device=device, cull=peer_culls(scene))
 
 
 def mesh_case(text: str, repeat: int, rounds: int) -> dict[str, list[float]]:
@@ -329,8 +341,9 @@ def pygfx_frames() -> dict | None:
         canvas = RenderCanvas(size=(1024, 1024), pixel_ratio=1)
         renderer = gfx.renderers.WgpuRenderer(canvas, **kw)
         scene = gfx.Scene()
+        # its front faces only, and no depth test: as wgshade draws a lone convex solid
         scene.add(gfx.Mesh(gfx.sphere_geometry(1, 64, 32), gfx.MeshPhongMaterial(color=(0.8, 0.8, 0.8), shininess=32,
-                                                                                   side="front")))
+                                                                                   side="front", depth_test=False)))
         for pos in ((2, 2, 3), (-3, 1, 2), (0, -3, 2)):
             light = gfx.PointLight()
             light.local.position = pos
@@ -511,7 +524,7 @@ def gl_for(scene, shading: str = "phong"):
     import gl_peer  # noqa: PLC0415 (needs moderngl, the [bench] extra)
 
     _, *inputs = peer_inputs(scene)
-    return gl_peer.make_mesh_frame(*inputs, shading=shading, cull=peer_culls(scene))
+    return gl_peer.make_mesh_frame(*inputs, shading=shading, cull=peer_culls(scene), depth=peer_tests_depth(scene))
 
 
 def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> list[tuple[str, dict[str, list[float]]]]:

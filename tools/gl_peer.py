@@ -146,10 +146,10 @@ def make_plane_frame(size: int, clear: bool = True):
 
 
 def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights, shininess: float, *,
-                    shading: str = "phong", cull: bool = False):
+                    shading: str = "phong", cull: bool = False, depth: bool = True):
     """Indexed triangles lit by N point lights, Phong (per pixel) or Gouraud (per vertex,
-    colours interpolated), with a depth test; ``lights`` as in tools/bare.py; ``cull`` draws
-    front (counter-clockwise) faces only."""
+    colours interpolated), with a depth test unless ``depth`` is False; ``lights`` as in
+    tools/bare.py; ``cull`` draws front (counter-clockwise) faces only."""
     ctx = context()
     lighting = LIGHTING.replace("@N@", str(len(lights))).replace("@F@", f"{float(shininess):.1f}")
     vs, fs = (PHONG_VS, PHONG_FS) if shading == "phong" else (GOURAUD_VS, GOURAUD_FS)
@@ -161,12 +161,12 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
     verts = np.concatenate([positions, normals], axis=1).astype("f4")
     vao = ctx.vertex_array(prog, [(ctx.buffer(verts.tobytes()), "3f 3f", "p", "n")],
                            index_buffer=ctx.buffer(np.asarray(faces, "u4").tobytes()), index_element_size=4)
-    fbo = _target(ctx, size, size, depth=True)
+    fbo = _target(ctx, size, size, depth=depth)
 
     def frame() -> np.ndarray:
         ctx.__enter__()
         fbo.use()
-        ctx.enable(ctx.DEPTH_TEST)
+        (ctx.enable if depth else ctx.disable)(ctx.DEPTH_TEST)
         (ctx.enable if cull else ctx.disable)(ctx.CULL_FACE)  # GL's defaults: cull back, front counter-clockwise
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         vao.render()

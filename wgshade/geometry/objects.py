@@ -32,6 +32,7 @@ class Mesh:
     normals: np.ndarray
     faces: np.ndarray
     solid: bool = False  # see encloses_solid
+    convex: bool = False  # see convex_solid
 
     @property
     def triangles(self) -> int:
@@ -75,31 +76,84 @@ def encloses_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
         Vertex indices: triangles meet where they share an index (equal positions at two
         indices do not count, so a mesh split at its seams is not solid here).
     """
+    return _solid_parts(vertices, faces) is not None
+
+
+def convex_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether the triangles bound one convex solid: one part that :func:`encloses_solid`,
+    convex at every edge (each triangle's neighbour across an edge lies on or behind its
+    plane, to what the vertices' float64 rounding can move it by).
+
+    A closed surface that is convex at every edge and does not pass through itself bounds a
+    convex solid (as for :func:`encloses_solid`, passing through itself is not checked). Then
+    a ray from outside meets at most one front face, so drawn alone with its back faces
+    culled, no triangle can hide another and it needs no depth test. Coplanar neighbours
+    (a cube's faces split in two) count as convex.
+
+    Parameters
+    ----------
+    vertices : (N, 3) float
+        In object space, before anything is rounded to float32: a flat quad split in two
+        stays flat there.
+    faces : (F, 3) int
+    """
+    return _convex(vertices, _solid_parts(vertices, faces))
+
+
+def _convex(vertices: np.ndarray, solid: tuple | None) -> bool:
+    """:func:`convex_solid` from :func:`_solid_parts`'s answer, edge by edge in chunks, so
+    that a mesh that is not convex is usually told after the first (most are not)."""
+    if solid is None or solid[3] != 1:
+        return False
+    f, edge_faces, slots, _ = solid
+    v = np.asarray(vertices, dtype=np.float64)
+    v = v - v.mean(axis=0)
+    # what a vertex's float64 rounding can move a plane's height by, for coplanar neighbours
+    slack = 16 * np.finfo(np.float64).eps * float(np.abs(v).max())
+    for start in range(0, len(edge_faces), 1 << 16):
+        first, second = edge_faces[start:start + (1 << 16)].T
+        slot = slots[start:start + (1 << 16), 1]
+        a, b, c = (v[f[first, k]] for k in range(3))
+        normal = np.cross(b - a, c - a)
+        # edge `slot` of the second triangle runs from its corner slot to slot + 1: the third is off it
+        apart = v[f[second, (slot + 2) % 3]] - a
+        height = np.einsum("ec,ec->e", normal, apart)
+        if not np.all(height <= slack * np.linalg.norm(normal, axis=1)):
+            return False
+    return True
+
+
+def _solid_parts(vertices: np.ndarray, faces: np.ndarray) -> tuple | None:
+    """:func:`encloses_solid`'s test: None if the triangles do not enclose a solid, else the
+    non-degenerate faces (F, 3), the two faces of each edge (E, 2), which of their edges it is
+    (E, 2: edge k of a face runs from its corner k to corner k + 1) and the number of parts."""
     f = np.asarray(faces, dtype=np.int64)
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
     if not len(f):
-        return False
+        return None
     a, b = f.ravel(), f[:, [1, 2, 0]].ravel()
     # each undirected edge twice, once either way: sorted by (edge, direction), the codes pair up
     codes = 2 * (np.minimum(a, b) * (int(f.max()) + 1) + np.maximum(a, b)) + (a < b)
     order = np.argsort(codes)
     pairs = codes[order].reshape(-1, 2) if len(codes) % 2 == 0 else None
     if pairs is None or not np.all(pairs[:, 1] - pairs[:, 0] == 1) or not np.all(pairs[:, 0] % 2 == 0):
-        return False
+        return None
     if not np.all(pairs[1:, 0] > pairs[:-1, 1]):  # a third face on an edge
-        return False
+        return None
     from scipy.sparse import coo_matrix  # noqa: PLC0415 (0.3 s to import: only for a closed mesh)
     from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
 
-    edge_faces = (order // 3).reshape(-1, 2)  # the two triangles of each edge
+    edge_faces, slots = (order // 3).reshape(-1, 2), (order % 3).reshape(-1, 2)  # each edge's two triangles
     n = len(f)
-    _, part = connected_components(coo_matrix((np.ones(len(edge_faces)), tuple(edge_faces.T)), shape=(n, n)),
-                                   directed=False)
+    parts, part = connected_components(coo_matrix((np.ones(len(edge_faces)), tuple(edge_faces.T)), shape=(n, n)),
+                                       directed=False)
     v = np.asarray(vertices, dtype=np.float64)
     v = v - v.mean(axis=0)  # a closed part's volume is the same about any point; the centre rounds least
     (x0, x1, x2), (y0, y1, y2), (z0, z1, z2) = (v[:, k][f].T for k in range(3))
     six_volumes = x0 * (y1 * z2 - z1 * y2) + y0 * (z1 * x2 - x1 * z2) + z0 * (x1 * y2 - y1 * x2)
-    return bool(np.all(np.bincount(part, weights=six_volumes) > 0.0))
+    if not np.all(np.bincount(part, weights=six_volumes) > 0.0):
+        return None
+    return f, edge_faces, slots, int(parts)
 
 
 def in_front_of_near_plane(positions: np.ndarray, view_proj: np.ndarray) -> bool:
@@ -152,24 +206,26 @@ def covers_image(quad: np.ndarray, view_proj: np.ndarray, width: int, height: in
     return bool(area != 0.0 and np.all(side * np.sign(area) >= 0.0))
 
 
-def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    """Vertices, normals and faces in object space, and whether they enclose a solid."""
+def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[bool, bool]]:
+    """Vertices, normals and faces in object space, and whether they enclose a solid and a
+    convex one."""
     vertices, normals, faces, topology = _base_shape(obj)
     if obj.subdivide:  # midpoints on the edges: the same surface
         vertices, normals, faces = subdivide(vertices, normals, faces, obj.subdivide)
     return vertices, normals, faces, _solid(obj, *topology)
 
 
-_SOLID: dict[tuple, bool] = {}  # by shape: an animated transform does not change it
+_SOLID: dict[tuple, tuple[bool, bool]] = {}  # by shape: a transform (affine) changes neither
 
 
-def _solid(obj: Object, vertices: np.ndarray, faces: np.ndarray) -> bool:
+def _solid(obj: Object, vertices: np.ndarray, faces: np.ndarray) -> tuple[bool, bool]:
     shape = geometry_key(obj)
     key = (*shape[:5], *shape[8:])  # all but translate, rotate, scale
     if key not in _SOLID:
         if len(_SOLID) >= 256:
             _SOLID.clear()
-        _SOLID[key] = encloses_solid(vertices, faces)
+        parts = _solid_parts(vertices, faces)
+        _SOLID[key] = parts is not None, _convex(vertices, parts)
     return _SOLID[key]
 
 
@@ -227,7 +283,7 @@ def object_mesh(obj: Object) -> Mesh:
     renormalized; a mirroring transform (det M < 0) reverses the winding so
     that front faces stay counter-clockwise.
     """
-    vertices, normals, faces, solid = _object_space(obj)
+    vertices, normals, faces, (solid, convex) = _object_space(obj)
     m = model_matrix(obj.translate, obj.rotate, obj.scale)
     world = vertices @ m[:3, :3].T + m[:3, 3]
     normal_matrix = np.linalg.inv(m[:3, :3]).T
@@ -239,6 +295,7 @@ def object_mesh(obj: Object) -> Mesh:
         normals=np.ascontiguousarray(n, dtype=np.float32),
         faces=np.ascontiguousarray(faces, dtype=np.uint32),
         solid=solid,  # the winding was reversed with the volume's sign: still outward
+        convex=convex,  # an affine map keeps a convex solid convex
     )
 
 

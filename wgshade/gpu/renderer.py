@@ -158,6 +158,7 @@ class _GeometryBuffers:
     lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
     positions64: np.ndarray | None = None  # (3, N) float64 copy of the positions, for each camera's clip coordinates
     solid: bool = False  # the mesh encloses a solid (geometry.objects.encloses_solid)
+    convex: bool = False  # and a convex one (geometry.objects.convex_solid)
     cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
 
     def __post_init__(self):
@@ -213,7 +214,7 @@ class Renderer:
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.sources = read_sources(self.shader_dir)
         self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0,
-                      "clears_left_out": 0}
+                      "clears_left_out": 0, "depth_tests_left_out": 0}
         self._pipelines: dict[tuple[PipelineKey, bool], wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
@@ -317,9 +318,11 @@ class Renderer:
             except SceneError as e:
                 raise e.within(f"object[{i}]", s.source) from None
             if gb.count:
-                cull = obj.cull and self._culls(gb, vp)
-                out.append((i, obj, key, gb, self._pipeline(key, cull=cull), cull))
-        return out
+                out.append((i, obj, key, gb, obj.cull and self._culls(gb, vp)))
+        if len(out) == 1 and out[0][4] and out[0][3].convex:
+            # one convex solid drawn alone, its back faces culled: no triangle can hide another
+            out[0] = (*out[0][:2], dataclasses.replace(out[0][2], depth=False), *out[0][3:])
+        return [(i, obj, key, gb, self._pipeline(key, cull=cull), cull) for i, obj, key, gb, cull in out]
 
     def _culls(self, gb: "_GeometryBuffers", vp: np.ndarray) -> bool:
         """Whether the geometry's back faces are left out for this camera (decided again only
@@ -433,7 +436,7 @@ class Renderer:
                                   self.device.create_buffer_with_data(data=index, usage=wgpu.BufferUsage.INDEX),
                                   index.size, mesh.positions, mesh.normals, mesh.faces, obj.shading, constant_normals,
                                   len(data))
-        gb.solid = mesh.solid
+        gb.solid, gb.convex = mesh.solid, mesh.convex
         self._geometry[key] = gb
         while len(self._geometry) > 64:
             self._geometry.popitem(last=False)
@@ -566,7 +569,7 @@ class Renderer:
                 planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen")
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
-        depth = bool(keys and keys[0].depth)
+        depth = any(key.depth for _, _, key, *_ in objects)
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,
                           tuple(s.render.background), (w, h), tiles, frame, clear=depth or not _covers(objects, vp, w, h))
 
@@ -750,6 +753,7 @@ class Renderer:
         depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,
                  "depth_store_op": wgpu.StoreOp.discard, "depth_clear_value": 1.0}
         self.stats["clears_left_out"] += not plan.clear
+        self.stats["depth_tests_left_out"] += not plan.depth
         rp = encoder.begin_render_pass(  # lavapipe clears in a pass of its own: 1 ms of a 256² frame
             color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear if plan.clear else wgpu.LoadOp.load,
                                 "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],

@@ -65,14 +65,15 @@ PREPROCESSOR_NAMES = frozenset({
 class PipelineKey:
     features: Features
     shading: str  # "flat" | "gouraud" | "phong"
-    depth: bool = True  # a depth test; a lone plane cannot occlude itself and needs none
+    depth: bool = True  # a depth test; a lone plane, or a lone convex solid culled, needs none
     constant_normals: bool = False  # phong: every triangle's vertex normals are equal, passed flat
     affine: bool = False  # phong: the weights' sum is constant (affine_interpolation): no division per pixel
     shininess: float = 0.0  # the WGSL override SHININESS (with specular): one pipeline, not one module, per value
 
     def module_key(self) -> "PipelineKey":
-        """The key of the shader module: pipelines that differ only in shininess share it."""
-        return dataclasses.replace(self, shininess=0.0)
+        """The key of the shader module: pipelines that differ only in shininess or the depth
+        test share it."""
+        return dataclasses.replace(self, shininess=0.0, depth=True)
 
     def names(self) -> set[str]:
         return (self.features.names() | {self.shading} | ({"constant_normals"} if self.constant_normals else set())
