@@ -197,8 +197,10 @@ class Renderer:
     cull : bool, optional
         True (default) draws only the front faces of an object whose back faces cannot be
         seen (:func:`wgshade.geometry.objects.back_faces_hidden`: a solid wholly beyond the
-        near plane); the image is the same. False draws every face of every object (a debug
-        switch; an object's own ``cull = false`` does it for that object).
+        near plane); the image is the same. A lone convex solid so drawn
+        (:func:`wgshade.geometry.objects.convex_solid`) needs no depth test either, and gets
+        none. False draws every face of every object, with the depth test (a debug switch; an
+        object's own ``cull = false`` does it for that object).
     """
 
     def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True,
