@@ -619,6 +619,33 @@ def _convex_buffers(cls):
     return Convex
 
 
+def test_objects_are_drawn_nearest_first_with_the_same_image(renderer):
+    """With the depth test, the nearest object is drawn first so that what it hides is not
+    shaded: a floor listed first is drawn last. The image is the one of the scene listed
+    nearest first, bit for bit wherever the reference cares, and matches the reference."""
+    from wgshade.reference.raster import raster_reference
+
+    floor = O(shape="plane", segments=2, scale=3.0, translate=(0, 0, -1.2), material=shiny(8))
+    ball = O(shape="sphere", segments=16, material=shiny(16))
+    bead = O(shape="sphere", segments=8, scale=0.2, translate=(0.4, 0.3, 1.4), shading="gouraud")
+    def counts() -> list[int]:
+        return [gb.count for _, _, gb, _, _ in renderer._last_frame.draws]
+
+    alone = []
+    for obj in (bead, ball, floor):
+        renderer.render(scene([obj], [POINT], size=16))
+        alone += counts()
+    assert len(set(alone)) == 3  # the three meshes told apart by their index counts
+    listed = wgshade.validate_scene(scene([floor, ball, bead], [POINT, SUN], size=96))
+    image = renderer.render(listed)
+    assert counts() == alone  # the bead, the ball, the floor
+    expected = renderer.render(wgshade.validate_scene(scene([bead, ball, floor], [POINT, SUN], size=96)))
+    assert counts() == alone
+    cares = ~raster_reference(listed).fragments.dont_care
+    assert np.array_equal(image[cares], expected[cares])
+    assert_matches_reference(renderer, listed)
+
+
 @pytest.mark.parametrize("camera", [wgshade.Camera(eye=(0.2, 0.1, 0.0), target=(0, 0, -1)),
                                     wgshade.Camera(eye=(0.0, 0.0, 1.08), near=0.2)],
                          ids=["eye-inside", "near-plane-cuts"])

@@ -159,11 +159,32 @@ class _GeometryBuffers:
     positions64: np.ndarray | None = None  # (3, N) float64 copy of the positions, for each camera's clip coordinates
     solid: bool = False  # the mesh encloses a solid (geometry.objects.encloses_solid)
     convex: bool = False  # and a convex one (geometry.objects.convex_solid)
+    bounds: np.ndarray | None = None  # (2, 3) float64: the positions' smallest and largest corner, once needed
     cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
 
     def __post_init__(self):
         if self.positions64 is None:
             self.positions64 = np.ascontiguousarray(self.positions.T, dtype=np.float64)
+
+
+def _near_first(objects: list[tuple], camera) -> list[tuple]:
+    """The draws (as :meth:`Renderer._object_draws` lists them) nearest first, by the depth along
+    the view of each one's nearest bounding-box corner; ties keep the scene's order. With the
+    depth test, a nearer object drawn first hides the fragments behind it before they are
+    shaded. The image is the same wherever the reference cares: only surfaces of two objects
+    at equal depths could come out the other way, and the reference does not care there."""
+    eye = np.asarray(camera.eye, dtype=np.float64)
+    forward = np.asarray(camera.target, dtype=np.float64) - eye
+    forward /= np.linalg.norm(forward)
+
+    def depth(draw) -> float:
+        gb = draw[3]
+        if gb.bounds is None:
+            gb.bounds = np.stack([gb.positions64.min(axis=1), gb.positions64.max(axis=1)])  # (2, 3)
+        corners = np.stack(np.meshgrid(*gb.bounds.T, indexing="ij"), axis=-1).reshape(-1, 3)
+        return float(((corners - eye) * forward).sum(axis=1).min())  # no BLAS: see setup._times
+
+    return sorted(objects, key=depth)
 
 
 def _covers(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> bool:
@@ -565,13 +586,15 @@ class Renderer:
         objects = self._object_draws(s, keys, vp)
         frame_group, frame = self._frame_bind_group(s, f, vp)
         draws = []
+        depth = any(key.depth for _, _, key, *_ in objects)
+        if depth and len(objects) > 1:
+            objects = _near_first(objects, s.camera)
         for i, obj, key, gb, pipeline, cull in objects:
             planes = None
             if obj.shading != "flat":
                 planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen")
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
-        depth = any(key.depth for _, _, key, *_ in objects)
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,
                           tuple(s.render.background), (w, h), tiles, frame, clear=depth or not _covers(objects, vp, w, h))
 
