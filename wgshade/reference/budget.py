@@ -29,7 +29,7 @@ from ..geometry.camera import render_space
 from ..geometry.objects import flat_attributes, has_constant_normals
 from ..scene.model import Light, Material, Scene
 from ..shading.features import affine_interpolation
-from .lighting import attenuation, dot, reflect_dir, safe_normalize, shade, spot_cos_cutoff
+from .lighting import attenuation, dot, raised_whole, reflect_dir, safe_normalize, shade, spot_cos_cutoff
 from .parts import by_parts
 
 EPS = 2.0 ** -23
@@ -64,7 +64,7 @@ def whole_rel_err(e: int) -> float:
 def specular_rel_err(x: np.ndarray, f: float) -> np.ndarray:
     """Relative error bound of specular_power(x, f) for 0 < x: pow_whole's for a whole f in
     [1, 256), else pow's."""
-    if 1.0 <= f < 256.0 and f == np.floor(f):
+    if raised_whole(f):
         return np.full(np.shape(x), whole_rel_err(int(f)))
     return pow_rel_err(x, f)
 

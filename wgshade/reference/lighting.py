@@ -37,13 +37,18 @@ def pow_guarded(x: np.ndarray, f: float) -> np.ndarray:
         return np.where(x <= 0.0, 0.0, np.power(np.maximum(x, 0.0), f))
 
 
+def raised_whole(f: float) -> bool:
+    """Whether specular_power raises x^f by squaring (pow_whole): f whole, in [1, 256)."""
+    return 1.0 <= f < 256.0 and f == np.floor(f)
+
+
 def pow_whole(x: np.ndarray, e: int) -> np.ndarray:
     with np.errstate(over="ignore", under="ignore"):
         return np.power(x, float(e))  # the squarings' exact value
 
 
 def specular_power(x: np.ndarray, f: float) -> np.ndarray:
-    if 1.0 <= f < 256.0 and f == np.floor(f):
+    if raised_whole(f):
         with np.errstate(invalid="ignore"):
             return np.where(x <= 0.0, 0.0, pow_whole(x, int(f)))
     return pow_guarded(x, f)

@@ -225,35 +225,30 @@ def _pow_bases(n: int, rng) -> np.ndarray:
                                 [0.0, 1.0, 0.5, -0.5, -1e-30]]))
 
 
-def fn_pow(renderer, n: int, rng) -> Result:
+def _power_case(renderer, n: int, rng, name: str, shininesses: tuple, rel) -> tuple:
+    """WGSL function ``name``(x, f) against its reference on :func:`_pow_bases` for each f,
+    with its relative bound ``rel``(x, f): (got, want, bound), concatenated. x^0 is exactly 1,
+    negative x and 0^0 included."""
     x = _pow_bases(n, rng)
     gots, bounds, wants = [], [], []
-    for f in (0.0, 1.0, 128.0, 1e3, 1e4, 1e5):
-        got = evaluate_wgsl(renderer, "pow_guarded", x, np.full_like(x, f)).astype(np.float64)
-        want = ref.pow_guarded(x, f)
-        if f == 0.0:
-            bound = np.zeros_like(x)  # exactly 1, negative x and 0^0 included
-        else:
-            bound = np.where(x > 0, want * pow_rel_err(np.maximum(x, 1e-300), f) + 2.0 ** -126, 0.0)
-        gots.append(got)
-        wants.append(want)
-        bounds.append(bound)
+    for f in shininesses:
+        gots.append(evaluate_wgsl(renderer, name, x, np.full_like(x, f)).astype(np.float64))
+        wants.append(getattr(ref, name)(x, f))
+        bounds.append(np.zeros_like(x) if f == 0.0 else
+                      np.where(x > 0, wants[-1] * rel(np.maximum(x, 1e-300), f) + 2.0 ** -126, 0.0))
+    return np.concatenate(gots), np.concatenate(wants), np.concatenate(bounds)
+
+
+def fn_pow(renderer, n: int, rng) -> Result:
     return _tally("pow_guarded(x, f), f = 0 … 10^5", "x^f near x = 1 and near 0, x ≤ 0; 6 shininesses",
-                  np.concatenate(gots), np.concatenate(wants), np.concatenate(bounds))
+                  *_power_case(renderer, n, rng, "pow_guarded", (0.0, 1.0, 128.0, 1e3, 1e4, 1e5), pow_rel_err))
 
 
 def fn_specular_power(renderer, n: int, rng) -> Result:
-    x = _pow_bases(n, rng)
-    gots, bounds, wants = [], [], []
-    for f in (1.0, 2.0, 5.0, 32.0, 128.0, 255.0, 31.5, 256.0):
-        got = evaluate_wgsl(renderer, "specular_power", x, np.full_like(x, f)).astype(np.float64)
-        want = ref.specular_power(x, f)
-        bound = np.where(x > 0, want * specular_rel_err(np.maximum(x, 1e-300), f) + 2.0 ** -126, 0.0)
-        gots.append(got)
-        wants.append(want)
-        bounds.append(bound)
-    return _tally("specular_power(x, f), whole f = 1 … 255 and others", "x^f by squaring within γ(f − 1); "
-                  "f = 31.5 and 256 through pow", np.concatenate(gots), np.concatenate(wants), np.concatenate(bounds))
+    return _tally("specular_power(x, f), whole f = 1 … 255 and others",
+                  "x^f by squaring within γ(f − 1); f = 31.5 and 256 through pow",
+                  *_power_case(renderer, n, rng, "specular_power", (1.0, 2.0, 5.0, 32.0, 128.0, 255.0, 31.5, 256.0),
+                               specular_rel_err))
 
 
 def fn_normalize(renderer, n: int, rng) -> Result:
