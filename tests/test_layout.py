@@ -195,7 +195,7 @@ def test_a_vertex_layout_and_its_wgsl_agree(key):
                           key.constant_normals, len(data))
     vp = np.diag([0.5, 0.5, -0.1, 1.0])
     vp[2, 3], vp[3, 2], vp[3, 3] = 0.5, 0.0, 1.0
-    assert record_planes(gb, key, vp, 32, 32, linear=False).shape[1] == layout.width(1)
+    assert record_planes(gb, key, vp, 32, 32, linear=False)[0].shape[1] == layout.width(1)
 
 
 def test_vertex_layout_errors():

@@ -619,6 +619,62 @@ def _convex_buffers(cls):
     return Convex
 
 
+# --- no set-up for triangles the GPU cannot draw -----------------------------------------------
+
+LEFT_OUT = {  # (objects, sections, the least share of triangles left out)
+    "phong sphere": ([O(shape="sphere", segments=24, material=shiny(16))], {}, 0.4),
+    "gouraud sphere": ([O(shape="sphere", segments=24, shading="gouraud", material=shiny(16))], {}, 0.4),
+    "screen-linear": ([O(shape="sphere", segments=20, interpolation="screen", material=shiny(16))], {}, 0.4),
+    "orthographic": ([O(shape="sphere", segments=20, scale=(1.0, 0.5, 0.8), material=shiny(16))],
+                     {"camera": wgshade.Camera(projection="orthographic", height=3.0)}, 0.4),
+    "torus beyond the edges": ([O(shape="torus", segments=(48, 24), rotate=(30, 0, 0), material=shiny(8))],
+                               {"camera": wgshade.Camera(eye=(0.4, 0.3, 2.2))}, 0.5),
+    "open plane beyond the edges": ([O(shape="plane", segments=24, scale=4.0, rotate=(-50, 0, 0), material=shiny(8))],
+                                    {}, 0.3),
+}
+
+
+def _set_up_whole(monkeypatch):
+    """record_planes as the renderer calls it, but setting up every triangle."""
+    from wgshade.gpu import renderer as gpu_renderer
+
+    real = gpu_renderer.record_planes
+    monkeypatch.setattr(gpu_renderer, "record_planes", lambda *a, **k: real(*a, **{**k, "leave_out": False}))
+
+
+@pytest.mark.parametrize("name", LEFT_OUT)
+def test_triangles_the_gpu_cannot_draw_get_no_set_up(renderer, monkeypatch, name):
+    """Sure back faces of a culled solid and triangles beyond the image get zeros for their
+    planes: the image is the one of every triangle set up, bit for bit at every pixel (a
+    drawn triangle's planes are the same bits), and a share of the triangles is left out."""
+    objects, sections, share = LEFT_OUT[name]
+    s = wgshade.validate_scene(scene(objects, [POINT, SUN], size=96, **sections))
+    before = renderer.stats["triangles_left_out"]
+    image = renderer.render(s)
+    left_out = renderer.stats["triangles_left_out"] - before
+    triangles = sum(gb.count // 3 for _, _, gb, _, _ in renderer._last_frame.draws)
+    assert left_out >= share * triangles, (left_out, triangles)
+    _set_up_whole(monkeypatch)
+    whole = wgshade.Renderer()
+    np.testing.assert_array_equal(image, whole.render(s))
+    assert whole.stats["triangles_left_out"] == 0
+    assert (image[..., 3] == 1).sum() > 1000
+
+
+def test_a_slack_too_small_leaves_out_triangles_that_are_drawn(monkeypatch):
+    """The slack is what keeps the image right: with the corners taken to move by -1/2 px
+    instead of up to 1/16 px, front faces on the silhouette and triangles at the image's
+    edges lose their planes, which the comparison above catches."""
+    from wgshade.gpu import setup
+
+    objects, sections, _ = LEFT_OUT["torus beyond the edges"]
+    s = wgshade.validate_scene(scene(objects, [POINT, SUN], size=96, **sections))
+    right = wgshade.Renderer().render(s)
+    monkeypatch.setattr(setup, "SNAP", -0.5)
+    wrong = wgshade.Renderer().render(s)
+    assert (~np.isclose(wrong, right, rtol=0, atol=1e-3)).any(axis=-1).sum() > 20
+
+
 def test_objects_are_drawn_nearest_first_with_the_same_image(renderer):
     """With the depth test, the nearest object is drawn first so that what it hides is not
     shaded: a floor listed first is drawn last. The image is the one of the scene listed

@@ -189,10 +189,10 @@ def test_a_mesh_set_up_in_parts_gets_the_same_bits_as_in_one(renderer, monkeypat
     gb = next(g for g in renderer._geometry.values() if g.shading == shading and len(g.faces) == 880)
     (key,) = pipeline_keys(wgshade.validate_scene(s))
     vp = view_projection(s.camera, W, H)
-    whole = records.record_planes(gb, key, vp, W, H, linear=False)
+    whole, _ = records.record_planes(gb, key, vp, W, H, linear=False, leave_out=False)
     monkeypatch.setattr(records, "PART", 7)
     monkeypatch.setattr("wgshade.limits.THREADS", threads)
-    parts = records.record_planes(gb, key, vp, W, H, linear=False)
+    parts, _ = records.record_planes(gb, key, vp, W, H, linear=False, leave_out=False)
     np.testing.assert_array_equal(parts, whole)
     anchor = vertex_layout(key).columns(1)["anchor"]
     assert (whole[: len(gb.faces), anchor] >= 0.5).all()  # every triangle's row was written: anchors are pixel centres
@@ -255,3 +255,79 @@ def test_the_line_form_is_exact_to_rounding_on_small_triangles_far_out():
         clip_err[t] = np.abs(clip_form[t, 2:] - exact).max()
     assert (line_err <= bound).all(), (line_err / bound).max()
     assert clip_err.max() > 1000 * line_err.max()
+
+
+# --- triangles the GPU cannot draw get no set-up --------------------------------------------
+
+def _gpu_pixels(pos: np.ndarray, vp: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(N, 2) the corners in pixels (y up, from the centre) as the vertex stage and the
+    viewport transform form them: fl32(vp)·p in float32, then x/w and the scale in float32."""
+    vp32, p = vp.astype(np.float32), pos.astype(np.float32)
+    c = [((vp32[r, 0] * p[:, 0] + vp32[r, 1] * p[:, 1]) + vp32[r, 2] * p[:, 2]) + vp32[r, 3] for r in (0, 1, 3)]
+    return np.stack([c[0] / c[2] * np.float32(width / 2), c[1] / c[2] * np.float32(height / 2)], axis=1)
+
+
+@pytest.mark.parametrize("case", ["near", "far out", "wide"])
+def test_the_corner_slack_bounds_where_float32_puts_the_corners(case):
+    """corner_slack's float part (all of it but the subpixel snap) holds the float32 corners
+    to the float64 ones, and is not loose by more than 30 times (observed: 7–11 times; an
+    object 1e4 out, seen from 1e4 out, has corners 0.24 px off)."""
+    from wgshade.geometry.camera import view_projection
+    from wgshade.gpu.setup import SNAP, camera_vertices, corner_slack
+
+    rng = np.random.default_rng(11)
+    offset = {"near": 0.0, "far out": 1e4, "wide": 0.0}[case]
+    pos = (rng.uniform(-1, 1, (4000, 3)) * (30.0 if case == "wide" else 1.0) + offset).astype(np.float32)
+    eye = np.array([offset + 0.7, offset + 0.4, offset + (120.0 if case == "wide" else 4.0)])
+    vp = view_projection(wgshade.Camera(eye=tuple(eye), target=(offset,) * 3, near=0.5, far=1e3), 640, 480)
+    p64 = pos.astype(np.float64)
+    clip = np.einsum("rc,vc->vr", vp[:, :3], p64) + vp[:, 3]
+    camera = camera_vertices(clip, vp)
+    slack = corner_slack(camera, np.abs(p64).max(axis=0), vp, 640, 480)
+    exact = np.stack([camera.sx * 320, camera.sy * 240], axis=1)
+    err = np.abs(_gpu_pixels(pos, vp, 640, 480) - exact).max()
+    assert (slack - SNAP) / 30 < err <= slack - SNAP
+
+
+def _camera_of(pixels: np.ndarray, width: int, height: int, w: float = 1.0):
+    """CameraVertices whose corners lie at ``pixels`` (N, 2), y up from the image centre."""
+    from wgshade.gpu.setup import CameraVertices
+
+    sx, sy = pixels[:, 0] / (width / 2), pixels[:, 1] / (height / 2)
+    n = len(pixels)
+    return CameraVertices(sx * w, sy * w, np.full(n, w), np.ones(n), sx, sy, np.zeros((3, 6)))
+
+
+def test_sure_back_faces_and_triangles_beyond_the_image_are_left_out():
+    """With the corners free to move by 1/16 px, a back face 10 px long and 1 px high stays a
+    back face: left out where back faces are culled. One 0.1 px high may turn: kept, as is
+    every front face, and a back face that may be clipped (a corner outside the image, or
+    beyond the far plane). A triangle 0.1 px beyond the last pixel centre is left out,
+    0.03 px beyond or with a corner inside is kept: on every side of the image. Nothing is
+    left out with a vertex behind the eye."""
+    from wgshade.gpu.setup import may_be_drawn, outcodes
+
+    size = 64
+    last = size / 2 - 0.5  # the last pixel centre, from the image centre
+    corners = np.array([[0, 0], [10, 0], [5, 1], [5, -1], [5, -0.1],
+                        [last + 0.1, 0], [last + 5, 3], [last + 4, -2], [last + 0.03, 1], [last - 1, 2],
+                        [size / 2 + 1, 0], [5, -3]])
+    z = np.full(len(corners), 0.5)
+    z[11] = 1.5  # beyond the far plane (w = 1)
+    tris = np.array([[0, 1, 2],  # a front face
+                     [0, 2, 1], [0, 1, 3],  # back faces 1 px high: sure
+                     [0, 1, 4],  # 0.1 px high: may turn
+                     [5, 7, 6], [8, 7, 6], [9, 7, 6],  # front faces beyond the right edge, or not quite
+                     [0, 2, 10], [0, 1, 11]]).T  # sure back faces that may be clipped
+    for quarter in range(4):  # turned about the image centre: beyond the top, left and bottom edges
+        c, s_ = np.cos(quarter * np.pi / 2), np.sin(quarter * np.pi / 2)
+        camera = _camera_of(corners @ np.array([[c, s_], [-s_, c]]), size, size)
+        codes = outcodes(camera, z, size, size, 1 / 16)
+        np.testing.assert_array_equal(codes != 0, [False] * 5 + [True] * 3 + [False] * 2 + [True] * 2)
+        culled = may_be_drawn(camera, tris, size, size, 1 / 16, culled=True, codes=codes)
+        np.testing.assert_array_equal(culled, [True, False, False, True, False, True, True, True, True])
+        drawn = may_be_drawn(camera, tris, size, size, 1 / 16, culled=False, codes=codes)
+        np.testing.assert_array_equal(drawn, [True, True, True, True, False, True, True, True, True])
+    assert may_be_drawn(camera, tris[:, :4], size, size, 1 / 16, culled=False, codes=codes) is None  # all drawn
+    assert outcodes(camera, z, size, size, np.inf) is None
+    assert may_be_drawn(camera, tris, size, size, np.inf, culled=True, codes=None) is None

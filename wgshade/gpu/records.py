@@ -13,7 +13,7 @@ from ..geometry.objects import flat_attributes
 from ..limits import threaded_map
 from ..shading.features import Features, PipelineKey, vertex_layout
 from ..shading.layout import VertexLayout
-from .setup import camera_vertices, part_planes, triangle_lines
+from .setup import camera_vertices, corner_slack, may_be_drawn, outcodes, part_planes, triangle_lines
 
 if TYPE_CHECKING:  # the renderer imports this module
     from .renderer import _GeometryBuffers
@@ -47,12 +47,13 @@ def _columns_for(layout: VertexLayout, buffer: int, values: dict) -> dict[str, s
     return columns
 
 
-def _write_rows(out: np.ndarray, layout: VertexLayout, buffer: int, part: slice, values: dict[str, np.ndarray]) -> None:
+def _write_rows(out: np.ndarray, layout: VertexLayout, buffer: int, part: slice | np.ndarray,
+                values: dict[str, np.ndarray]) -> None:
     """As :func:`_fill`, from component-major values ((k, rows) each) into the rows ``part``
     of ``out``: each is written as contiguous rows of a transposed block, which is then
     copied across once (0.14 against 0.33 ms for a camera's planes of 7 680 triangles)."""
     columns = _columns_for(layout, buffer, values)
-    block = np.zeros((out.shape[1], part.stop - part.start), np.float32)
+    block = np.zeros((out.shape[1], next(iter(values.values())).shape[-1]), np.float32)
     for name, value in values.items():
         block[columns[name]] = value
     out[part] = block.T
@@ -100,9 +101,9 @@ PART = 16384  # triangles set up at a time: the temporaries stay in the cache an
 
 
 def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
-                  linear: bool) -> np.ndarray:
-    """(F + E, K) float32: what each triangle's record needs of this camera (zeros in the
-    extras), in the vertex layout's buffer 1.
+                  linear: bool, culled: bool = False, leave_out: bool = True) -> tuple[np.ndarray, int]:
+    """What each triangle's record needs of this camera, in the vertex layout's buffer 1,
+    and how many triangles were left out.
 
     Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`). Phong: the
     anchor, the plane of the weights' sum, and the planes of the position and, unless
@@ -112,6 +113,17 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     ``key.affine`` interpolation (:func:`wgshade.shading.features.affine_interpolation`) the
     attribute planes are divided by the constant sum here and the sum is left out. The set-up
     runs in float64 from the float32 vertices, as the raster reference projects them.
+
+    With ``leave_out``, a triangle the GPU cannot draw a fragment of gets zeros instead
+    (:func:`setup.may_be_drawn`): one beyond an edge of the image, and, where the pipeline
+    culls back faces (``culled``), a sure back face. Only the triangle's own record carries
+    its planes (they are flat), so no drawn triangle reads them.
+
+    Returns
+    -------
+    records : (F + E, K) float32
+        Zeros in the E extras and in the triangles left out.
+    left_out : int
     """
     layout = vertex_layout(key)
     clip = (np.einsum("rc,cv->rv", vp[:, :3], gb.positions64) + vp[:, 3:]).T  # (N, 4); no BLAS: see setup._times
@@ -121,9 +133,13 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
         gb.lines = triangle_lines(gb.positions, gb.faces, np.concatenate(corners, axis=1) if phong else None)
     camera = camera_vertices(clip, vp)
     out = np.zeros((gb.n_records, layout.width(1)), np.float32)
+    slack = corner_slack(camera, gb.lines.extent, vp, width, height) if leave_out else np.inf
+    codes = outcodes(camera, clip[:, 2], width, height, slack)
 
-    def set_up(part: slice) -> None:
-        planes = part_planes(gb.lines, camera, width, height, linear=linear, part=part)
+    def set_up(part: slice) -> int:
+        drawn = may_be_drawn(camera, gb.lines.corners[:, part], width, height, slack, culled=culled, codes=codes)
+        rows = part if drawn is None else part.start + np.flatnonzero(drawn)
+        planes = part_planes(gb.lines, camera, width, height, linear=linear, part=rows)
         values = {"anchor": planes.anchor}  # component-major: (k, part) each
         if phong:
             attributes = planes.attributes / planes.total[0] if key.affine else planes.attributes
@@ -134,11 +150,12 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
                 values["sum"] = planes.total
         else:
             values.update({f"w{i}": planes.weights[i] for i in range(3)})
-        _write_rows(out, layout, 1, part, values)  # straight into float32
+        _write_rows(out, layout, 1, rows, values)  # straight into float32
+        return 0 if drawn is None else len(drawn) - len(rows)
 
     n = len(gb.faces)
-    threaded_map(set_up, [slice(start, min(start + PART, n)) for start in range(0, n, PART)])
-    return out
+    left_out = threaded_map(set_up, [slice(start, min(start + PART, n)) for start in range(0, n, PART)])
+    return out, sum(left_out)
 
 
 def colour_row(m, light, f: Features) -> dict:

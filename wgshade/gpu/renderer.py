@@ -153,7 +153,7 @@ class _GeometryBuffers:
     constant_normals: bool
     n_records: int = 0
     planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
-    planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine) they were set up for
+    planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine, culled) set up for
     planes_data: np.ndarray | None = None  # what ``planes`` holds: tiles shift its anchors
     lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
     positions64: np.ndarray | None = None  # (3, N) float64 copy of the positions, for each camera's clip coordinates
@@ -237,7 +237,7 @@ class Renderer:
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.sources = read_sources(self.shader_dir)
         self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0,
-                      "clears_left_out": 0, "depth_tests_left_out": 0}
+                      "clears_left_out": 0, "depth_tests_left_out": 0, "triangles_left_out": 0}
         self._pipelines: dict[tuple[PipelineKey, bool], wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
@@ -466,11 +466,16 @@ class Renderer:
         return gb
 
     def _planes(self, gb: _GeometryBuffers, pipeline: PipelineKey, vp: np.ndarray, w: int, h: int,
-                linear: bool) -> wgpu.GPUBuffer:
-        """The geometry's interpolation planes for this camera: set up again only when it moved."""
-        key = (vp.tobytes(), w, h, linear, pipeline.affine)
+                linear: bool, culled: bool) -> wgpu.GPUBuffer:
+        """The geometry's interpolation planes for this camera: set up again only when it moved.
+        Triangles the GPU cannot draw get none (:func:`records.record_planes`); ``culled``: the
+        pipeline culls back faces."""
+        key = (vp.tobytes(), w, h, linear, pipeline.affine, culled)
         if gb.planes_for != key:
-            data = record_planes(gb, pipeline, vp, w, h, linear=linear)
+            # a projection per tile (beyond the largest texture) would round the corners otherwise
+            data, left_out = record_planes(gb, pipeline, vp, w, h, linear=linear, culled=culled,
+                                           leave_out=max(w, h) <= self.max_texture)
+            self.stats["triangles_left_out"] += left_out
             if gb.planes is None or gb.planes.size != data.nbytes:
                 gb.planes = self.device.create_buffer(size=max(data.nbytes, 16),
                                                       usage=wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.COPY_DST)
@@ -592,7 +597,7 @@ class Renderer:
         for i, obj, key, gb, pipeline, cull in objects:
             planes = None
             if obj.shading != "flat":
-                planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen")
+                planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen", cull)
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,

@@ -185,11 +185,14 @@ class TriangleLines:
     values : (3, C, T) float32 or None
         The attributes at each vertex of each triangle, as the GPU has them (exact in the
         float64 products they enter; half the memory of float64).
+    extent : (3,) float64
+        The largest |coordinate| of the vertices along each axis (:func:`corner_slack`).
     """
 
     corners: np.ndarray
     lines: np.ndarray
     values: np.ndarray | None = None
+    extent: np.ndarray | None = None
 
 
 def triangle_lines(positions: np.ndarray, faces: np.ndarray, values: np.ndarray | None = None) -> TriangleLines:
@@ -209,8 +212,10 @@ def triangle_lines(positions: np.ndarray, faces: np.ndarray, values: np.ndarray 
     pj, pk = p[:, _J], p[:, _K]
     lines = np.stack([pj[a] * pk[b] - pj[b] * pk[a] for a, b in _PAIRS])  # (6, vertex, T)
     lines[3:] = pj[:3] - pk[:3]  # the w coordinate is 1: exact differences
-    per_corner = None if values is None else np.ascontiguousarray(values.T).take(corners, axis=1).transpose(1, 0, 2)
-    return TriangleLines(corners, lines.reshape(6, -1), per_corner)
+    per_corner = None if values is None else np.ascontiguousarray(
+        np.ascontiguousarray(values.T).take(corners, axis=1).transpose(1, 0, 2))  # C-ordered: parts are taken from it
+    extent = np.abs(positions).max(axis=0, initial=0.0).astype(np.float64)
+    return TriangleLines(corners, lines.reshape(6, -1), per_corner, extent)
 
 
 def clip_minors(vp: np.ndarray) -> np.ndarray:
@@ -274,6 +279,125 @@ def camera_vertices(clip: np.ndarray, vp: np.ndarray) -> CameraVertices:
     return CameraVertices(x, y, w, x * x + y * y + w * w, *_projected(x, y, w), clip_minors(vp))
 
 
+SNAP = 1.0 / 16.0  # px: Vulkan's least subpixel precision (4 bits) moves a snapped corner by less
+_U = 2.0 ** -24  # float32's unit roundoff
+
+
+def corner_slack(camera: CameraVertices, extent: np.ndarray, vp: np.ndarray, width: int, height: int) -> float:
+    """How far, in pixels along x or y, the GPU may put any corner of a mesh from where the
+    float64 set-up puts it (inf unless every vertex is in front of the eye).
+
+    The vertex stage forms fl32(vp)·p in float32: each clip coordinate c_r is off by at most
+    5u·S_r, S_r = Σ_c |vp_rc|·|p_c| + |vp_r3| (u for the matrix's rounding, γ4 ≈ 4u for the
+    sum of four products), and S_r is at most that sum over the mesh's ``extent``. Then
+    x/w is off by (δx + |x/w|·δw)/w, plus u·|x/w| for the division, which times W/2 is
+    pixels; the viewport transform and the rasterizer's float steps add a few u of the
+    pixel coordinate (4u·(|x/w| + 2)·W/2 is taken); snapping to the subpixel grid adds
+    :data:`SNAP`.
+
+    Parameters
+    ----------
+    extent : (3,) float64
+        The largest |coordinate| of the mesh's vertices along each axis.
+    """
+    w_min = camera.w.min(initial=np.inf)
+    if not w_min > 0.0:
+        return np.inf
+    s = np.einsum("rc,c->r", np.abs(vp[[0, 1, 3], :3]), extent) + np.abs(vp[[0, 1, 3], 3])
+    worst = 0.0
+    for ndc, s_r, size in ((camera.sx, s[0], width), (camera.sy, s[1], height)):
+        top = np.abs(ndc).max(initial=0.0)
+        off = 5.0 * _U * (s_r + top * s[2]) / w_min + _U * top + 4.0 * _U * (top + 2.0)
+        worst = max(worst, off * size / 2.0)
+    return SNAP + worst
+
+
+CLIPPED = 16  # the outcode bit of a vertex that may be clipped: not inside the view volume
+
+
+def outcodes(camera: CameraVertices, z: np.ndarray, width: int, height: int, slack: float) -> np.ndarray | None:
+    """(N,) uint8: one bit for each edge of the image that a vertex lies beyond by more than
+    ``slack`` pixels (1, 2, 4, 8: right, left, top, bottom), and :data:`CLIPPED` for a vertex
+    not strictly inside the view volume (|x|, |y| < w, 0 < z < w); None where no vertex has
+    a bit, or where a vertex is at or behind the eye (an infinite slack).
+
+    Pixel centres lie within 1 − 1/W of the image's centre in NDC, and a corner moves by at
+    most 2·slack/W, so a triangle whose three corners share an edge's bit covers no pixel
+    centre however the GPU rounds them (:func:`may_be_drawn`).
+
+    Parameters
+    ----------
+    z : (N,) float64
+        The clip-space z of the vertices.
+    """
+    if not np.isfinite(slack):
+        return None
+    codes = np.zeros(camera.sx.shape, np.uint8)
+    bit = 1
+    for ndc, size in ((camera.sx, width), (camera.sy, height)):
+        edge = 1.0 - (1.0 - 2.0 * slack) / size
+        for beyond in (ndc > edge, ndc < -edge):
+            codes[beyond] |= bit
+            bit <<= 1
+    inside = (np.abs(camera.sx) < 1.0) & (np.abs(camera.sy) < 1.0) & (z > 0.0) & (z < camera.w)
+    codes[~inside] |= CLIPPED
+    return codes if codes.any() else None
+
+
+def may_be_drawn(camera: CameraVertices, corners: np.ndarray, width: int, height: int, slack: float, *,
+                 culled: bool, codes: np.ndarray | None) -> np.ndarray | None:
+    """(T,) bool: the triangles that the GPU may draw a fragment of; the others need no
+    set-up. None where that is every triangle.
+
+    A triangle is left out when its three corners lie beyond the same edge of the image
+    (``codes``, from :func:`outcodes`), or when it is a sure back face of a pipeline that
+    culls them (``culled``) and no corner of it may be clipped (a clipped piece is a new
+    polygon, whose corners the GPU works out in float32; Vulkan lets it take its facing from
+    that piece).
+
+    Back faces: with the edges a = c1 − c0 and b = c2 − c0 in pixels (y up), twice the
+    signed area a × b is positive seen from the front, as det(M) is. Moving each corner by
+    up to ``slack`` pixels along x and y (:func:`corner_slack`) moves it by at most
+    2·slack·(|a|₁ + |b|₁) + 8·slack²; the GPU's own float32 products and difference add
+    at most 4u·(|a_x·b_y| + |a_y·b_x|). A triangle is left out only when its area lies
+    below minus all that. Nothing is left out unless every vertex is in front of the eye
+    (a finite slack).
+
+    Parameters
+    ----------
+    corners : (3, T) int
+        The vertex indices, vertex-major.
+    """
+    if not np.isfinite(slack):
+        return None
+    keep = None
+    if codes is not None:
+        c = codes.take(corners)
+        keep = (c[0] & c[1] & c[2] & ~np.uint8(CLIPPED)) == 0
+    if culled:
+        front = _may_face_front(camera, corners, width, height, slack)
+        if codes is not None:
+            front |= ((c[0] | c[1] | c[2]) & CLIPPED) != 0
+        keep = front if keep is None else keep & front
+    return None if keep is None or keep.all() else keep
+
+
+def _may_face_front(camera: CameraVertices, corners: np.ndarray, width: int, height: int,
+                    slack: float) -> np.ndarray:
+    """(T,) bool: not a sure back face (:func:`may_be_drawn`)."""
+    x, y = camera.sx.take(corners), camera.sy.take(corners)  # (vertex, T), NDC
+    ax, ay, bx, by = x[1] - x[0], y[1] - y[0], x[2] - x[0], y[2] - y[0]
+    p, q = ax * by, ay * bx
+    # all of it over (W/2)·(H/2), a pixel's area in NDC
+    hw, hh = width / 2.0, height / 2.0
+    margin = np.abs(ax) + np.abs(bx)
+    margin *= 2.0 * slack / hh
+    margin += (np.abs(ay) + np.abs(by)) * (2.0 * slack / hw) + 8.0 * slack * slack / (hw * hh)
+    margin += 4.0 * _U * (np.abs(p) + np.abs(q))
+    with np.errstate(invalid="ignore"):
+        return ~(p - q < -margin)
+
+
 def camera_planes(lines: TriangleLines, clip: np.ndarray, vp: np.ndarray, width: int, height: int, *,
                   linear: bool = False) -> CameraPlanes:
     """:func:`weight_planes`, :func:`denominator_plane` and :func:`attribute_planes` from the
@@ -297,9 +421,9 @@ def part_planes(lines: TriangleLines, camera: CameraVertices, width: int, height
     """:func:`camera_planes` of the triangles ``part`` (a slice of them, component-major
     like :class:`CameraPlanes`): each triangle's planes are its own, so a mesh set up in parts
     gets the same bits as in one, and its temporaries stay small (:data:`PART`)."""
-    corners = lines.corners[:, part]
+    corners = _columns_of(lines.corners, part)
     first = corners[0]
-    adjugate = _times(camera.minors, lines.lines.reshape(6, 3, -1)[:, :, part])  # (component, vertex, T)
+    adjugate = _times(camera.minors, _columns_of(lines.lines.reshape(6, 3, -1), part))  # (component, vertex, T)
     det = camera.x.take(first) * adjugate[0][0] + camera.y.take(first) * adjugate[1][0] \
         + camera.w.take(first) * adjugate[2][0]
     squares = camera.n2.take(corners)
@@ -307,9 +431,15 @@ def part_planes(lines: TriangleLines, camera: CameraVertices, width: int, height
                       width, height)
     weights = _scaled_planes(tuple(adjugate), det, squares[0] * squares[1] * squares[2], anchor,
                              camera.w.take(corners) if linear else None, width, height)
-    values = None if lines.values is None else lines.values[:, :, part]
+    values = None if lines.values is None else _columns_of(lines.values, part)
     attributes = None if values is None else np.einsum("irt,ict->rct", weights, values)
     return CameraPlanes(anchor, weights, weights.sum(axis=0), attributes)
+
+
+def _columns_of(a: np.ndarray, part: slice | np.ndarray) -> np.ndarray:
+    """``a[..., part]``, C-ordered where ``part`` lists triangles (indexing would put that
+    axis's stride innermost, and einsum then runs 13× slower)."""
+    return a[..., part] if isinstance(part, slice) else a.take(part, axis=-1)
 
 
 def _times(g: np.ndarray, rows: np.ndarray) -> np.ndarray:
