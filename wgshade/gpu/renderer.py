@@ -221,7 +221,10 @@ class Renderer:
         near plane); the image is the same. A lone convex solid so drawn
         (:func:`wgshade.geometry.objects.convex_solid`) needs no depth test either, and gets
         none. False draws every face of every object, with the depth test (a debug switch; an
-        object's own ``cull = false`` does it for that object).
+        object's own ``cull = false`` does it for that object). Either way, triangles the GPU
+        cannot draw (sure back faces where they are culled, triangles beyond the image) get no
+        interpolation set-up (:func:`wgshade.gpu.setup.may_be_drawn`);
+        ``stats["triangles_left_out"]`` counts them.
     """
 
     def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True,
