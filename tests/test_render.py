@@ -622,15 +622,15 @@ def _convex_buffers(cls):
 # --- no set-up for triangles the GPU cannot draw -----------------------------------------------
 
 LEFT_OUT = {  # (objects, sections, the least share of triangles left out)
-    "phong sphere": ([O(shape="sphere", segments=24, material=shiny(16))], {}, 0.4),
-    "gouraud sphere": ([O(shape="sphere", segments=24, shading="gouraud", material=shiny(16))], {}, 0.4),
-    "screen-linear": ([O(shape="sphere", segments=20, interpolation="screen", material=shiny(16))], {}, 0.4),
+    "phong sphere": ([O(shape="sphere", segments=24, material=shiny(16))], {}, 0.5),
+    "gouraud sphere": ([O(shape="sphere", segments=24, shading="gouraud", material=shiny(16))], {}, 0.5),
+    "screen-linear": ([O(shape="sphere", segments=20, interpolation="screen", material=shiny(16))], {}, 0.5),
     "orthographic": ([O(shape="sphere", segments=20, scale=(1.0, 0.5, 0.8), material=shiny(16))],
                      {"camera": wgshade.Camera(projection="orthographic", height=3.0)}, 0.4),
     "torus beyond the edges": ([O(shape="torus", segments=(48, 24), rotate=(30, 0, 0), material=shiny(8))],
-                               {"camera": wgshade.Camera(eye=(0.4, 0.3, 2.2))}, 0.5),
+                               {"camera": wgshade.Camera(eye=(0.4, 0.3, 2.2))}, 0.55),
     "open plane beyond the edges": ([O(shape="plane", segments=24, scale=4.0, rotate=(-50, 0, 0), material=shiny(8))],
-                                    {}, 0.3),
+                                    {}, 0.45),
 }
 
 
@@ -664,7 +664,7 @@ def test_triangles_the_gpu_cannot_draw_get_no_set_up(renderer, monkeypatch, name
 def test_a_slack_too_small_leaves_out_triangles_that_are_drawn(monkeypatch):
     """The slack is what keeps the image right: with the corners taken to move by -1/2 px
     instead of up to 1/16 px, front faces on the silhouette and triangles at the image's
-    edges lose their planes, which the comparison above catches."""
+    edges lose their planes (475 pixels), which the comparison above catches."""
     from wgshade.gpu import setup
 
     objects, sections, _ = LEFT_OUT["torus beyond the edges"]
@@ -672,7 +672,7 @@ def test_a_slack_too_small_leaves_out_triangles_that_are_drawn(monkeypatch):
     right = wgshade.Renderer().render(s)
     monkeypatch.setattr(setup, "SNAP", -0.5)
     wrong = wgshade.Renderer().render(s)
-    assert (~np.isclose(wrong, right, rtol=0, atol=1e-3)).any(axis=-1).sum() > 20
+    assert (~np.isclose(wrong, right, rtol=0, atol=1e-3)).any(axis=-1).sum() > 200
 
 
 def test_objects_are_drawn_nearest_first_with_the_same_image(renderer):

@@ -53,7 +53,8 @@ def _write_rows(out: np.ndarray, layout: VertexLayout, buffer: int, part: slice 
     of ``out``: each is written as contiguous rows of a transposed block, which is then
     copied across once (0.14 against 0.33 ms for a camera's planes of 7 680 triangles)."""
     columns = _columns_for(layout, buffer, values)
-    block = np.zeros((out.shape[1], next(iter(values.values())).shape[-1]), np.float32)
+    rows = part.stop - part.start if isinstance(part, slice) else len(part)
+    block = np.zeros((out.shape[1], rows), np.float32)
     for name, value in values.items():
         block[columns[name]] = value
     out[part] = block.T

@@ -475,9 +475,9 @@ class Renderer:
         pipeline culls back faces."""
         key = (vp.tobytes(), w, h, linear, pipeline.affine, culled)
         if gb.planes_for != key:
-            # a projection per tile (beyond the largest texture) would round the corners otherwise
+            # a projection per tile would round the corners otherwise
             data, left_out = record_planes(gb, pipeline, vp, w, h, linear=linear, culled=culled,
-                                           leave_out=max(w, h) <= self.max_texture)
+                                           leave_out=self._tiles_share_viewport(w, h))
             self.stats["triangles_left_out"] += left_out
             if gb.planes is None or gb.planes.size != data.nbytes:
                 gb.planes = self.device.create_buffer(size=max(data.nbytes, 16),
@@ -734,6 +734,11 @@ class Renderer:
             return self._draw_pass(plan) if copy else self._lent_frame(plan, srgb8=False)
         return _read_only(self._draw_tiles(plan), copy)
 
+    def _tiles_share_viewport(self, w: int, h: int) -> bool:
+        """Whether tiles of a ``w`` × ``h`` image are drawn through the whole image's viewport,
+        offset (the corners land where one pass puts them), not with a projection each."""
+        return max(w, h) <= self.max_texture
+
     def _draw_tiles(self, plan: "_FramePlan") -> np.ndarray:
         """The plan's frame, tile by tile, into a new (H, W, 4) array."""
         w, h = plan.size
@@ -742,7 +747,7 @@ class Renderer:
         # Where the device takes a viewport the image's size, each tile is that viewport offset
         # by the tile's corner: the vertices land on the same window coordinates as in one pass,
         # so the tiles are bit-identical to it. Larger images get a projection per tile instead.
-        offset = max(w, h) <= self.max_texture
+        offset = self._tiles_share_viewport(w, h)
         try:
             for x0, y0, tw, th in plan.tiles:
                 if not offset:
