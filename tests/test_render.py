@@ -645,20 +645,38 @@ def _set_up_whole(monkeypatch):
 @pytest.mark.parametrize("name", LEFT_OUT)
 def test_triangles_the_gpu_cannot_draw_get_no_set_up(renderer, monkeypatch, name):
     """Sure back faces of a culled solid and triangles beyond the image get zeros for their
-    planes: the image is the one of every triangle set up, bit for bit at every pixel (a
-    drawn triangle's planes are the same bits), and a share of the triangles is left out."""
+    planes and are not drawn: the image is the one of every triangle set up and drawn, bit
+    for bit at every pixel (a drawn triangle's planes are the same bits, in the same order),
+    and a share of the triangles is left out."""
     objects, sections, share = LEFT_OUT[name]
     s = wgshade.validate_scene(scene(objects, [POINT, SUN], size=96, **sections))
     before = renderer.stats["triangles_left_out"]
     image = renderer.render(s)
     left_out = renderer.stats["triangles_left_out"] - before
-    triangles = sum(gb.count // 3 for _, _, gb, _, _ in renderer._last_frame.draws)
+    (_, _, gb, _, _), = renderer._last_frame.draws
+    triangles = gb.count // 3
     assert left_out >= share * triangles, (left_out, triangles)
+    assert gb.drawn[1] == 3 * (triangles - left_out)  # the index buffer drawn holds the rest
     _set_up_whole(monkeypatch)
     whole = wgshade.Renderer()
     np.testing.assert_array_equal(image, whole.render(s))
     assert whole.stats["triangles_left_out"] == 0
     assert (image[..., 3] == 1).sum() > 1000
+
+
+def test_objects_that_share_triangles_share_what_is_left_out(renderer):
+    """Two objects of the same triangles share one set-up and one index buffer: where one of
+    them draws its back faces (``cull = false``), no back face is left out, whichever comes
+    first."""
+    culled = O(shape="sphere", segments=12, material=shiny(16))
+    drawn = O(shape="sphere", segments=12, cull=False)
+    for objects in ([culled, drawn], [drawn, culled]):
+        before = renderer.stats["triangles_left_out"]
+        renderer.render(wgshade.validate_scene(scene(objects, [POINT], size=48)))
+        assert renderer.stats["triangles_left_out"] == before
+        assert len({id(gb) for _, _, gb, _, _ in renderer._last_frame.draws}) == 1
+    renderer.render(wgshade.validate_scene(scene([culled], [POINT], size=48)))
+    assert renderer.stats["triangles_left_out"] > before  # alone, its back faces are left out
 
 
 def test_a_slack_too_small_leaves_out_triangles_that_are_drawn(monkeypatch):

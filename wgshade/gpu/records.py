@@ -102,9 +102,9 @@ PART = 16384  # triangles set up at a time: the temporaries stay in the cache an
 
 
 def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
-                  linear: bool, culled: bool = False, leave_out: bool = True) -> tuple[np.ndarray, int]:
+                  linear: bool, culled: bool = False, leave_out: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """What each triangle's record needs of this camera, in the vertex layout's buffer 1,
-    and how many triangles were left out.
+    and which triangles the GPU may draw.
 
     Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`). Phong: the
     anchor, the plane of the weights' sum, and the planes of the position and, unless
@@ -118,13 +118,15 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     With ``leave_out``, a triangle the GPU cannot draw a fragment of gets zeros instead
     (:func:`setup.may_be_drawn`): one beyond an edge of the image, and, where the pipeline
     culls back faces (``culled``), a sure back face. Only the triangle's own record carries
-    its planes (they are flat), so no drawn triangle reads them.
+    its planes (they are flat), so no drawn triangle reads them, and the renderer draws only
+    the triangles kept.
 
     Returns
     -------
     records : (F + E, K) float32
         Zeros in the E extras and in the triangles left out.
-    left_out : int
+    kept : (D,) intp or None
+        The triangles set up (those the GPU may draw), in order; None where that is all.
     """
     layout = vertex_layout(key)
     clip = (np.einsum("rc,cv->rv", vp[:, :3], gb.positions64) + vp[:, 3:]).T  # (N, 4); no BLAS: see setup._times
@@ -137,7 +139,7 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
     slack = corner_slack(camera, gb.lines.extent, vp, width, height) if leave_out else np.inf
     codes = outcodes(camera, clip[:, 2], width, height, slack)
 
-    def set_up(part: slice) -> int:
+    def set_up(part: slice) -> np.ndarray | None:
         drawn = may_be_drawn(camera, gb.lines.corners[:, part], width, height, slack, culled=culled, codes=codes)
         rows = part if drawn is None else part.start + np.flatnonzero(drawn)
         planes = part_planes(gb.lines, camera, width, height, linear=linear, part=rows)
@@ -152,11 +154,15 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
         else:
             values.update({f"w{i}": planes.weights[i] for i in range(3)})
         _write_rows(out, layout, 1, rows, values)  # straight into float32
-        return 0 if drawn is None else len(drawn) - len(rows)
+        return None if drawn is None else rows
 
     n = len(gb.faces)
-    left_out = threaded_map(set_up, [slice(start, min(start + PART, n)) for start in range(0, n, PART)])
-    return out, sum(left_out)
+    parts = [slice(start, min(start + PART, n)) for start in range(0, n, PART)]
+    kept = threaded_map(set_up, parts)
+    if all(rows is None for rows in kept):
+        return out, None
+    return out, np.concatenate([np.arange(p.start, p.stop) if rows is None else rows
+                                for p, rows in zip(parts, kept, strict=True)])
 
 
 def colour_row(m, light, f: Features) -> dict:

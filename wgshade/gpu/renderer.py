@@ -155,6 +155,9 @@ class _GeometryBuffers:
     planes: wgpu.GPUBuffer | None = None  # the weight planes of the last camera set up
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine, culled) set up for
     planes_data: np.ndarray | None = None  # what ``planes`` holds: tiles shift its anchors
+    index_data: np.ndarray | None = None  # (F, 3) uint32: what ``indices`` holds
+    kept: wgpu.GPUBuffer | None = None  # the indices of the triangles a set-up kept (Renderer._kept_indices)
+    drawn: tuple | None = None  # (index buffer, count) to draw after the last set-up; None: ``indices``
     lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
     positions64: np.ndarray | None = None  # (3, N) float64 copy of the positions, for each camera's clip coordinates
     solid: bool = False  # the mesh encloses a solid (geometry.objects.encloses_solid)
@@ -461,7 +464,7 @@ class Renderer:
             gb = _GeometryBuffers(self.device.create_buffer_with_data(data=data, usage=usage),
                                   self.device.create_buffer_with_data(data=index, usage=wgpu.BufferUsage.INDEX),
                                   index.size, mesh.positions, mesh.normals, mesh.faces, obj.shading, constant_normals,
-                                  len(data))
+                                  len(data), index_data=index)
         gb.solid, gb.convex = mesh.solid, mesh.convex
         self._geometry[key] = gb
         while len(self._geometry) > 64:
@@ -471,21 +474,37 @@ class Renderer:
     def _planes(self, gb: _GeometryBuffers, pipeline: PipelineKey, vp: np.ndarray, w: int, h: int,
                 linear: bool, culled: bool) -> wgpu.GPUBuffer:
         """The geometry's interpolation planes for this camera: set up again only when it moved.
-        Triangles the GPU cannot draw get none (:func:`records.record_planes`); ``culled``: the
-        pipeline culls back faces."""
+        Triangles the GPU cannot draw get none (:func:`records.record_planes`) and are not
+        drawn either (:meth:`_kept_indices`); ``culled``: the pipeline culls back faces."""
         key = (vp.tobytes(), w, h, linear, pipeline.affine, culled)
         if gb.planes_for != key:
             # a projection per tile would round the corners otherwise
-            data, left_out = record_planes(gb, pipeline, vp, w, h, linear=linear, culled=culled,
-                                           leave_out=self._tiles_share_viewport(w, h))
-            self.stats["triangles_left_out"] += left_out
+            data, kept = record_planes(gb, pipeline, vp, w, h, linear=linear, culled=culled,
+                                       leave_out=self._tiles_share_viewport(w, h))
             if gb.planes is None or gb.planes.size != data.nbytes:
                 gb.planes = self.device.create_buffer(size=max(data.nbytes, 16),
                                                       usage=wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.COPY_DST)
             self.device.queue.write_buffer(gb.planes, 0, data)
+            gb.drawn = self._kept_indices(gb, kept)
             gb.planes_for, gb.planes_data = key, data
             self.stats["set_ups"] += 1
         return gb.planes
+
+    def _kept_indices(self, gb: _GeometryBuffers, kept: np.ndarray | None) -> tuple | None:
+        """An index buffer of only the triangles ``kept``, in their order, and its count (None:
+        every triangle is kept). lavapipe then neither shades the vertices of the others nor
+        bins them (a tenth of an orbiting sphere's frame, measured), and the image is the same:
+        the GPU drew no fragment of them."""
+        if kept is None:
+            return None
+        self.stats["triangles_left_out"] += len(gb.index_data) - len(kept)
+        index = gb.index_data.take(kept, axis=0)
+        if gb.kept is None:
+            gb.kept = self.device.create_buffer(size=max(gb.index_data.nbytes, 16),
+                                                usage=wgpu.BufferUsage.INDEX | wgpu.BufferUsage.COPY_DST)
+        if index.size:
+            self.device.queue.write_buffer(gb.kept, 0, index)
+        return gb.kept, index.size
 
     def _frame_bind_group(self, s: Scene, f: Features, vp: np.ndarray) -> tuple[wgpu.GPUBindGroup, tuple]:
         st = frame_struct(f)
@@ -597,10 +616,13 @@ class Renderer:
         depth = any(key.depth for _, _, key, *_ in objects)
         if depth and len(objects) > 1:
             objects = _near_first(objects, s.camera)
+        culled = {}  # objects of the same triangles share their set-up: back faces left out only if all cull them
+        for _, _, _, gb, _, cull in objects:
+            culled[id(gb)] = culled.get(id(gb), True) and cull
         for i, obj, key, gb, pipeline, cull in objects:
             planes = None
             if obj.shading != "flat":
-                planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen", cull)
+                planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen", culled[id(gb)])
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,
@@ -809,8 +831,9 @@ class Renderer:
             if planes is not None:
                 rp.set_vertex_buffer(1, planes)
             if gb.indices is not None:
-                rp.set_index_buffer(gb.indices, wgpu.IndexFormat.uint32)
-                rp.draw_indexed(gb.count)
+                indices, count = gb.drawn or (gb.indices, gb.count)
+                rp.set_index_buffer(indices, wgpu.IndexFormat.uint32)
+                rp.draw_indexed(count)
             else:
                 rp.draw(gb.count)
         rp.end()
