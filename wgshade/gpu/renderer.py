@@ -226,7 +226,7 @@ class Renderer:
         none. False draws every face of every object, with the depth test (a debug switch; an
         object's own ``cull = false`` does it for that object). Either way, triangles the GPU
         cannot draw (sure back faces where they are culled, triangles beyond the image) get no
-        interpolation set-up (:func:`wgshade.gpu.setup.may_be_drawn`);
+        interpolation set-up (:func:`wgshade.gpu.setup.may_be_drawn`) and are not drawn;
         ``stats["triangles_left_out"]`` counts them.
     """
 
