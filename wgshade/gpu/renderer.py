@@ -156,7 +156,7 @@ class _GeometryBuffers:
     planes_for: tuple | None = None  # (view-projection bytes, width, height, linear, affine, culled) set up for
     planes_data: np.ndarray | None = None  # what ``planes`` holds: tiles shift its anchors
     index_data: np.ndarray | None = None  # (F, 3) uint32: what ``indices`` holds
-    kept: wgpu.GPUBuffer | None = None  # the indices of the triangles a set-up kept (Renderer._kept_indices)
+    kept_buffer: wgpu.GPUBuffer | None = None  # the indices of the triangles a set-up kept (Renderer._kept_indices)
     drawn: tuple | None = None  # (index buffer, count) to draw after the last set-up; None: ``indices``
     lines: TriangleLines | None = None  # what of the set-up does not depend on the camera
     positions64: np.ndarray | None = None  # (3, N) float64 copy of the positions, for each camera's clip coordinates
@@ -493,18 +493,18 @@ class Renderer:
     def _kept_indices(self, gb: _GeometryBuffers, kept: np.ndarray | None) -> tuple | None:
         """An index buffer of only the triangles ``kept``, in their order, and its count (None:
         every triangle is kept). lavapipe then neither shades the vertices of the others nor
-        bins them (a tenth of an orbiting sphere's frame, measured), and the image is the same:
-        the GPU drew no fragment of them."""
+        bins them (0.95–1.00× the time of the sphere's frames: docs/performance.md), and the
+        image is the same: the GPU drew no fragment of them."""
         if kept is None:
             return None
         self.stats["triangles_left_out"] += len(gb.index_data) - len(kept)
         index = gb.index_data.take(kept, axis=0)
-        if gb.kept is None:
-            gb.kept = self.device.create_buffer(size=max(gb.index_data.nbytes, 16),
-                                                usage=wgpu.BufferUsage.INDEX | wgpu.BufferUsage.COPY_DST)
+        if gb.kept_buffer is None:
+            gb.kept_buffer = self.device.create_buffer(size=max(gb.index_data.nbytes, 16),
+                                                       usage=wgpu.BufferUsage.INDEX | wgpu.BufferUsage.COPY_DST)
         if index.size:
-            self.device.queue.write_buffer(gb.kept, 0, index)
-        return gb.kept, index.size
+            self.device.queue.write_buffer(gb.kept_buffer, 0, index)
+        return gb.kept_buffer, index.size
 
     def _frame_bind_group(self, s: Scene, f: Features, vp: np.ndarray) -> tuple[wgpu.GPUBindGroup, tuple]:
         st = frame_struct(f)
