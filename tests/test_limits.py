@@ -25,6 +25,8 @@ def test_threaded_map_keeps_the_order_and_raises_an_items_error(monkeypatch):
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
+# Python 3.12+ warns of a fork with threads running: forking with the pool's threads is the point
+@pytest.mark.filterwarnings("ignore:This process .* is multi-threaded, use of fork:DeprecationWarning")
 def test_a_forked_child_gets_threads_of_its_own(monkeypatch):
     """A child forked after the pool was made inherits it without its threads: a map on it
     would wait forever, so the child makes its own pool."""
