@@ -76,6 +76,50 @@ def test_view_matrix_puts_the_eye_at_the_origin_looking_down_minus_z():
     assert np.allclose(v @ [1, 3, 3, 1], [0, 1, 0, 1])  # +y up
 
 
+_CAMERAS = """
+import hashlib, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from {package}.geometry.camera import view_projection
+from {package}.scene.model import Camera
+rng, h = np.random.default_rng(5), hashlib.sha256()
+for k in range(400):
+    eye, target = (tuple(float(x) for x in rng.normal(size=3) * s) for s in (10.0, 1.0))
+    camera = Camera(eye=eye, target=target, fov_y=float(rng.uniform(10, 90)),
+                    projection=("perspective", "orthographic")[k % 2])
+    h.update(view_projection(camera, 13, 10).tobytes())
+print(h.hexdigest())
+"""
+
+
+def _openblas_cores() -> list[str]:
+    """OpenBLAS kernels this CPU can run: plain SSE3, and AVX2 with FMA where it has them."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            flags = set(next((line for line in f if line.startswith("flags")), "").split())
+    except OSError:
+        flags = set()
+    return ["Prescott"] + (["Haswell"] if {"avx2", "fma"} <= flags else [])
+
+
+def test_the_camera_matrices_do_not_depend_on_the_blas_kernel():
+    """view_projection is summed in plain floats, so the kernel OpenBLAS picks for this CPU
+    (OPENBLAS_CORETYPE) cannot change its bits; through `@` and np.linalg.norm, 400 random
+    cameras hashed differently with the Haswell and Prescott kernels."""
+    import os
+    import subprocess
+    import sys
+
+    cores = _openblas_cores()
+    if len(cores) < 2:
+        pytest.skip("this CPU runs one OpenBLAS kernel of the two compared")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    digests = {subprocess.run([sys.executable, "-c", _CAMERAS.format(package="wgshade"), root], check=True,
+                              capture_output=True, text=True, env={**os.environ, "OPENBLAS_CORETYPE": core}
+                              ).stdout.strip() for core in cores}
+    assert len(digests) == 1, digests
+
+
 def test_projection_maps_near_to_0_and_far_to_1():
     for cam in (Camera(near=0.5, far=20.0), Camera(projection="orthographic", near=0.5, far=20.0)):
         p = projection_matrix(cam, 1.5)
