@@ -156,25 +156,33 @@ def _solid_parts(vertices: np.ndarray, faces: np.ndarray) -> tuple | None:
     return f, edge_faces, slots, int(parts)
 
 
-def in_front_of_near_plane(positions: np.ndarray, view_proj: np.ndarray) -> bool:
+def in_front_of_near_plane(positions: np.ndarray, view_proj: np.ndarray, *, clip: np.ndarray | None = None) -> bool:
     """Whether every vertex lies beyond the near plane (clip z > 0 and w > 0, in float64).
 
     Then so does the solid they bound, inside their convex hull: neither the eye nor the
     start of an orthographic ray is inside it, and the near plane cuts none of it open.
+
+    Parameters
+    ----------
+    clip : (N, 4) float64, optional
+        The vertices' clip coordinates under ``view_proj``, where they are already worked out.
     """
-    p = np.asarray(positions, dtype=np.float64)
-    zw = np.einsum("vc,rc->vr", p, view_proj[2:, :3]) + view_proj[2:, 3]  # no BLAS: see gpu/setup._times
-    return bool(len(p)) and bool(np.all(zw > 0.0))
+    if clip is None:
+        p = np.asarray(positions, dtype=np.float64)
+        zw = np.einsum("vc,rc->vr", p, view_proj[2:, :3]) + view_proj[2:, 3]  # no BLAS: see gpu/setup._times
+    else:
+        zw = clip[:, 2:]
+    return bool(len(zw)) and bool(np.all(zw > 0.0))
 
 
-def back_faces_hidden(mesh: "Mesh", view_proj: np.ndarray) -> bool:
+def back_faces_hidden(mesh: "Mesh", view_proj: np.ndarray, *, clip: np.ndarray | None = None) -> bool:
     """Whether no back face of ``mesh`` can be the nearest surface at any pixel, so that
     drawing only its front faces gives the same image: it encloses a solid
     (:func:`encloses_solid`) lying wholly beyond the near plane (:func:`in_front_of_near_plane`).
 
     Only pixels that a front face and a back face share exactly (on the silhouette, within
-    the reference's don't-care band) can differ."""
-    return mesh.solid and in_front_of_near_plane(mesh.positions, view_proj)
+    the reference's don't-care band) can differ. ``clip``: as for :func:`in_front_of_near_plane`."""
+    return mesh.solid and in_front_of_near_plane(mesh.positions, view_proj, clip=clip)
 
 
 def covers_image(quad: np.ndarray, view_proj: np.ndarray, width: int, height: int) -> bool:

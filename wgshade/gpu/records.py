@@ -129,7 +129,7 @@ def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width:
         The triangles set up (those the GPU may draw), in order; None where that is all.
     """
     layout = vertex_layout(key)
-    clip = (np.einsum("rc,cv->rv", vp[:, :3], gb.positions64) + vp[:, 3:]).T  # (N, 4); no BLAS: see setup._times
+    clip = gb.clip(vp)  # (N, 4)
     phong = key.shading == "phong"
     if gb.lines is None:  # the same for every camera
         corners = [gb.positions] + ([] if gb.constant_normals else [gb.normals])

@@ -165,9 +165,21 @@ class _GeometryBuffers:
     bounds: np.ndarray | None = None  # (2, 3) float64: the positions' smallest and largest corner, once needed
     cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
 
+    clip_for: tuple = (b"", None)  # (view-projection bytes, (N, 4) float64 clip coordinates) last worked out
+
     def __post_init__(self):
         if self.positions64 is None:
             self.positions64 = np.ascontiguousarray(self.positions.T, dtype=np.float64)
+
+    def clip(self, vp: np.ndarray) -> np.ndarray:
+        """(N, 4) float64: the vertices in clip space under ``vp``, worked out once per camera
+        for the culling decision and the set-up."""
+        key = vp.tobytes()
+        if self.clip_for[0] != key:
+            clip = (np.einsum("rc,cv->rv", vp[:, :3], self.positions64) + vp[:, 3:]).T  # no BLAS: see setup._times
+            clip.flags.writeable = False  # shared by both
+            self.clip_for = (key, clip)
+        return self.clip_for[1]
 
 
 def _near_first(objects: list[tuple], camera) -> list[tuple]:
@@ -360,7 +372,7 @@ class Renderer:
             return False
         if gb.cull_for[0] != vp.tobytes():
             mesh = Mesh(gb.positions64.T, gb.normals, gb.faces, gb.solid)  # the same values, converted once
-            gb.cull_for = (vp.tobytes(), back_faces_hidden(mesh, vp))
+            gb.cull_for = (vp.tobytes(), back_faces_hidden(mesh, vp, clip=gb.clip(vp)))
         return gb.cull_for[1]
 
     def _bind_layouts(self, f: Features):
