@@ -152,3 +152,30 @@ def test_frames_copied_in_bands_equal_the_lent_memory(renderer, monkeypatch, srg
     frames = list(renderer.render_frames(s, srgb8=srgb8))
     np.testing.assert_array_equal(frames[1], lent)
     np.testing.assert_array_equal(frames[-1], renderer.render(frame_scenes(s)[-1], srgb8=srgb8, copy=False))
+
+
+def test_a_copy_is_read_back_without_an_empty_submission(renderer, monkeypatch):
+    """map_read takes wgpu-py's READ_NOSYNC (no empty submission first) and still sees what
+    the submitted copy wrote; a plain READ map would submit once more."""
+    import wgpu
+
+    device = renderer.device
+    data = np.arange(4096, dtype=np.uint32)
+    src = device.create_buffer_with_data(data=data, usage=wgpu.BufferUsage.COPY_SRC)
+    dst = device.create_buffer(size=data.nbytes, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+    encoder = device.create_command_encoder()
+    encoder.copy_buffer_to_buffer(src, 0, dst, 0, data.nbytes)
+    device.queue.submit([encoder.finish()])
+    submits = []
+    real_submit = type(device.queue).submit
+    monkeypatch.setattr(type(device.queue), "submit", lambda q, buffers: (submits.append(len(buffers)),
+                                                                         real_submit(q, buffers)))
+    readback.map_read(dst)
+    try:
+        assert np.array_equal(np.frombuffer(dst.read_mapped(), np.uint32), data)
+    finally:
+        dst.unmap()
+    assert submits == [] and readback._READ == ["READ_NOSYNC"]
+    dst.map_sync(wgpu.MapMode.READ)  # what it leaves out
+    dst.unmap()
+    assert submits == [1]

@@ -18,6 +18,28 @@ import wgpu
 
 from ..limits import THREADS, threaded_map
 
+_READ = ["READ_NOSYNC"]  # until wgpu-py refuses it (then MapMode.READ)
+
+
+def map_read(buffer: wgpu.GPUBuffer) -> None:
+    """Map for reading a buffer that a copy already submitted has written.
+
+    wgpu-py's map for READ first submits an empty command buffer, for data written through
+    a mapping and read back with no submission between (wgpu-native#305); lavapipe takes
+    about 0.2 ms to handle one. Every buffer read back here was last written by a submitted
+    copy, so the map uses "READ_NOSYNC", the mode of wgpu-py's own ``queue.read_buffer``,
+    which leaves the empty submission out (``tests/test_readback.py`` checks that it is
+    taken). A wgpu-py that refuses the mode gets READ.
+    """
+    try:
+        buffer.map_sync(_READ[0])
+    except (ValueError, KeyError, TypeError):
+        if _READ[0] == wgpu.MapMode.READ:
+            raise
+        _READ[0] = wgpu.MapMode.READ
+        buffer.map_sync(_READ[0])
+
+
 BAND_BYTES = 1 << 21  # a frame copied in bands of at least 2 MiB: a smaller one costs more to hand over
 
 

@@ -39,7 +39,7 @@ from ..shading.features import (
     vertex_layout,
 )
 from .device import describe_adapter, request_adapter, shader_error, wgpu_cause
-from .readback import ReadbackPool, copy_rows
+from .readback import ReadbackPool, copy_rows, map_read
 from .records import colour_row, flat_corners, light_row, record_planes, records
 from .setup import TriangleLines
 from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
@@ -651,7 +651,7 @@ class Renderer:
         w, h = plan.size
         readback = self._encoder(plan.target)[0]
         self._submit(plan, readback, srgb8=True)
-        readback.map_sync(wgpu.MapMode.READ)
+        map_read(readback)
         return self._copy_out8(readback, w, h)
 
     def _pool(self, target: _Target, srgb8: bool) -> ReadbackPool:
@@ -677,7 +677,7 @@ class Renderer:
         buffer = pool.acquire()
         try:
             self._submit(plan, buffer, srgb8=srgb8)
-            buffer.map_sync(wgpu.MapMode.READ)
+            map_read(buffer)
         except BaseException:
             if buffer.map_state == "unmapped":
                 pool.release(buffer)
@@ -738,7 +738,7 @@ class Renderer:
         encoder = self.device.create_command_encoder()
         self._encode_pass(encoder, target, readback)
         self.device.queue.submit([encoder.finish()])
-        readback.map_sync(wgpu.MapMode.READ)
+        map_read(readback)
         return self._copy_out8(readback, w, h)
 
     def _encode_pass(self, encoder, target: _Target, readback: wgpu.GPUBuffer) -> None:
@@ -810,7 +810,7 @@ class Renderer:
         target = plan.target
         w, h = size or (target.width, target.height)
         self._submit(plan, target.readback, viewport, (w, h))
-        target.readback.map_sync(wgpu.MapMode.READ)
+        map_read(target.readback)
         return self._copy_out(target, target.readback, w, h, out)
 
     def _submit(self, plan: "_FramePlan", readback: wgpu.GPUBuffer, viewport: tuple | None = None,
@@ -927,7 +927,7 @@ class Renderer:
             for k in range(len(rest) + 1):
                 following = self._new_plan(rest[k], check_memory=False) if k < len(rest) else None  # while k draws
                 current = pending
-                current.map_sync(wgpu.MapMode.READ)  # before k + 1 is submitted: the wait is for k alone
+                map_read(current)  # before k + 1 is submitted: the wait is for k alone
                 mapped, pending = current, None
                 if following is not None:
                     pending = ring[(k + 1) % 2] if copy else pool.acquire()
