@@ -12,9 +12,9 @@ from ..scene.model import Camera
 # The matrices are worked out in Python floats, each sum in a fixed order. NumPy's `@`,
 # np.dot and the 1-D np.linalg.norm go through OpenBLAS, whose kernels differ from one CPU to
 # the next (with or without FMA, in another order), and so did the camera's last bits
-# (measured: OpenBLAS's SkylakeX kernels against its Sandybridge ones, which sum in turn,
-# changed 42% of the translations and 12% of the norms of 2 000 random cameras). This is
-# also 0.6× the time, on every frame's path.
+# (measured: the kernels OpenBLAS chose on an AVX-512 machine, against its Sandybridge ones,
+# which sum in turn, changed 42% of the translations and 12% of the norms of 2 000 random
+# cameras). This is also 0.6× the time, on every frame's path.
 
 def _unit(v: tuple) -> tuple:
     n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
