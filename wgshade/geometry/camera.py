@@ -62,11 +62,17 @@ def projection_matrix(camera: Camera, aspect: float) -> np.ndarray:
     return np.array(_projection_rows(camera, aspect))
 
 
-def view_projection(camera: Camera, width: int, height: int) -> np.ndarray:
-    """World -> clip, (4, 4) float64: projection times view, each entry summed over k in turn."""
-    p, v = _projection_rows(camera, width / height), _view_rows(camera)
-    return np.array([[p[i][0] * v[0][j] + p[i][1] * v[1][j] + p[i][2] * v[2][j] + p[i][3] * v[3][j]
+def product4(a, b) -> np.ndarray:
+    """(4, 4) float64 a·b of two 4×4 matrices (arrays or nested lists), each entry summed over
+    k in turn, with no BLAS (see above)."""
+    a, b = (m.tolist() if isinstance(m, np.ndarray) else m for m in (a, b))
+    return np.array([[a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j] + a[i][3] * b[3][j]
                       for j in range(4)] for i in range(4)])
+
+
+def view_projection(camera: Camera, width: int, height: int) -> np.ndarray:
+    """World -> clip, (4, 4) float64: projection times view (:func:`product4`)."""
+    return product4(_projection_rows(camera, width / height), _view_rows(camera))
 
 
 def pixel_centres_ndc(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:

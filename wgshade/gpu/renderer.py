@@ -16,7 +16,7 @@ import numpy as np
 import wgpu
 
 from ..errors import SceneError, ShaderError
-from ..geometry.camera import render_space, view_projection
+from ..geometry.camera import product4, render_space, view_projection
 from ..geometry.objects import Mesh, back_faces_hidden, covers_image, geometry_key, object_mesh
 from ..geometry.shapes import plane_corners
 from ..output import SRGB8_BUCKET_SHIFT, srgb8_buckets, srgb8_edges, srgb_encode
@@ -164,7 +164,6 @@ class _GeometryBuffers:
     convex: bool = False  # and a convex one (geometry.objects.convex_solid)
     bounds: np.ndarray | None = None  # (2, 3) float64: the positions' smallest and largest corner, once needed
     cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
-
     clip_for: tuple = (b"", None)  # (view-projection bytes, (N, 4) float64 clip coordinates) last worked out
 
     def __post_init__(self):
@@ -785,7 +784,7 @@ class Renderer:
         try:
             for x0, y0, tw, th in plan.tiles:
                 if not offset:
-                    tile_row = dict(row, view_proj=(tile_matrix(w, h, x0, y0, tw, th) @ vp).T)
+                    tile_row = dict(row, view_proj=product4(tile_matrix(w, h, x0, y0, tw, th), vp).T)
                     self.device.queue.write_buffer(buffer, 0, st.pack([tile_row]).tobytes())
                 for _, _, gb, planes, _ in plan.draws:
                     if planes is not None:  # the same set-up; its anchors in the tile's pixels (exact)
