@@ -808,3 +808,48 @@ def test_a_plane_that_leaves_pixels_uncovered_is_cleared(renderer, obj, camera):
     uncovered = ~frags.covered & ~frags.dont_care
     assert uncovered.sum() > 100
     assert (image[uncovered] == np.float32([0.25, 0.5, 0.75, 0.0])).all()
+
+
+def _moving_sphere(frames: int = 6):
+    from helpers import ANIMATED
+
+    from wgshade.scene.validate import loads_scene
+
+    text = ANIMATED.replace("frames = 6", f"frames = {frames}").replace("segments = 16", "segments = 13") + (
+        '[[animation.path]]\nkey = "object[0].translate"\nfrom = [0, 0, 0]\nto = [0.3, -0.2, 0.1]\n')
+    return loads_scene(text.encode(), path="/x/moving.toml")
+
+
+def test_the_geometry_cache_is_bounded_in_memory(renderer, monkeypatch):
+    """An object that moves gets new triangles every frame. The renderer keeps old ones only
+    within GEOMETRY_CACHE_BYTES (the least recently drawn go first), not 64 of them whatever
+    their size; the frames are still those rendered alone."""
+    from wgshade.gpu import renderer as module
+    from wgshade.scene.animation import frame_scenes
+
+    s = _moving_sphere(6)
+    alone = [renderer.render(f) for f in frame_scenes(s)]
+    newest = next(reversed(renderer._geometry.values()))  # 13 segments: no other test's triangles
+    moved = lambda: [g for g in renderer._geometry.values() if len(g.faces) == len(newest.faces)]  # noqa: E731
+    assert len(moved()) == 6  # within the default bound, every place is kept
+    monkeypatch.setattr(module, "GEOMETRY_CACHE_BYTES", int(2.5 * newest.nbytes()))
+    for f in frame_scenes(_moving_sphere(7))[1:]:  # six more places, none of them cached
+        renderer.render(f)
+    assert len(moved()) <= 3 and sum(g.nbytes() for g in renderer._geometry.values()) <= 3.5 * newest.nbytes()
+    assert all(np.array_equal(a, b) for a, b in zip(alone, renderer.render_frames(s), strict=True))
+
+
+def test_a_frame_keeps_the_triangles_it_draws_whatever_the_bound(renderer, monkeypatch):
+    """Objects of one frame above GEOMETRY_CACHE_BYTES together are all kept: the next frame
+    (a light moved) makes none of them again."""
+    from wgshade.gpu import renderer as module
+
+    monkeypatch.setattr(module, "GEOMETRY_CACHE_BYTES", 1)
+    objects = [O(shape="sphere", segments=12, translate=(-1.0, 0.0, 0.0)), O(shape="torus", translate=(1.0, 0.0, 0.0)),
+               O(shape="sphere", segments=10, translate=(0.0, 1.0, 0.0))]
+    renderer.render(scene(objects, [L(position=(2.0, 2.0, 3.0))], size=32))
+    made = []
+    real = module.object_mesh
+    monkeypatch.setattr(module, "object_mesh", lambda obj: made.append(obj) or real(obj))
+    renderer.render(scene(objects, [L(position=(-2.0, 2.0, 3.0))], size=32))
+    assert made == []

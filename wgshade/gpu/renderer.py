@@ -47,6 +47,8 @@ from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
 SRGB8_WGSL = (Path(__file__).parent / "srgb8.wgsl").read_text(encoding="utf-8")
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
+GEOMETRY_CACHE = 64  # objects' triangles kept for reuse: at most this many ...
+GEOMETRY_CACHE_BYTES = 1 << 30  # ... and this much memory beyond what the frame in hand draws
 
 
 @dataclass
@@ -165,10 +167,20 @@ class _GeometryBuffers:
     bounds: np.ndarray | None = None  # (2, 3) float64: the positions' smallest and largest corner, once needed
     cull_for: tuple = (b"", False)  # (view-projection bytes, back faces hidden) last decided
     clip_for: tuple = (b"", None)  # (view-projection bytes, (N, 4) float64 clip coordinates) last worked out
+    drawn_in: int = 0  # the frame (Renderer._frames_planned) that last drew it
 
     def __post_init__(self):
         if self.positions64 is None:
             self.positions64 = np.ascontiguousarray(self.positions.T, dtype=np.float64)
+
+    def nbytes(self) -> int:
+        """The memory it holds: its host arrays and its device buffers (lavapipe's are host
+        memory too)."""
+        lines = () if self.lines is None else (self.lines.corners, self.lines.lines, self.lines.values)
+        arrays = (self.positions, self.normals, self.faces, self.positions64, self.index_data, self.planes_data,
+                  self.clip_for[1], *lines)
+        buffers = (self.vertices, self.indices, self.planes, self.kept_buffer)
+        return sum(a.nbytes for a in arrays if a is not None) + sum(b.size for b in buffers if b is not None)
 
     def clip(self, vp: np.ndarray) -> np.ndarray:
         """(N, 4) float64: the vertices in clip space under ``vp``, worked out once per camera
@@ -258,7 +270,8 @@ class Renderer:
         self._pipelines: dict[tuple[PipelineKey, bool], wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
-        self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()
+        self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()  # least recently drawn first
+        self._frames_planned = 0
         self._storage: dict[tuple, wgpu.GPUBuffer] = {}  # reusable buffer slots by name
         self._uploaded: dict[tuple, bytes] = {}  # what each slot holds
         self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
@@ -351,6 +364,7 @@ class Renderer:
         fault is reported before any object's."""
         for key in keys:
             self._module(key)
+        self._frames_planned += 1
         out = []
         for i, (obj, key) in enumerate(zip(s.objects, keys, strict=False)):
             try:
@@ -463,7 +477,9 @@ class Renderer:
         key = (*geometry_key(obj), obj.shading, constant_normals, obj.interpolation if obj.shading != "flat" else None)
         if key in self._geometry:
             self._geometry.move_to_end(key)
-            return self._geometry[key]
+            gb = self._geometry[key]
+            gb.drawn_in = self._frames_planned
+            return gb
         mesh = object_mesh(obj)
         usage = wgpu.BufferUsage.VERTEX
         if obj.shading == "flat":
@@ -477,10 +493,24 @@ class Renderer:
                                   index.size, mesh.positions, mesh.normals, mesh.faces, obj.shading, constant_normals,
                                   len(data), index_data=index)
         gb.solid, gb.convex = mesh.solid, mesh.convex
+        gb.drawn_in = self._frames_planned
+        self._trim_geometry()
         self._geometry[key] = gb
-        while len(self._geometry) > 64:
-            self._geometry.popitem(last=False)
         return gb
+
+    def _trim_geometry(self) -> None:
+        """Make room for one more object's triangles: drop the least recently drawn beyond
+        :data:`GEOMETRY_CACHE` of them or :data:`GEOMETRY_CACHE_BYTES`, never one that the
+        frame in hand draws. An object that moves every frame gets new triangles every frame;
+        kept by count alone, 64 of a large mesh's took tens of GB."""
+        total = sum(g.nbytes() for g in self._geometry.values())
+        while self._geometry:
+            key, oldest = next(iter(self._geometry.items()))
+            if oldest.drawn_in == self._frames_planned or (len(self._geometry) < GEOMETRY_CACHE
+                                                            and total <= GEOMETRY_CACHE_BYTES):
+                return
+            total -= oldest.nbytes()
+            del self._geometry[key]
 
     def _planes(self, gb: _GeometryBuffers, pipeline: PipelineKey, vp: np.ndarray, w: int, h: int,
                 linear: bool, culled: bool) -> wgpu.GPUBuffer:
