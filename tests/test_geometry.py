@@ -480,3 +480,26 @@ def test_covers_image_needs_every_pixel_centre_inside_and_nothing_clipped():
     ortho = view_projection(Camera(projection="orthographic", height=2.0), 64, 64)
     assert covers_image(square, ortho, 64, 64)  # exactly the view: the pixel centres are half a pixel in
     assert not covers_image(square * [0.99, 1, 1], ortho, 64, 64)
+
+
+def test_a_moved_object_keeps_its_shape_in_object_space(monkeypatch):
+    """Only the transform differs between the frames of a moving object: its object-space
+    triangles are made once and shared read-only; the world-space ones are new each time,
+    and the same as made from scratch."""
+    from wgshade.geometry import objects
+
+    def torus(t):
+        return _validated(shape="torus", segments=(9, 7), translate=(t, 0.0, 0.0), rotate=(0.0, 10.0 * t, 0.0))
+
+    made = []
+    real = objects._base_shape
+    monkeypatch.setattr(objects, "_base_shape", lambda obj: made.append(obj.shape) or real(obj))
+    monkeypatch.setattr(objects, "_OBJECT_SPACE", objects.OrderedDict())
+    meshes = [object_mesh(torus(t)) for t in (0.0, 0.5, 1.0)]
+    assert made == ["torus"]
+    vertices, normals, faces, _ = objects._object_space(torus(0.0))
+    assert not (vertices.flags.writeable or normals.flags.writeable or faces.flags.writeable)
+    monkeypatch.setattr(objects, "_OBJECT_SPACE", objects.OrderedDict())  # from scratch
+    fresh = object_mesh(torus(1.0))
+    assert np.array_equal(fresh.positions, meshes[2].positions) and np.array_equal(fresh.normals, meshes[2].normals)
+    assert not np.array_equal(meshes[0].positions, meshes[2].positions)

@@ -4,6 +4,8 @@ float32 once; the GPU and the raster reference both consume exactly those triang
 from __future__ import annotations
 
 import os
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -214,21 +216,48 @@ def covers_image(quad: np.ndarray, view_proj: np.ndarray, width: int, height: in
     return bool(area != 0.0 and np.all(side * np.sign(area) >= 0.0))
 
 
+_OBJECT_SPACE: OrderedDict[tuple, tuple] = OrderedDict()  # by shape, least recently used first
+_OBJECT_SPACE_KEPT = 8
+_object_space_lock = threading.Lock()
+
+
+def _shape_key(obj: Object) -> tuple:
+    """:func:`geometry_key` without the transform: what shapes the triangles in object space."""
+    shape = geometry_key(obj)
+    return (*shape[:5], *shape[8:])  # all but translate, rotate, scale
+
+
 def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[bool, bool]]:
-    """Vertices, normals and faces in object space, and whether they enclose a solid and a
-    convex one."""
+    """Vertices, normals and faces in object space (read-only: shared), and whether they
+    enclose a solid and a convex one.
+
+    Kept for the last few shapes: an object that moves has the same shape every frame, and
+    making it again cost a frame of a turning 129 024-triangle sphere a third of its time
+    (66 of 200 ms); an implicit surface would run marching cubes again."""
+    key = _shape_key(obj)
+    with _object_space_lock:
+        hit = _OBJECT_SPACE.get(key)
+        if hit is not None:
+            _OBJECT_SPACE.move_to_end(key)
+            return hit
     vertices, normals, faces, topology = _base_shape(obj)
     if obj.subdivide:  # midpoints on the edges: the same surface
         vertices, normals, faces = subdivide(vertices, normals, faces, obj.subdivide)
-    return vertices, normals, faces, _solid(obj, *topology)
+    for a in (vertices, normals, faces):
+        a.flags.writeable = False
+    hit = vertices, normals, faces, _solid(obj, *topology)
+    with _object_space_lock:
+        _OBJECT_SPACE[key] = hit
+        while len(_OBJECT_SPACE) > _OBJECT_SPACE_KEPT:
+            _OBJECT_SPACE.popitem(last=False)
+    return hit
 
 
 _SOLID: dict[tuple, tuple[bool, bool]] = {}  # by shape: a transform (affine) changes neither
 
 
 def _solid(obj: Object, vertices: np.ndarray, faces: np.ndarray) -> tuple[bool, bool]:
-    shape = geometry_key(obj)
-    key = (*shape[:5], *shape[8:])  # all but translate, rotate, scale
+    key = _shape_key(obj)
     if key not in _SOLID:
         if len(_SOLID) >= 256:
             _SOLID.clear()
