@@ -207,11 +207,13 @@ def triangle_lines(positions: np.ndarray, faces: np.ndarray, values: np.ndarray 
         Per-vertex attributes whose planes Phong interpolates (positions and normals).
     """
     corners = np.ascontiguousarray(np.asarray(faces, dtype=np.intp).T)
-    p = np.ones((4, 3, corners.shape[1]))
-    p[:3] = positions.astype(np.float64).T.take(corners, axis=1)  # (coordinate, vertex, T)
+    p = np.ascontiguousarray(positions.T, dtype=np.float64).take(corners, axis=1)  # (coordinate, vertex, T)
     pj, pk = p[:, _J], p[:, _K]
-    lines = np.stack([pj[a] * pk[b] - pj[b] * pk[a] for a, b in _PAIRS])  # (6, vertex, T)
-    lines[3:] = pj[:3] - pk[:3]  # the w coordinate is 1: exact differences
+    lines = np.empty((6, *p.shape[1:]))  # (6, vertex, T)
+    for row, (a, b) in enumerate(_PAIRS[:3]):
+        np.multiply(pj[a], pk[b], out=lines[row])
+        lines[row] -= pj[b] * pk[a]
+    np.subtract(pj, pk, out=lines[3:])  # the pairs with w, which is 1: exact differences
     per_corner = None if values is None else np.ascontiguousarray(
         np.ascontiguousarray(values.T).take(corners, axis=1).transpose(1, 0, 2))  # C-ordered: parts are taken from it
     extent = np.abs(positions).max(axis=0, initial=0.0).astype(np.float64)
