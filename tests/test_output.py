@@ -99,3 +99,45 @@ def test_depth_applies_to_png_only(tmp_path):
     assert r.returncode == 2 and "--depth 16 is for PNG output" in r.stderr
     r = run_cli("render", "-o", tmp_path / "a.png", "--depth", "12")
     assert r.returncode == 2 and "--depth" in r.stderr
+
+
+_FRAMES = '[animation]\nframes = 3\n[[animation.path]]\nkey = "camera.eye"\norbit = 90\n'
+
+
+def test_an_npy_sequence_is_written_frame_by_frame_as_np_save_would(tmp_path, monkeypatch):
+    """The frames go to the file as they come (none held), and the file is byte for byte what
+    np.save writes of them stacked; a count that does not match leaves nothing behind."""
+    from wgshade.output import write_sequence
+
+    rng = np.random.default_rng(3)
+    frames = [rng.normal(size=(5, 7, 4)).astype(np.float32) for _ in range(3)]
+    out = tmp_path / "f.npy"
+    monkeypatch.setattr(np, "stack", None)  # nothing stacks the frames
+    write_sequence(str(out), iter(frames), 3, fps=12)
+    monkeypatch.undo()
+    with open(tmp_path / "saved.npy", "wb") as f:
+        np.save(f, np.stack(frames))
+    assert out.read_bytes() == (tmp_path / "saved.npy").read_bytes()
+    for count in (2, 4):
+        with pytest.raises(ValueError, match="frames"):
+            write_sequence(str(tmp_path / f"c{count}.npy"), iter(frames), count, fps=12)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["f.npy", "saved.npy"]
+
+
+def test_a_gif_that_would_not_fit_in_memory_is_exit_2_before_rendering(tmp_path, monkeypatch):
+    """A GIF or an MP4 holds its 8-bit frames until the last: too many for the memory is a
+    fault of the scene's frame count, named before anything renders; an .npy streams and
+    is not refused."""
+    monkeypatch.setattr("wgshade.limits.available_memory", lambda: 10 ** 6)
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE + _FRAMES.replace("frames = 3", "frames = 200"))
+    import importlib.util
+
+    for ext in ("gif", "mp4") if importlib.util.find_spec("imageio_ffmpeg") else ("gif",):  # mp4: the [video] extra
+        r = run_cli("render", scene, "--frames", "-o", tmp_path / f"a.{ext}")
+        assert r.returncode == 2 and not list(tmp_path.glob("a.*"))
+        assert r.stderr == (f"wgshade: {scene}: animation.frames: 200 frames of 48 × 40 in one {ext.upper()}: "
+                            "about 0.0023 GB, more than the 0.001 GB of memory available\n")
+    r = run_cli("render", scene, "--frames", "3", "-o", tmp_path / "a.npy")
+    assert r.returncode == 0, r.stderr
+    assert np.load(tmp_path / "a.npy").shape == (3, 40, 48, 4)

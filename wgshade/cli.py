@@ -18,7 +18,15 @@ from .distributed import LocalRunner, Task, render_frames, runner_for
 from .errors import SceneError, UsageError, WgshadeError
 from .gpu.device import cpu_flags, cpu_model, ensure_environment, fingerprint, wgpu_cause
 from .gpu.renderer import Renderer
-from .output import check_output_path, check_sequence_path, progress_bar, sequence_wants_srgb8, write_image, write_sequence
+from .output import (
+    check_output_path,
+    check_sequence_memory,
+    check_sequence_path,
+    progress_bar,
+    sequence_wants_srgb8,
+    write_image,
+    write_sequence,
+)
 from .provenance import made_by, provenance, version_line
 from .reference import reference
 from .scene.animation import animation_of
@@ -148,6 +156,7 @@ def _render_frames(args) -> int:
     scene = _scene(args.scene)
     animation = animation_of(scene)
     count = args.frames or animation.frames
+    check_sequence_memory(args.output, count, scene.render.width, scene.render.height, file=scene.source)
     with _runner(args, "render") as runner:
         if isinstance(runner, LocalRunner):
             return _frames_here(args, scene, animation, count, runner.renderer)

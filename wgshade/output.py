@@ -3,6 +3,7 @@ and linear float32 OpenEXR with provenance (the optional ``wgshade[exr]`` extra)
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import tempfile
@@ -11,6 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import limits
 from .errors import SceneError
 
 FORMATS = (".npy", ".png", ".exr")
@@ -247,6 +249,24 @@ def sequence_wants_srgb8(path: str, depth: int = 8) -> bool:
 WRITE_AHEAD = 2  # frames being encoded and written while the next ones render
 
 
+def check_sequence_memory(path: str, count: int, width: int, height: int, *, file: str) -> None:
+    """A SceneError at ``animation.frames`` when a GIF or an MP4 of ``count`` frames would not
+    fit in memory: their 8-bit frames are held until the last is in, and stacked once more
+    for the encoder (other outputs are written frame by frame)."""
+    if os.path.splitext(path)[1].lower() in (".gif", ".mp4"):
+        limits.check_memory(2 * count * width * height * 3, f"{count} frames of {width} × {height} in one "
+                            f"{os.path.splitext(path)[1][1:].upper()}", key="animation.frames", file=file)
+
+
+def _npy_header(f, shape: tuple) -> None:
+    """The header ``np.save`` writes for a C-ordered float32 array of ``shape``."""
+    header = {"descr": np.lib.format.dtype_to_descr(np.dtype("<f4")), "fortran_order": False, "shape": shape}
+    try:
+        np.lib.format.write_array_header_1_0(f, header)
+    except ValueError:  # a header of more than 64 KiB: the format's version 2.0
+        np.lib.format.write_array_header_2_0(f, header)
+
+
 def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, depth: int = 8,
                    provenance: dict[str, str] | None = None) -> list[str]:
     """Write ``count`` frames ((H, W, 4) float32 each, or (H, W, 3) uint8 sRGB where the
@@ -254,8 +274,10 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, 
 
     ``.png`` and ``.exr``: numbered files (8- or 16-bit sRGB, or float32 EXR), each renamed into
     place when complete, encoded and written in a writer thread while the next frames render;
-    ``.gif`` / ``.mp4``: one animation at ``fps``; ``.npy``: one (N, H, W, 4) float32
-    array. Single-file outputs appear only once every frame is in.
+    ``.gif`` / ``.mp4``: one animation at ``fps`` (their 8-bit frames held until the last is
+    in: :func:`check_sequence_memory`); ``.npy``: one (N, H, W, 4) float32 array, as
+    ``np.save`` writes it, each frame written as it comes. Single-file outputs appear only
+    once every frame is in.
     """
     import imageio.v3 as iio  # noqa: PLC0415 (heavy: imported where first needed)
 
@@ -263,29 +285,35 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, 
     paths = sequence_paths(path, count)
     keep = []
     writing: list = []  # the writer thread's futures, oldest first
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="wgshade-writer") as writer:
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="wgshade-writer") as writer, \
+            contextlib.ExitStack() as stack:
+        array = None  # the .npy file being written
         try:
             for i, image in enumerate(frames):
                 if ext in (".png", ".exr"):
                     writing.append(writer.submit(write_image, paths[i], image, depth=depth, provenance=provenance))
                     while len(writing) > WRITE_AHEAD:  # bounded: a slow disk holds the renderer back
                         writing.pop(0).result()
-                elif ext == ".npy":
-                    keep.append(image)
+                elif ext == ".npy":  # frame by frame: 1 000 frames at 1024² would be 16 GB held, twice
+                    if array is None:
+                        array = stack.enter_context(atomic_open(path, "wb"))
+                        _npy_header(array, (count, *image.shape))
+                    if i >= count:
+                        raise ValueError(f"more than the {count} frames announced for {path}")
+                    array.write(np.ascontiguousarray(image, dtype="<f4").data)
                 else:
                     keep.append(image if image.dtype == np.uint8 else srgb_encode(image[..., :3]))
                 if progress:
                     progress(i + 1, count, os.path.basename(paths[min(i, len(paths) - 1)]))
             for f in writing:
                 f.result()
+            if ext == ".npy" and (array is None or i + 1 != count):
+                raise ValueError(f"{count} frames announced for {path}, {0 if array is None else i + 1} given")
         except BaseException:
             for f in writing:  # an error or Ctrl-C: let the files being written finish or fail
                 f.cancel()
             raise
-    if ext == ".npy":
-        with atomic_open(path, "wb") as f:
-            np.save(f, np.stack(keep).astype(np.float32))
-    elif ext == ".gif":
+    if ext == ".gif":
         data = iio.imwrite("<bytes>", np.stack(keep), extension=".gif", duration=1000.0 / fps, loop=0)
         with atomic_open(path, "wb") as f:
             f.write(data)
