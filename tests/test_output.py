@@ -118,9 +118,10 @@ def test_an_npy_sequence_is_written_frame_by_frame_as_np_save_would(tmp_path, mo
     with open(tmp_path / "saved.npy", "wb") as f:
         np.save(f, np.stack(frames))
     assert out.read_bytes() == (tmp_path / "saved.npy").read_bytes()
-    for count in (2, 4):
-        with pytest.raises(ValueError, match="frames"):
-            write_sequence(str(tmp_path / f"c{count}.npy"), iter(frames), count, fps=12)
+    wrong = [(2, frames), (4, frames), (3, [*frames[:2], frames[2][:4]])]  # too many, too few, another shape
+    for count, given in wrong:
+        with pytest.raises(ValueError, match="frame"):
+            write_sequence(str(tmp_path / "c.npy"), iter(given), count, fps=12)
         assert sorted(p.name for p in tmp_path.iterdir()) == ["f.npy", "saved.npy"]
 
 

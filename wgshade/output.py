@@ -297,9 +297,11 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, 
                 elif ext == ".npy":  # frame by frame: 1 000 frames at 1024² would be 16 GB held, twice
                     if array is None:
                         array = stack.enter_context(atomic_open(path, "wb"))
-                        _npy_header(array, (count, *image.shape))
-                    if i >= count:
-                        raise ValueError(f"more than the {count} frames announced for {path}")
+                        first = image.shape
+                        _npy_header(array, (count, *first))
+                    if i >= count or image.shape != first:
+                        raise ValueError(f"frame {i} of {path}: more than the {count} frames announced, or not "
+                                         f"of the first frame's shape {first}")
                     array.write(np.ascontiguousarray(image, dtype="<f4").data)
                 else:
                     keep.append(image if image.dtype == np.uint8 else srgb_encode(image[..., :3]))
