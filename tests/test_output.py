@@ -101,9 +101,6 @@ def test_depth_applies_to_png_only(tmp_path):
     assert r.returncode == 2 and "--depth" in r.stderr
 
 
-_FRAMES = '[animation]\nframes = 3\n[[animation.path]]\nkey = "camera.eye"\norbit = 90\n'
-
-
 def test_an_npy_sequence_is_written_frame_by_frame_as_np_save_would(tmp_path, monkeypatch):
     """The frames go to the file as they come (none held), and the file is byte for byte what
     np.save writes of them stacked; a count that does not match leaves nothing behind."""
@@ -129,11 +126,11 @@ def test_a_gif_that_would_not_fit_in_memory_is_exit_2_before_rendering(tmp_path,
     """A GIF or an MP4 holds its 8-bit frames until the last: too many for the memory is a
     fault of the scene's frame count, named before anything renders; an .npy streams and
     is not refused."""
-    monkeypatch.setattr("wgshade.limits.available_memory", lambda: 10 ** 6)
-    scene = tmp_path / "s.toml"
-    scene.write_text(SCENE + _FRAMES.replace("frames = 3", "frames = 200"))
     import importlib.util
 
+    monkeypatch.setattr("wgshade.limits.available_memory", lambda: 10 ** 6)
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE + '[animation]\nframes = 200\n[[animation.path]]\nkey = "camera.eye"\norbit = 90\n')
     for ext in ("gif", "mp4") if importlib.util.find_spec("imageio_ffmpeg") else ("gif",):  # mp4: the [video] extra
         r = run_cli("render", scene, "--frames", "-o", tmp_path / f"a.{ext}")
         assert r.returncode == 2 and not list(tmp_path.glob("a.*"))
