@@ -853,3 +853,51 @@ def test_a_frame_keeps_the_triangles_it_draws_whatever_the_bound(renderer, monke
     monkeypatch.setattr(module, "object_mesh", lambda obj: made.append(obj) or real(obj))
     renderer.render(scene(objects, [L(position=(-2.0, 2.0, 3.0))], size=32))
     assert made == []
+
+
+def _narrowing_scenes() -> list:
+    """Scenes one after another into one target: a sphere moving about, another background,
+    two depth-tested objects, a plane over the whole view (no clear at all), the eye inside a
+    sphere (its vertices behind the eye: the drawn pixels not known), and the sphere again."""
+    light = [L(position=(2.0, 2.0, 3.0))]
+    sphere = lambda x, **kw: O(shape="sphere", segments=12, translate=(x, 0.2 * x, 0.0), scale=(0.5, 0.5, 0.5), **kw)  # noqa: E731
+
+    def blue(objects):
+        s = scene(objects, light, size=64)
+        s.render.background = (0.1, 0.2, 0.3)
+        return s
+
+    return [scene([sphere(0.0)], light, size=64), scene([sphere(0.9)], light, size=64),
+            scene([sphere(-1.2)], light, size=64), blue([sphere(-1.2)]), blue([sphere(0.4)]),
+            scene([sphere(0.3), O(shape="torus", translate=(-0.4, 0.0, -1.0))], light, size=64),
+            scene([O(shape="plane", scale=(20.0, 20.0, 1.0))], light, size=64),
+            scene([sphere(0.0)], light, size=64),
+            scene([O(shape="sphere", segments=12, scale=(10.0, 10.0, 10.0))], light, size=64,
+                  lighting=wgshade.Lighting(two_sided=True)),
+            scene([sphere(0.5)], light, size=64)]
+
+
+def test_the_clear_is_narrowed_to_the_pixels_the_frames_before_wrote(renderer, monkeypatch):
+    """Where the frames since the last clear wrote a small part of the target, the background
+    is drawn over that part only (Renderer._narrow_clear), and every image is the same, bit
+    for bit, as with the whole target cleared; a rectangle too small is caught."""
+    from wgshade.gpu import renderer as module
+
+    def images():
+        out = []
+        for s in _narrowing_scenes():
+            out.append(renderer.render(s))
+        return out
+
+    renderer._target = None
+    before = renderer.stats["clears_narrowed"]
+    narrowed = images()
+    assert renderer.stats["clears_narrowed"] - before >= 4
+    monkeypatch.setattr(module, "NARROW_CLEAR", -1.0)  # the whole target cleared every time
+    cleared = images()
+    assert all(np.array_equal(a.view(np.uint32), b.view(np.uint32)) for a, b in zip(narrowed, cleared, strict=True))
+    monkeypatch.setattr(module, "NARROW_CLEAR", 0.5)
+    monkeypatch.setattr(module, "BOUNDS_MARGIN", -4.0)  # a defect: the rectangle 4 px short on each side
+    renderer._target = None
+    short = images()
+    assert not all(np.array_equal(a, b) for a, b in zip(short, cleared, strict=True))

@@ -46,6 +46,8 @@ from .tiles import MAX_TILE, check_image_memory, tile_grid, tile_matrix
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
 SRGB8_WGSL = (Path(__file__).parent / "srgb8.wgsl").read_text(encoding="utf-8")
+BACKGROUND_WGSL = (Path(__file__).parent / "background.wgsl").read_text(encoding="utf-8")
+NARROW_CLEAR = 0.5  # the background is drawn over the pixels last written where they are less of the image
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
 GEOMETRY_CACHE = 64  # objects' triangles kept for reuse: at most this many ...
 GEOMETRY_CACHE_BYTES = 1 << 30  # ... and this much memory beyond what the frame in hand draws
@@ -66,6 +68,10 @@ class _Target:
     readback8: tuple = ()  # two readback buffers for 8-bit frames
     lent: ReadbackPool | None = None  # readback buffers lent to float frames (``copy=False``)
     lent8: ReadbackPool | None = None  # and to 8-bit ones
+    # (x0, y0, x1, y1): the pixels that may differ from ``cleared``, the background of the last
+    # clear (every other pixel holds it); None: not known, the next frame clears all
+    written: tuple | None = None
+    cleared: tuple | None = None
 
 
 def same_values(a, b) -> bool:
@@ -124,6 +130,7 @@ class _FramePlan:
     tiles: list | None = None  # (x0, y0, width, height) of each tile, or None for one pass
     frame: tuple | None = None  # (buffer, struct, row, view-projection) to rewrite per tile
     clear: bool = True  # False: the draws cover every pixel (a lone plane over the view)
+    bounds: tuple | None = None  # (x0, y0, x1, y1) holding every pixel drawn (_drawn_bounds); None: not known
     fingerprint: bytes | None | bool = False  # the validated scene pickled (None: it does not pickle)
 
     def still_valid(self, scene: Scene) -> bool:
@@ -222,6 +229,34 @@ def _covers(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> bool:
     return covers_image(gb.positions[plane_corners(obj.segments)], vp, w, h)
 
 
+BOUNDS_MARGIN = 2.0  # px: the GPU's float32 transform and snapping move a corner far less
+
+
+def _drawn_bounds(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> tuple | None:
+    """(x0, y0, x1, y1), the pixels that hold every pixel centre the draws may cover: the box
+    of their projected vertices, :data:`BOUNDS_MARGIN` wider, in the image; None where a vertex
+    is at or behind the eye (its triangles are clipped into new corners)."""
+    x0 = y0 = np.inf
+    x1 = y1 = -np.inf
+    for _, _, _, gb, _, _ in objects:
+        clip = gb.clip(vp)
+        if not len(clip):
+            continue
+        cw = clip[:, 3]
+        if not cw.min() > 0.0:
+            return None
+        sx, sy = clip[:, 0] / cw, clip[:, 1] / cw
+        x0, x1 = min(x0, (sx.min() + 1.0) * (w / 2.0)), max(x1, (sx.max() + 1.0) * (w / 2.0))
+        y0, y1 = min(y0, (1.0 - sy.max()) * (h / 2.0)), max(y1, (1.0 - sy.min()) * (h / 2.0))
+    if x0 == np.inf:
+        return 0, 0, 0, 0
+    if not all(map(math.isfinite, (x0, x1, y0, y1))):
+        return None
+    m = BOUNDS_MARGIN
+    return (int(min(max(math.floor(x0 - m), 0), w)), int(min(max(math.floor(y0 - m), 0), h)),
+            int(min(max(math.ceil(x1 + m), 0), w)), int(min(max(math.ceil(y1 + m), 0), h)))
+
+
 class Renderer:
     """Renders scenes on one long-lived wgpu device.
 
@@ -266,12 +301,13 @@ class Renderer:
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.sources = read_sources(self.shader_dir)
         self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0,
-                      "clears_left_out": 0, "depth_tests_left_out": 0, "triangles_left_out": 0}
+                      "clears_left_out": 0, "clears_narrowed": 0, "depth_tests_left_out": 0, "triangles_left_out": 0}
         self._pipelines: dict[tuple[PipelineKey, bool], wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
         self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()  # least recently drawn first
         self._frames_planned = 0
+        self._background_pipelines: tuple | None = None  # (bind group layout, {depth: pipeline}), made when first needed
         self._storage: dict[tuple, wgpu.GPUBuffer] = {}  # reusable buffer slots by name
         self._uploaded: dict[tuple, bytes] = {}  # what each slot holds
         self._groups: dict[tuple, wgpu.GPUBindGroup] = {}  # keyed by the buffer objects they bind
@@ -667,7 +703,8 @@ class Renderer:
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,
-                          tuple(s.render.background), (w, h), tiles, frame, clear=depth or not _covers(objects, vp, w, h))
+                          tuple(s.render.background), (w, h), tiles, frame, clear=depth or not _covers(objects, vp, w, h),
+                          bounds=_drawn_bounds(objects, vp, w, h) if tiles is None else None)
 
     def _draw8(self, plan: "_FramePlan", copy: bool = True) -> np.ndarray:
         """The frame as 8-bit sRGB (H, W, 3): encoded on the device, or for tiled frames on
@@ -761,6 +798,7 @@ class Renderer:
         """
         h, w = image.shape[:2]
         target = self._target_for(w, h)
+        target.written = None  # the image replaces what the frames left: the next frame clears all
         self.device.queue.write_texture({"texture": target.colour}, np.ascontiguousarray(image, np.float32),
                                         {"bytes_per_row": 16 * w, "rows_per_image": h}, (w, h, 1))
         readback = self._encoder(target)[0]
@@ -855,11 +893,25 @@ class Renderer:
                  "depth_store_op": wgpu.StoreOp.discard, "depth_clear_value": 1.0}
         self.stats["clears_left_out"] += not plan.clear
         self.stats["depth_tests_left_out"] += not plan.depth
+        narrow = self._narrow_clear(plan) if plan.clear and viewport is None else None
         rp = encoder.begin_render_pass(  # lavapipe clears in a pass of its own: 1 ms of a 256² frame
-            color_attachments=[{"view": target.colour_view, "load_op": wgpu.LoadOp.clear if plan.clear else wgpu.LoadOp.load,
+            color_attachments=[{"view": target.colour_view,
+                                "load_op": wgpu.LoadOp.clear if plan.clear and narrow is None else wgpu.LoadOp.load,
                                 "store_op": wgpu.StoreOp.store, "clear_value": (bg[0], bg[1], bg[2], 0.0)}],
             depth_stencil_attachment=depth if plan.depth else None,
         )
+        if narrow is not None:
+            self.stats["clears_narrowed"] += 1
+            x0, y0, x1, y1 = narrow
+            if x1 > x0 and y1 > y0:
+                pipeline, group = self._background(bg, plan.depth)
+                rp.set_pipeline(pipeline)
+                rp.set_bind_group(0, group)
+                rp.set_scissor_rect(x0, y0, x1 - x0, y1 - y0)
+                rp.draw(3)
+                rp.set_scissor_rect(0, 0, target.width, target.height)
+        # what the target holds after this pass, for the next one's clear
+        target.written, target.cleared = (plan.bounds, bg) if plan.clear and viewport is None else (None, None)
         if viewport is not None:
             rp.set_viewport(*viewport, 0.0, 1.0)
             rp.set_scissor_rect(0, 0, w, h)
@@ -886,6 +938,45 @@ class Renderer:
                 {"buffer": readback, "offset": 0, "bytes_per_row": target.row_bytes, "rows_per_image": h},
                 (w, h, 1))
         self.device.queue.submit([encoder.finish()])
+
+    def _narrow_clear(self, plan: "_FramePlan") -> tuple | None:
+        """The pixels to draw the background over instead of clearing the whole target: those
+        the frames since its last clear may have written (:attr:`_Target.written`), where the
+        background is the same and they are less than :data:`NARROW_CLEAR` of the target; None:
+        clear it all. lavapipe's clear writes every pixel in a pass of its own (2.6 ms of a
+        15 ms frame of the sphere at 1024²), and a lone object often covers a small part."""
+        target = plan.target
+        rect = target.written
+        if rect is None or target.cleared != plan.background:
+            return None
+        x0, y0, x1, y1 = rect
+        if max(x1 - x0, 0) * max(y1 - y0, 0) > NARROW_CLEAR * target.width * target.height:
+            return None
+        return rect
+
+    def _background(self, bg: tuple, depth: bool) -> tuple:
+        """The pipeline that draws the background (wgshade/gpu/background.wgsl), for a pass with
+        or without a depth attachment, and the bind group of its colour, (bg, 0) as the clear
+        would write it."""
+        if self._background_pipelines is None:
+            module = self.device.create_shader_module(code=BACKGROUND_WGSL)
+            layout = self.device.create_bind_group_layout(entries=[
+                {"binding": 0, "visibility": wgpu.ShaderStage.FRAGMENT, "buffer": {"type": wgpu.BufferBindingType.uniform}}])
+            pipeline_layout = self.device.create_pipeline_layout(bind_group_layouts=[layout])
+            self._background_pipelines = layout, {d: self.device.create_render_pipeline(
+                layout=pipeline_layout, primitive={"topology": wgpu.PrimitiveTopology.triangle_list},
+                vertex={"module": module, "entry_point": "vs_background", "buffers": []},
+                depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": False,
+                               "depth_compare": wgpu.CompareFunction.always} if d else None,
+                fragment={"module": module, "entry_point": "fs_background", "targets": [{"format": COLOUR_FORMAT}]})
+                for d in (False, True)}
+        layout, pipelines = self._background_pipelines
+        buf = self._buffer(("background",), np.array([bg[0], bg[1], bg[2], 0.0], np.float32), wgpu.BufferUsage.UNIFORM)
+        gkey = ("background", buf)
+        if gkey not in self._groups:
+            self._groups[gkey] = self.device.create_bind_group(layout=layout, entries=[
+                {"binding": 0, "resource": {"buffer": buf}}])
+        return pipelines[depth], self._groups[gkey]
 
     @staticmethod
     def _copy_out(target: _Target, readback: wgpu.GPUBuffer, w: int, h: int,
