@@ -8,6 +8,7 @@ import importlib
 import pathlib
 import sys
 
+import numpy as np
 import pytest
 
 TOOLS = pathlib.Path(__file__).resolve().parent.parent / "tools"
@@ -61,6 +62,38 @@ def test_the_peers_cull_back_faces_where_wgshade_does(bench, renderer):
         assert bench.renders_with_clear(renderer, s) is culls  # the full-view plane needs no clear
     cases = bench.culling_case([32], 1, 1, frames=2)  # raises unless culled and uncut images are equal
     assert len(cases) == 3 and all(len(t["culled"]) == len(t["every face"]) > 0 for _, t in cases)
+
+
+def test_the_peers_narrow_their_clear_where_wgshade_does_and_draw_the_same(bench, renderer):
+    """The same work: where no depth is tested, wgshade and both peers clear only the box the
+    last frame drew; frame after frame, a peer narrowing gives the images of it clearing all,
+    bit for bit (the bare pipeline over a moving camera), and wgshade's within the mesh
+    tolerance."""
+    import tomllib
+
+    import wgshade
+    from wgshade.geometry.camera import view_projection
+    from wgshade.scene.animation import frame_scenes
+
+    bare = _tool("bare")
+    orbit = wgshade.scene_from_dict(tomllib.loads(bench.CAMERA_SEQUENCE.replace("512", "64")))
+    frames = frame_scenes(orbit, 6)
+    assert not bench.peer_tests_depth(frames[0])
+    _, *inputs = bench.peer_inputs(frames[0])
+    narrowed, clearing = (bare.make_mesh_frame(*inputs, depth=False, cull=True, narrowed=n) for n in (True, False))
+    before = renderer.stats["clears_narrowed"]
+    ours = list(renderer.render_frames(orbit, 6))
+    assert renderer.stats["clears_narrowed"] - before == 5  # every frame but the first
+    for f, image in zip(frames, ours, strict=True):
+        vp = view_projection(f.camera, 64, 64)
+        narrowed[2](vp, f.camera.eye)
+        clearing[2](vp, f.camera.eye)
+        a, b = narrowed[0](), clearing[0]()
+        assert np.array_equal(a.view(np.uint32), b.view(np.uint32))
+        assert np.abs(a - image).max() <= bench.MESH_TOL
+    gl = bench.gl_for(frames[0])  # moderngl, its camera fixed: the first frame clears all, the rest the box
+    first = gl()
+    assert all(np.array_equal(first, gl()) for _ in range(2)) and np.abs(first - ours[0]).max() <= bench.MESH_TOL
 
 
 def test_the_reference_cases_scene_is_the_4608_triangle_torus(bench):

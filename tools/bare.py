@@ -27,6 +27,34 @@ struct V { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32> };
 }"""
 
 
+def drawn_box(positions, vp, size: int) -> tuple | None:
+    """(x0, y0, x1, y1) pixels, rows from the top, holding every pixel the triangles may cover:
+    their projected vertices' box, 2 px wider; None where a vertex is at or behind the eye.
+    What a program of its own would track to clear only what its last frame drew."""
+    p = np.asarray(positions, np.float64)
+    clip = p @ np.asarray(vp)[:, :3].T + np.asarray(vp)[:, 3]
+    if not clip[:, 3].min() > 0:
+        return None
+    x, y = clip[:, 0] / clip[:, 3], clip[:, 1] / clip[:, 3]
+    box = ((x.min() + 1) * size / 2 - 2, (1 - y.max()) * size / 2 - 2, (x.max() + 1) * size / 2 + 2,
+           (1 - y.min()) * size / 2 + 2)
+    return tuple(int(min(max(np.floor(v) if i < 2 else np.ceil(v), 0), size)) for i, v in enumerate(box))
+
+
+def narrow(box: tuple | None, size: int) -> bool:
+    """Whether to clear only ``box`` (what the last frame drew) rather than every pixel: as
+    wgshade does, where it is known and under half of the image."""
+    return box is not None and (box[2] - box[0]) * (box[3] - box[1]) <= 0.5 * size * size
+
+
+BACKGROUND = """
+@vertex fn vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    return vec4<f32>(f32(i32(i & 1u) * 4 - 1), f32(i32(i >> 1u) * 4 - 1), 0.0, 1.0);
+}
+@fragment fn fs() -> @location(0) vec4<f32> { return vec4<f32>(0.0); }
+"""
+
+
 def submit_and_read(dev, enc, tex, rb, size: int, row: int) -> np.ndarray:
     """Copy the target into the mapped buffer, submit, and take one copy out to NumPy."""
     enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
@@ -103,12 +131,14 @@ struct V { @builtin(position) clip: vec4<f32>, @location(0) p: vec3<f32>, @locat
 
 
 def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights, shininess: float,
-                    depth: bool = True, device=None, cull: bool = False):
+                    depth: bool = True, device=None, cull: bool = False, narrowed: bool = False):
     """The same per-pixel Phong work for any triangles and N point lights (no attenuation):
     ``lights`` is [(position, ρd·Id, ρs·Is), ...] with the colour products formed by the caller,
     as wgshade does; ``cull`` draws front (counter-clockwise) faces only. Returns ``(frame,
     set_light, set_camera)``: ``frame()`` renders and reads back, ``set_light(i, position)``
-    rewrites one light's position and ``set_camera(vp, eye)`` the camera (for frame sequences)."""
+    rewrites one light's position and ``set_camera(vp, eye)`` the camera (for frame sequences).
+    ``narrowed`` (no depth test): instead of clearing every pixel, the background is drawn over
+    the box the last frame drew (:func:`drawn_box`, :func:`narrow`), as wgshade does."""
     dev = device or wgpu.gpu.request_adapter_sync(power_preference="high-performance").request_device_sync()
     mod = dev.create_shader_module(code=MESH_CODE.replace("{n}", str(len(lights))).replace(
         "{f:.1f}", f"{float(shininess):.1f}"))
@@ -141,13 +171,30 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
     row = -(-16 * size // 256) * 256
     rb = dev.create_buffer(size=row * size, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
     sync = dev.create_buffer(size=16, usage=wgpu.BufferUsage.COPY_SRC)
+    state = {"vp": np.asarray(vp, np.float64), "last": None}  # the box the last frame drew
+    if narrowed:
+        assert not depth, "the narrowed clear is measured where neither tests depth"
+        bmod = dev.create_shader_module(code=BACKGROUND)
+        background = dev.create_render_pipeline(layout="auto", vertex={"module": bmod, "entry_point": "vs", "buffers": []},
+                                                fragment={"module": bmod, "entry_point": "fs",
+                                                          "targets": [{"format": "rgba32float"}]})
 
     def frame(readback: bool = True):
         enc = dev.create_command_encoder()
+        last = state["last"]
+        only_box = narrowed and narrow(last, size)
         rp = enc.begin_render_pass(
-            color_attachments=[{"view": view, "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}],
+            color_attachments=[{"view": view, "load_op": "load" if only_box else "clear", "store_op": "store",
+                                "clear_value": (0, 0, 0, 0)}],
             depth_stencil_attachment={"view": dview, "depth_load_op": "clear", "depth_store_op": "discard",
                                       "depth_clear_value": 1.0} if depth else None)
+        if only_box and last[2] > last[0] and last[3] > last[1]:
+            rp.set_pipeline(background)
+            rp.set_scissor_rect(last[0], last[1], last[2] - last[0], last[3] - last[1])
+            rp.draw(3)
+            rp.set_scissor_rect(0, 0, size, size)
+        if narrowed:
+            state["last"] = drawn_box(positions, state["vp"], size)
         rp.set_pipeline(pipe)
         rp.set_bind_group(0, bg)
         rp.set_vertex_buffer(0, vbuf)
@@ -164,6 +211,7 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
         dev.queue.write_buffer(lbuf, 48 * i, np.asarray(position, np.float32).tobytes())
 
     def set_camera(view_proj, eye) -> None:
+        state["vp"] = np.asarray(view_proj, np.float64)
         ub[:16], ub[16:19] = np.asarray(view_proj, np.float32).T.ravel(), eye
         dev.queue.write_buffer(ubuf, 0, ub.tobytes())
 

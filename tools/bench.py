@@ -174,7 +174,8 @@ def peer_tests_depth(scene) -> bool:
 def bare_for(scene, device=None):
     """The bare mesh pipeline for ``scene`` (:func:`peer_inputs`), hand-written WGSL."""
     _, *inputs = peer_inputs(scene)
-    return bare.make_mesh_frame(*inputs, depth=peer_tests_depth(scene), device=device, cull=peer_culls(scene))
+    depth = peer_tests_depth(scene)  # without a depth test, the peers narrow their clear as wgshade does
+    return bare.make_mesh_frame(*inputs, depth=depth, device=device, cull=peer_culls(scene), narrowed=not depth)
 
 
 def mesh_case(text: str, repeat: int, rounds: int) -> dict[str, list[float]]:
@@ -524,7 +525,8 @@ def gl_for(scene, shading: str = "phong"):
     import gl_peer  # noqa: PLC0415 (needs moderngl, the [bench] extra)
 
     _, *inputs = peer_inputs(scene)
-    return gl_peer.make_mesh_frame(*inputs, shading=shading, cull=peer_culls(scene), depth=peer_tests_depth(scene))
+    depth = peer_tests_depth(scene)
+    return gl_peer.make_mesh_frame(*inputs, shading=shading, cull=peer_culls(scene), depth=depth, narrowed=not depth)
 
 
 def gl_cases(sizes: list[int], repeat: int, rounds: int, sphere: int = 1024) -> list[tuple[str, dict[str, list[float]]]]:

@@ -146,10 +146,17 @@ def make_plane_frame(size: int, clear: bool = True):
 
 
 def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights, shininess: float, *,
-                    shading: str = "phong", cull: bool = False, depth: bool = True):
+                    shading: str = "phong", cull: bool = False, depth: bool = True, narrowed: bool = False):
     """Indexed triangles lit by N point lights, Phong (per pixel) or Gouraud (per vertex,
     colours interpolated), with a depth test unless ``depth`` is False; ``lights`` as in
-    tools/bare.py; ``cull`` draws front (counter-clockwise) faces only."""
+    tools/bare.py; ``cull`` draws front (counter-clockwise) faces only. ``narrowed`` (no depth
+    test): a scissored clear of the box the last frame drew (``bare.drawn_box``) instead of a
+    clear of every pixel, as wgshade does."""
+    import bare  # noqa: PLC0415 (tools/bare.py: the box, worked out as the bare pipeline does)
+
+    assert not (narrowed and depth), "the narrowed clear is measured where neither tests depth"
+    box = bare.drawn_box(positions, vp, size)  # the camera does not move: the same every frame
+    last = [None]
     ctx = context()
     lighting = LIGHTING.replace("@N@", str(len(lights))).replace("@F@", f"{float(shininess):.1f}")
     vs, fs = (PHONG_VS, PHONG_FS) if shading == "phong" else (GOURAUD_VS, GOURAUD_FS)
@@ -168,7 +175,13 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
         fbo.use()
         (ctx.enable if depth else ctx.disable)(ctx.DEPTH_TEST)
         (ctx.enable if cull else ctx.disable)(ctx.CULL_FACE)  # GL's defaults: cull back, front counter-clockwise
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        if narrowed and bare.narrow(last[0], size):
+            x0, y0, x1, y1 = last[0]
+            if x1 > x0 and y1 > y0:
+                fbo.clear(0.0, 0.0, 0.0, 0.0, viewport=(x0, size - y1, x1 - x0, y1 - y0))  # GL's rows from the bottom
+        else:
+            fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        last[0] = box if narrowed else None
         vao.render()
         return _read(fbo, size, size)
 
