@@ -897,7 +897,7 @@ def test_the_clear_is_narrowed_to_the_pixels_the_frames_before_wrote(renderer, m
     cleared = images()
     assert all(np.array_equal(a.view(np.uint32), b.view(np.uint32)) for a, b in zip(narrowed, cleared, strict=True))
     monkeypatch.setattr(module, "NARROW_CLEAR", 0.5)
-    monkeypatch.setattr(module, "BOUNDS_MARGIN", -4.0)  # a defect: the rectangle 4 px short on each side
+    monkeypatch.setattr(module, "BOX_MARGIN", -4.0)  # a defect: the rectangle 4 px short on each side
     renderer._target = None
     short = images()
     assert not all(np.array_equal(a, b) for a, b in zip(short, cleared, strict=True))

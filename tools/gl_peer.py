@@ -155,7 +155,7 @@ def make_mesh_frame(size: int, positions, normals, faces, vp, eye, base, lights,
     import bare  # noqa: PLC0415 (tools/bare.py: the box, worked out as the bare pipeline does)
 
     assert not (narrowed and depth), "the narrowed clear is measured where neither tests depth"
-    box = bare.drawn_box(positions, vp, size)  # the camera does not move: the same every frame
+    box = bare.drawn_box(positions, vp, size) if narrowed else None  # the camera does not move: the same every frame
     last = [None]
     ctx = context()
     lighting = LIGHTING.replace("@N@", str(len(lights))).replace("@F@", f"{float(shininess):.1f}")

@@ -130,7 +130,7 @@ class _FramePlan:
     tiles: list | None = None  # (x0, y0, width, height) of each tile, or None for one pass
     frame: tuple | None = None  # (buffer, struct, row, view-projection) to rewrite per tile
     clear: bool = True  # False: the draws cover every pixel (a lone plane over the view)
-    bounds: tuple | None = None  # (x0, y0, x1, y1) holding every pixel drawn (_drawn_bounds); None: not known
+    screen_box: tuple | None = None  # (x0, y0, x1, y1) holding every pixel drawn (_screen_box); None: not known
     fingerprint: bytes | None | bool = False  # the validated scene pickled (None: it does not pickle)
 
     def still_valid(self, scene: Scene) -> bool:
@@ -229,12 +229,12 @@ def _covers(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> bool:
     return covers_image(gb.positions[plane_corners(obj.segments)], vp, w, h)
 
 
-BOUNDS_MARGIN = 2.0  # px: the GPU's float32 transform and snapping move a corner far less
+BOX_MARGIN = 2.0  # px: the GPU's float32 transform and snapping move a corner far less
 
 
-def _drawn_bounds(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> tuple | None:
+def _screen_box(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> tuple | None:
     """(x0, y0, x1, y1), the pixels that hold every pixel centre the draws may cover: the box
-    of their projected vertices, :data:`BOUNDS_MARGIN` wider, in the image; None where a vertex
+    of their projected vertices, :data:`BOX_MARGIN` wider, in the image; None where a vertex
     is at or behind the eye (its triangles are clipped into new corners)."""
     x0 = y0 = np.inf
     x1 = y1 = -np.inf
@@ -252,7 +252,7 @@ def _drawn_bounds(objects: list[tuple], vp: np.ndarray, w: int, h: int) -> tuple
         return 0, 0, 0, 0
     if not all(map(math.isfinite, (x0, x1, y0, y1))):
         return None
-    m = BOUNDS_MARGIN
+    m = BOX_MARGIN
     return (int(min(max(math.floor(x0 - m), 0), w)), int(min(max(math.floor(y0 - m), 0), h)),
             int(min(max(math.ceil(x1 + m), 0), w)), int(min(max(math.ceil(y1 + m), 0), h)))
 
@@ -702,9 +702,10 @@ class Renderer:
                 planes = self._planes(gb, key, vp, w, h, obj.interpolation == "screen", culled[id(gb)])
             draws.append((pipeline, self._material_group(i, obj, s, f), gb, planes, cull))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
+        clear = depth or not _covers(objects, vp, w, h)
+        box = _screen_box(objects, vp, w, h) if clear and tiles is None else None  # only a cleared pass keeps one
         return _FramePlan(v, _mesh_mtimes(v), self._target_for(tw, th), depth, frame_group, draws,
-                          tuple(s.render.background), (w, h), tiles, frame, clear=depth or not _covers(objects, vp, w, h),
-                          bounds=_drawn_bounds(objects, vp, w, h) if tiles is None else None)
+                          tuple(s.render.background), (w, h), tiles, frame, clear=clear, screen_box=box)
 
     def _draw8(self, plan: "_FramePlan", copy: bool = True) -> np.ndarray:
         """The frame as 8-bit sRGB (H, W, 3): encoded on the device, or for tiled frames on
@@ -911,7 +912,7 @@ class Renderer:
                 rp.draw(3)
                 rp.set_scissor_rect(0, 0, target.width, target.height)
         # what the target holds after this pass, for the next one's clear
-        target.written, target.cleared = (plan.bounds, bg) if plan.clear and viewport is None else (None, None)
+        target.written, target.cleared = (plan.screen_box, bg) if plan.clear and viewport is None else (None, None)
         if viewport is not None:
             rp.set_viewport(*viewport, 0.0, 1.0)
             rp.set_scissor_rect(0, 0, w, h)
