@@ -643,13 +643,14 @@ def _set_up_whole(monkeypatch):
 
 
 @pytest.mark.parametrize("name", LEFT_OUT)
-def test_triangles_the_gpu_cannot_draw_get_no_set_up(renderer, monkeypatch, name):
+def test_triangles_the_gpu_cannot_draw_get_no_set_up(monkeypatch, name):
     """Sure back faces of a culled solid and triangles beyond the image get zeros for their
     planes and are not drawn: the image is the one of every triangle set up and drawn, bit
     for bit at every pixel (a drawn triangle's planes are the same bits, in the same order),
     and a share of the triangles is left out."""
     objects, sections, share = LEFT_OUT[name]
     s = wgshade.validate_scene(scene(objects, [POINT, SUN], size=96, **sections))
+    renderer = wgshade.Renderer()  # its own: a renderer that drew this scene before sets up nothing
     before = renderer.stats["triangles_left_out"]
     image = renderer.render(s)
     left_out = renderer.stats["triangles_left_out"] - before

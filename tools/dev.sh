@@ -61,7 +61,7 @@ case "$cmd" in
         echo "--- examples/ci-project, as a user's CI runs it" >&2
         bash "$root/tools/example_ci.sh"
         echo "--- again with LP_NATIVE_VECTOR_WIDTH=128" >&2
-        exec env LP_NATIVE_VECTOR_WIDTH=128 "$venv/bin/python" -m pytest -q -p no:cacheprovider "${other_paths[@]}"
+        exec env LP_NATIVE_VECTOR_WIDTH=128 "$venv/bin/python" -m pytest -n 2 -q -p no:cacheprovider "${other_paths[@]}"
         ;;
     "") echo "usage: bash tools/dev.sh test | render|reference|check ... (wgshade's commands)" >&2; exit 2 ;;
     *) exec "$venv/bin/wgshade" "$cmd" "$@" ;;
