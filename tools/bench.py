@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -237,25 +238,52 @@ def _sequence_scene(size: int, camera: bool = False):
     return wgshade.scene_from_dict(tomllib.loads(text))
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process so far, every thread's (lavapipe's rasterizer threads too)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def throughput_case(frames: int, rounds: int, *, camera: bool = False, size: int = 512) -> dict[str, list[float]]:
     """A float32 frame sequence through render_frames (frame k+1 drawn while frame k is read
-    back and used) against the same frames rendered one at a time. Seconds per frame."""
+    back and used) against the same frames rendered one at a time. Seconds per frame, and
+    the CPU seconds per frame of the sequence ("sequence cpu"): no schedule on C cores can
+    take less than cpu / C a frame, which bounds what overlapping can gain. And two renderers
+    (two devices, so two lavapipe queues) each rendering every other frame one at a time, in
+    two threads: frames overlapping across devices instead of in one queue."""
+    import threading  # noqa: PLC0415
+
+    import wgshade  # noqa: PLC0415
     from wgshade.scene.animation import frame_scenes  # noqa: PLC0415
 
     s = _sequence_scene(size, camera)
-    renderer = _renderer()
+    renderer, other = _renderer(), wgshade.Renderer()
     scenes = frame_scenes(s, frames)
-    out: dict[str, list[float]] = {"sequence": [], "one at a time": []}
+    out: dict[str, list[float]] = {"sequence": [], "one at a time": [], "sequence cpu": [], "two renderers": []}
     list(renderer.render_frames(s, 2))  # warm
+    list(other.render_frames(s, 2))
+
+    def every_other(r, first: int) -> None:
+        for f in scenes[first::2]:
+            r.render(f)
+
     for _ in range(rounds):
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), _cpu_seconds()
         for _image in renderer.render_frames(s, frames):
             pass
         out["sequence"].append((time.perf_counter() - t) / frames)
+        out["sequence cpu"].append((_cpu_seconds() - cpu) / frames)
         t = time.perf_counter()
         for f in scenes:
             renderer.render(f)
         out["one at a time"].append((time.perf_counter() - t) / frames)
+        t = time.perf_counter()
+        threads = [threading.Thread(target=every_other, args=(r, i)) for i, r in enumerate((renderer, other))]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+        out["two renderers"].append((time.perf_counter() - t) / frames)
     return out
 
 
@@ -653,13 +681,18 @@ def print_pygfx(repeat: int) -> None:
 
 
 def print_throughput(rounds: int) -> None:
+    cores = len(os.sched_getaffinity(0))
     print("\n| frame sequence, sphere, 3 lights, float32, per frame | one at a time | render_frames | "
-          "throughput gain | goal |\n|---|---|---|---|---|")
+          f"throughput gain | CPU a frame (all threads) | most gain on {cores} cores | two renderers in two threads | goal |"
+          "\n|---|---|---|---|---|---|---|---|")
     for label, kw in (("a light on a path, 512², 30 frames", {}),
                       ("the camera on an orbit, 512², 30 frames", {"camera": True})):
         t = throughput_case(30, rounds, **kw)
-        gain = statistics.median(t["one at a time"]) / statistics.median(t["sequence"])
-        print(f"| {label} | {fmt(t['one at a time'])} | {fmt(t['sequence'])} | {gain:.2f}× | 1.5× |", flush=True)
+        one, cpu = statistics.median(t["one at a time"]), statistics.median(t["sequence cpu"])
+        gain = one / statistics.median(t["sequence"])
+        print(f"| {label} | {fmt(t['one at a time'])} | {fmt(t['sequence'])} | {gain:.2f}× | "
+              f"{fmt(t['sequence cpu'])} | {one / (cpu / cores):.2f}× | "
+              f"{fmt(t['two renderers'])}, {one / statistics.median(t['two renderers']):.2f}× | 1.5× |", flush=True)
     t = png_sequence_case(8, rounds)
     m = {k: statistics.median(v) for k, v in t.items()}
     print("\n| 2048² sequence to numbered PNGs, 8 frames, per frame | before | now | gain | goal |\n|---|---|---|---|---|")
