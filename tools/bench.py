@@ -526,6 +526,7 @@ def reference_times(repeat: int, size: int = 256) -> dict[str, list[float]]:
 
 def geometry_times(repeat: int) -> dict[str, list[float]]:
     import wgshade
+    from wgshade.geometry import objects
     from wgshade.geometry.objects import object_mesh
 
     cases = {
@@ -539,12 +540,18 @@ def geometry_times(repeat: int) -> dict[str, list[float]]:
     for name, obj in cases.items():
         v = wgshade.validate_scene(wgshade.Scene(objects=[obj])).objects[0]
         object_mesh(v)  # first use imports scikit-image
-        out[name] = []
+        made, again = [], []
         for _ in range(repeat):
+            with objects._object_space_lock:  # made anew: the shapes of the last frames are kept
+                objects._OBJECT_SPACE.clear()
             t = time.perf_counter()
             mesh = object_mesh(v)
-            out[name].append(time.perf_counter() - t)
-        out[f"{name} ({mesh.triangles} triangles)"] = out.pop(name)
+            made.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            object_mesh(v)
+            again.append(time.perf_counter() - t)
+        out[f"{name} ({mesh.triangles} triangles)"] = made
+        out[f"{name}, the same shape again (kept from the frame before)"] = again
     return out
 
 
