@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from wgshade import Camera, Object
+from wgshade import Camera, Object, limits
 from wgshade.geometry.camera import projection_matrix, view_matrix
 from wgshade.geometry.meshes import load_mesh
 from wgshade.geometry.objects import model_matrix, object_mesh
@@ -326,7 +326,7 @@ def test_a_mesh_file_is_parsed_once_for_validation_geometry_and_rendering_again(
     parses = []
     real = trimesh.load_scene
     monkeypatch.setattr(trimesh, "load_scene", lambda *a, **k: parses.append(a) or real(*a, **k))
-    geometry._load_mesh_cached.cache_clear()
+    geometry._LOADED.clear()
     for _ in range(3):
         s = load_scene(tmp_path / "s.toml")
         object_mesh(s.objects[0])
@@ -482,6 +482,34 @@ def test_covers_image_needs_every_pixel_centre_inside_and_nothing_clipped():
     assert not covers_image(square * [0.99, 1, 1], ortho, 64, 64)
 
 
+def test_the_shapes_and_mesh_files_kept_are_bounded_in_bytes(tmp_path, monkeypatch):
+    """The loaded mesh files and the object-space shapes are each kept within a byte bound,
+    not a count alone: with room for about one mesh, only the newest stays (and is not parsed
+    again), and objects made from the files are the same as before."""
+    import wgshade.geometry.meshes as geometry
+    from wgshade.geometry import objects
+    from wgshade.scene.validate import load_scene
+
+    scenes = []
+    for i in range(3):
+        trimesh.creation.icosphere(subdivisions=3, radius=1.0 + i).export(tmp_path / f"m{i}.ply")
+        (tmp_path / f"s{i}.toml").write_text(f'[[object]]\nshape = "mesh"\npath = "m{i}.ply"\n')
+        scenes.append(load_scene(tmp_path / f"s{i}.toml"))
+    expected = [object_mesh(s.objects[0]) for s in scenes]
+    one = geometry._mesh_bytes(geometry.load_mesh(str(tmp_path / "m2.ply")))
+    monkeypatch.setattr(geometry, "_LOADED", limits.BoundedCache(8, int(1.5 * one), geometry._mesh_bytes))
+    monkeypatch.setattr(objects, "_OBJECT_SPACE", limits.BoundedCache(8, int(1.5 * one), objects._OBJECT_SPACE._size))
+    parses = []
+    real = geometry._parse_mesh
+    monkeypatch.setattr(geometry, "_parse_mesh", lambda path: parses.append(path) or real(path))
+    for s, mesh in zip(scenes, expected, strict=True):
+        again = object_mesh(s.objects[0])
+        assert np.array_equal(again.positions, mesh.positions) and np.array_equal(again.faces, mesh.faces)
+    assert len(parses) == 3 and len(geometry._LOADED) == 1 and len(objects._OBJECT_SPACE) == 1
+    object_mesh(scenes[2].objects[0])  # the newest is kept
+    assert len(parses) == 3
+
+
 def test_a_moved_object_keeps_its_shape_in_object_space(monkeypatch):
     """Only the transform differs between the frames of a moving object: its object-space
     triangles are made once and shared read-only; the world-space ones are new each time,
@@ -494,12 +522,12 @@ def test_a_moved_object_keeps_its_shape_in_object_space(monkeypatch):
     made = []
     real = objects._base_shape
     monkeypatch.setattr(objects, "_base_shape", lambda obj: made.append(obj.shape) or real(obj))
-    monkeypatch.setattr(objects, "_OBJECT_SPACE", objects.OrderedDict())
+    monkeypatch.setattr(objects, "_OBJECT_SPACE", objects.BoundedCache(8, 1 << 29, lambda hit: 0))
     meshes = [object_mesh(torus(t)) for t in (0.0, 0.5, 1.0)]
     assert made == ["torus"]
     vertices, normals, faces, _ = objects._object_space(torus(0.0))
     assert not (vertices.flags.writeable or normals.flags.writeable or faces.flags.writeable)
-    monkeypatch.setattr(objects, "_OBJECT_SPACE", objects.OrderedDict())  # from scratch
+    monkeypatch.setattr(objects, "_OBJECT_SPACE", objects.BoundedCache(8, 1 << 29, lambda hit: 0))  # from scratch
     fresh = object_mesh(torus(1.0))
     assert np.array_equal(fresh.positions, meshes[2].positions) and np.array_equal(fresh.normals, meshes[2].normals)
     assert not np.array_equal(meshes[0].positions, meshes[2].positions)

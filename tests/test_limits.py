@@ -1,4 +1,5 @@
-"""Host resources (wgshade/limits.py): the threads that NumPy work is split across."""
+"""Host resources (wgshade/limits.py): the threads that NumPy work is split across, and the
+caches bounded in bytes as well as entries."""
 
 from __future__ import annotations
 
@@ -49,3 +50,20 @@ def test_a_forked_child_gets_threads_of_its_own(monkeypatch):
         time.sleep(0.01)
     assert os.read(read, 16) == bytes([2, 3, 4])
     os.close(read)
+
+
+def test_a_bounded_cache_drops_the_least_recently_used_past_either_bound():
+    cache = limits.BoundedCache(3, 100, size=len)
+    for key in "abc":
+        cache.put(key, "x" * 10)
+    assert cache.get("a") == "x" * 10  # now the most recent: "b" goes first
+    cache.put("d", "x" * 10)
+    assert "b" not in cache and len(cache) == 3 and all(k in cache for k in "acd")
+    cache.put("e", "x" * 85)  # "c" goes for the count, then "a" for the bytes (10 + 10 + 85 > 100)
+    assert [k for k in "acde" if k in cache] == ["d", "e"]
+    cache.put("f", "x" * 500)  # past the bytes alone: kept, its caller is using it
+    assert len(cache) == 1 and cache.get("f") == "x" * 500 and cache.get("e") is None
+    cache.put("f", "y")  # a new value for a key replaces it
+    assert cache.get("f") == "y" and len(cache) == 1
+    cache.clear()
+    assert len(cache) == 0 and cache.get("f") is None

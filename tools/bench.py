@@ -542,8 +542,7 @@ def geometry_times(repeat: int) -> dict[str, list[float]]:
         object_mesh(v)  # first use imports scikit-image
         made, again = [], []
         for _ in range(repeat):
-            with objects._object_space_lock:  # made anew: the shapes of the last frames are kept
-                objects._OBJECT_SPACE.clear()
+            objects._OBJECT_SPACE.clear()  # made anew: the shapes of the last frames are kept
             t = time.perf_counter()
             mesh = object_mesh(v)
             made.append(time.perf_counter() - t)

@@ -1,11 +1,13 @@
 """Host resources: the memory the system can give, with a clear error before asking for more,
-and the cores this process may run on, with threads for NumPy work split across them."""
+caches bounded in bytes as well as entries, and the cores this process may run on, with
+threads for NumPy work split across them."""
 
 from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Callable, Sequence
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 from .errors import SceneError
@@ -58,3 +60,52 @@ def check_memory(need: int, what: str, *, key: str, file: str) -> None:
     if have is not None and need > 0.8 * have:
         raise SceneError(f"{what}: about {need / 1e9:.3g} GB, more than the {have / 1e9:.3g} GB of memory available",
                          key=key, file=file)
+
+
+class BoundedCache:
+    """A least-recently-used cache kept to ``entries`` entries and ``nbytes`` bytes (as
+    ``size`` counts an entry's), whichever binds first; the newest entry is kept whatever its
+    size, since its caller is using it. Safe to share between threads.
+
+    A count alone does not bound memory: eight meshes of five million triangles are about
+    2 GB each way they are kept."""
+
+    def __init__(self, entries: int, nbytes: int, size: Callable[[object], int]):
+        self.entries, self.nbytes, self._size = entries, nbytes, size
+        self._items: OrderedDict[Hashable, tuple[object, int]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: Hashable):
+        """The entry for ``key``, now the most recently used; None where there is none."""
+        with self._lock:
+            hit = self._items.get(key)
+            if hit is None:
+                return None
+            self._items.move_to_end(key)
+            return hit[0]
+
+    def put(self, key: Hashable, value) -> None:
+        """Keep ``value`` as the newest entry, dropping the least recently used beyond the bounds."""
+        size = self._size(value)
+        with self._lock:
+            self._items.pop(key, None)
+            self._items[key] = value, size
+            total = sum(s for _, s in self._items.values())
+            while len(self._items) > 1 and (len(self._items) > self.entries or total > self.nbytes):
+                _, (_, dropped) = self._items.popitem(last=False)
+                total -= dropped
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __contains__(self, key: Hashable) -> bool:
+        return key in self._items
+
+
+def array_bytes(*arrays) -> int:
+    """The bytes of the NumPy arrays given (None skipped)."""
+    return sum(a.nbytes for a in arrays if a is not None)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import BoundedCache, array_bytes
 from .shapes import unit
 
 
@@ -38,8 +39,24 @@ class LoadedMesh:
                           self.smooth_normals[used], ((name, 0, len(faces)),))
 
 
-@functools.lru_cache(maxsize=8)
+def _mesh_bytes(mesh: LoadedMesh) -> int:
+    return array_bytes(mesh.vertices, mesh.faces, mesh.file_normals, mesh.smooth_normals)
+
+
+# the last files loaded, by path, modification time and size (about 48 bytes a triangle)
+_LOADED = BoundedCache(8, 1 << 30, _mesh_bytes)
+
+
 def _load_mesh_cached(path: str, mtime_ns: int, size: int) -> LoadedMesh:
+    key = (path, mtime_ns, size)
+    mesh = _LOADED.get(key)
+    if mesh is None:
+        mesh = _parse_mesh(path)
+        _LOADED.put(key, mesh)
+    return mesh
+
+
+def _parse_mesh(path: str) -> LoadedMesh:
     # The scene's own geometry keeps the file's vertex normals; trimesh.load(force="mesh")
     # and Scene.dump() drop them, so the graph's transforms are applied here.
     import trimesh  # noqa: PLC0415 (heavy: imported where first needed)

@@ -4,13 +4,12 @@ float32 once; the GPU and the raster reference both consume exactly those triang
 from __future__ import annotations
 
 import os
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import BoundedCache, array_bytes
 from ..scene.model import Object
 from .meshes import load_mesh
 from .shapes import face_normals, implicit, parametric, plane, sphere, subdivide, torus, unit
@@ -216,9 +215,8 @@ def covers_image(quad: np.ndarray, view_proj: np.ndarray, width: int, height: in
     return bool(area != 0.0 and np.all(side * np.sign(area) >= 0.0))
 
 
-_OBJECT_SPACE: OrderedDict[tuple, tuple] = OrderedDict()  # by shape, least recently used first
-_OBJECT_SPACE_KEPT = 8
-_object_space_lock = threading.Lock()
+# by shape: the last few, within 512 MiB (about 48 bytes a triangle)
+_OBJECT_SPACE = BoundedCache(8, 1 << 29, lambda hit: array_bytes(*hit[:3]))
 
 
 def _shape_key(obj: Object) -> tuple:
@@ -235,21 +233,16 @@ def _object_space(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, tupl
     making it again cost a frame of a turning 129 024-triangle sphere a third of its time
     (66 of 200 ms); an implicit surface would run marching cubes again."""
     key = _shape_key(obj)
-    with _object_space_lock:
-        hit = _OBJECT_SPACE.get(key)
-        if hit is not None:
-            _OBJECT_SPACE.move_to_end(key)
-            return hit
+    hit = _OBJECT_SPACE.get(key)
+    if hit is not None:
+        return hit
     vertices, normals, faces, topology = _base_shape(obj)
     if obj.subdivide:  # midpoints on the edges: the same surface
         vertices, normals, faces = subdivide(vertices, normals, faces, obj.subdivide)
     for a in (vertices, normals, faces):
         a.flags.writeable = False
     hit = vertices, normals, faces, _solid(obj, *topology)
-    with _object_space_lock:
-        _OBJECT_SPACE[key] = hit
-        while len(_OBJECT_SPACE) > _OBJECT_SPACE_KEPT:
-            _OBJECT_SPACE.popitem(last=False)
+    _OBJECT_SPACE.put(key, hit)
     return hit
 
 
