@@ -123,6 +123,13 @@ def test_the_opengl_peer_gives_wgshades_image(bench):
     assert [len(t["moderngl"]) for _, t in cases] == [1, 1, 1]
 
 
+def test_the_gouraud_variants_edit_the_shaders_they_name(bench):
+    """Each variant's edits apply to the built-in WGSL and change the image (gouraud_costs
+    asserts both), and the sphere moved out of view draws nothing."""
+    t = bench.gouraud_costs(1, repeat=1, size=32)
+    assert len(t) == 2 + len(bench.GOURAUD_VARIANTS) and all(len(ts) == 1 for ts in t.values())
+
+
 def test_the_overlap_probe_draws_what_it_times():
     overlap = _tool("lavapipe_overlap")
     assert [way() for way in overlap.frames(32).values()] == [1, 2, 2]

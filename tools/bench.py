@@ -28,6 +28,9 @@ per-pixel work, checked to give the same image, alternating in blocks in one pro
 9. `wgshade check` of a 4 608-triangle Phong torus at 1024² in new processes: the time it
    reports for the float64 reference and its budget (goal 1.5 s), and the whole command.
    `--only reference` runs this case alone.
+10. `--only gouraud`: the 3-light Gouraud sphere at 1024² as drawn, and with its shaders
+   edited to light one corner of three or to leave the interpolation out (wrong images, on
+   purpose), and with the sphere out of view: what those parts of the frame cost.
 """
 
 from __future__ import annotations
@@ -745,6 +748,60 @@ def print_culling(sizes: list[int], repeat: int, rounds: int) -> None:
         print(f"| {label} | {fmt(t['every face'])} | {fmt(t['culled'])} | {gain:.2f}× |", flush=True)
 
 
+GOURAUD_VARIANTS = {  # wrong images on purpose: what each part of Gouraud's shaders costs
+    "one corner lit of three": [("    v.c1 = shade(in.p1, n1);\n    v.c2 = shade(in.p2, n2);\n",
+                                 "    v.c1 = v.c0 + n1;\n    v.c2 = v.c0 + n2;\n")],
+    "no interpolation (the first corner's colour)": [
+        ("    let b = plane_weights(in.clip.xy, v.anchor, v.w0, v.w1, v.w2);\n", ""),
+        ("    return vec4<f32>(mix3(b, v.c0, v.c1, v.c2), 1.0);\n", "    return vec4<f32>(v.c0, 1.0);\n")],
+}
+
+
+def gouraud_costs(rounds: int, repeat: int = 5, size: int = 1024) -> dict[str, list[float]]:
+    """The 3-light Gouraud sphere with `copy=False`, as wgshade draws it and with its shaders
+    edited (:data:`GOURAUD_VARIANTS`, on a copy of the built-in WGSL given as ``shader_dir``):
+    how much of the frame the vertex stage's three corners and the fragment's weights take."""
+    import shutil  # noqa: PLC0415
+    import tomllib  # noqa: PLC0415
+
+    import wgshade  # noqa: PLC0415
+    from wgshade.shading.compose import builtin_shader_dir  # noqa: PLC0415
+
+    text = SPHERE3.format(size=size).replace("segments = 64", 'segments = 64\nshading = "gouraud"')
+    scene = wgshade.validate_scene(wgshade.scene_from_dict(tomllib.loads(text)))
+    with tempfile.TemporaryDirectory() as d:
+        renderers = {"as drawn": _renderer()}
+        for name, edits in GOURAUD_VARIANTS.items():
+            folder = os.path.join(d, str(len(renderers)))
+            shutil.copytree(builtin_shader_dir(), folder)
+            path = os.path.join(folder, "vertex_lit.wgsl")
+            with open(path) as f:
+                code = f.read()
+            for old, new in edits:
+                assert old in code, f"vertex_lit.wgsl changed: update GOURAUD_VARIANTS ({name})"
+                code = code.replace(old, new)
+            with open(path, "w") as f:
+                f.write(code)
+            renderers[name] = wgshade.Renderer(shader_dir=folder)
+        images = {name: r.render(scene) for name, r in renderers.items()}
+        assert all(not np.array_equal(images["as drawn"], im) for name, im in images.items() if name != "as drawn")
+        away = wgshade.validate_scene(wgshade.scene_from_dict(tomllib.loads(text.replace(
+            "segments = 64", "segments = 64\ntranslate = [100, 0, 0]"))))
+        assert renderers["as drawn"].render(away)[..., 3].max() == 0.0
+        fns = {name: (lambda r=r: r.render(scene, copy=False)) for name, r in renderers.items()}
+        fns["nothing drawn: the sphere out of view (the pass, its copy and the map)"] = \
+            lambda: renderers["as drawn"].render(away, copy=False)
+        return alternate(fns, repeat, rounds)
+
+
+def print_gouraud(rounds: int) -> None:
+    t = gouraud_costs(rounds)
+    base = statistics.median(t["as drawn"])
+    print("\n| 64-segment sphere, 3 point lights, Gouraud, 1024², `copy=False` | frame | / as drawn |\n|---|---|---|")
+    for name, ts in t.items():
+        print(f"| {name} | {fmt(ts)} | {statistics.median(ts) / base:.3f} |")
+
+
 def print_batch(rounds: int) -> None:
     t = batch_case(rounds)
     print("\n| batch --check, 16 scenes at 256² | in this process | 2 Dask workers | speed-up |\n|---|---|---|---|")
@@ -768,7 +825,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
-    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference", "culling"),
+    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference", "culling", "gouraud"),
                     help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
@@ -787,6 +844,9 @@ def main() -> None:
         return
     if args.only == "reference":
         print_check(args.cold_repeat)
+        return
+    if args.only == "gouraud":
+        print_gouraud(args.rounds)
         return
     if args.only == "culling":
         print_culling([s for s in sizes if s <= 1024], args.repeat, args.rounds)
