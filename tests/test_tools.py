@@ -130,6 +130,14 @@ def test_the_gouraud_variants_edit_the_shaders_they_name(bench):
     assert len(t) == 2 + len(bench.GOURAUD_VARIANTS) and all(len(ts) == 1 for ts in t.values())
 
 
+def test_the_storage_probe_draws_one_frame_both_ways():
+    import numpy as np
+
+    probe = _tool("lavapipe_storage")
+    first, second = (way() for way in probe.ways(32).values())
+    assert first.shape == (32, 32, 4) and np.array_equal(first, second) and np.ptp(first[..., 0]) > 0.1
+
+
 def test_the_overlap_probe_draws_what_it_times():
     overlap = _tool("lavapipe_overlap")
     assert [way() for way in overlap.frames(32).values()] == [1, 2, 2]
