@@ -136,6 +136,8 @@ def test_the_storage_probe_draws_one_frame_both_ways():
     probe = _tool("lavapipe_storage")
     first, second = (way() for way in probe.ways(32).values())
     assert first.shape == (32, 32, 4) and np.array_equal(first, second) and np.ptp(first[..., 0]) > 0.1
+    flat, loaded = (way() for way in probe.triangle_data(32).values())
+    assert np.array_equal(flat, loaded) and (flat[..., 3] != 0).sum() > 100
 
 
 def test_the_overlap_probe_draws_what_it_times():
