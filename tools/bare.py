@@ -60,6 +60,12 @@ def submit_and_read(dev, enc, tex, rb, size: int, row: int) -> np.ndarray:
     enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
                                (size, size, 1))
     dev.queue.submit([enc.finish()])
+    return read_frame(rb, size, row)
+
+
+def read_frame(rb, size: int, row: int) -> np.ndarray:
+    """Map a buffer the device has written a (size, size) float32 RGBA frame into, in rows of
+    ``row`` bytes, and take one copy out to NumPy."""
     rb.map_sync(wgpu.MapMode.READ)
     img = np.frombuffer(rb.read_mapped(copy=False), np.float32).reshape(size, row // 4)[:, :4 * size]
     img = img.reshape(size, size, 4).copy()

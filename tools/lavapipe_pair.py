@@ -22,6 +22,7 @@ import numpy as np
 import wgpu
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bare  # noqa: E402  (tools/bare.py)
 import gl_peer  # noqa: E402  (tools/gl_peer.py)
 
 QUAD = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
@@ -64,14 +65,7 @@ def vulkan_steps(size: int) -> dict:
                 dev.queue.submit([enc.finish()])
                 dev.queue.read_buffer(sync)
                 return None
-            enc.copy_texture_to_buffer({"texture": tex}, {"buffer": rb, "bytes_per_row": row, "rows_per_image": size},
-                                       (size, size, 1))
-            dev.queue.submit([enc.finish()])
-            rb.map_sync(wgpu.MapMode.READ)
-            rows = np.frombuffer(rb.read_mapped(copy=False), np.float32).reshape(size, row // 4)
-            img = rows[:, :4 * size].reshape(size, size, 4).copy()
-            rb.unmap()
-            return img
+            return bare.submit_and_read(dev, enc, tex, rb, size, row)
         return run
 
     return dict(zip(STEPS, (step("load", False), step("clear", False), step("load", True), step("clear", True),

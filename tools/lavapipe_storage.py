@@ -35,6 +35,7 @@ import numpy as np
 import wgpu
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bare  # noqa: E402  (tools/bare.py)
 import bench  # noqa: E402  (tools/bench.py)
 
 VERTEX = """
@@ -88,21 +89,14 @@ def ways(size: int) -> dict:
             then(enc)
         dev.queue.submit([enc.finish()])
 
-    def read(buffer, rows: int) -> np.ndarray:
-        buffer.map_sync(wgpu.MapMode.READ)
-        frame = np.frombuffer(buffer.read_mapped(copy=False), np.float32).reshape(size, rows // 4)[:, :4 * size]
-        out = frame.reshape(size, size, 4).copy()
-        buffer.unmap()
-        return out
-
     def through_target() -> np.ndarray:
         draw(target.create_view(), into_target, then=lambda enc: enc.copy_texture_to_buffer(
             {"texture": target}, {"buffer": readback, "bytes_per_row": row, "rows_per_image": size}, (size, size, 1)))
-        return read(readback, row)
+        return bare.read_frame(readback, size, row)
 
     def into_mapped_buffer() -> np.ndarray:
         draw(unused.create_view(), into_buffer, group)
-        return read(image, 16 * size)
+        return bare.read_frame(image, size, 16 * size)
 
     return {"target, copied into a mapped buffer": through_target,
             "storage buffer, mapped itself": into_mapped_buffer}
@@ -177,14 +171,7 @@ struct VO {{ @builtin(position) clip: vec4<f32>, {outputs} }};
             rp.set_vertex_buffer(0, buffer)
             rp.draw(len(vertices))
             rp.end()
-            enc.copy_texture_to_buffer({"texture": target}, {"buffer": readback, "bytes_per_row": row,
-                                                             "rows_per_image": size}, (size, size, 1))
-            dev.queue.submit([enc.finish()])
-            readback.map_sync(wgpu.MapMode.READ)
-            out = np.frombuffer(readback.read_mapped(copy=False), np.float32).reshape(size, row // 4)
-            out = out[:, :4 * size].reshape(size, size, 4).copy()
-            readback.unmap()
-            return out
+            return bare.submit_and_read(dev, enc, target, readback, size, row)
         return frame
 
     return {"24 floats flat from the provoking vertex": way(flat, np.concatenate(
