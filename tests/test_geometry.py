@@ -484,8 +484,8 @@ def test_covers_image_needs_every_pixel_centre_inside_and_nothing_clipped():
 
 def test_the_shapes_and_mesh_files_kept_are_bounded_in_bytes(tmp_path, monkeypatch):
     """The loaded mesh files and the object-space shapes are each kept within a byte bound,
-    not a count alone: with room for about one mesh, only the newest stays (and is not parsed
-    again), and objects made from the files are the same as before."""
+    not a count alone: with room for less than one mesh besides the newest, only the newest
+    stays (and is not parsed again), and objects made from the files are the same as before."""
     import wgshade.geometry.meshes as geometry
     from wgshade.geometry import objects
     from wgshade.scene.validate import load_scene
@@ -497,8 +497,8 @@ def test_the_shapes_and_mesh_files_kept_are_bounded_in_bytes(tmp_path, monkeypat
         scenes.append(load_scene(tmp_path / f"s{i}.toml"))
     expected = [object_mesh(s.objects[0]) for s in scenes]
     one = geometry._mesh_bytes(geometry.load_mesh(str(tmp_path / "m2.ply")))
-    monkeypatch.setattr(geometry, "_LOADED", limits.BoundedCache(8, int(1.5 * one), geometry._mesh_bytes))
-    monkeypatch.setattr(objects, "_OBJECT_SPACE", limits.BoundedCache(8, int(1.5 * one), objects._OBJECT_SPACE._size))
+    monkeypatch.setattr(geometry, "_LOADED", limits.BoundedCache(8, one // 2, geometry._mesh_bytes))
+    monkeypatch.setattr(objects, "_OBJECT_SPACE", limits.BoundedCache(8, one // 2, objects._OBJECT_SPACE._size))
     parses = []
     real = geometry._parse_mesh
     monkeypatch.setattr(geometry, "_parse_mesh", lambda path: parses.append(path) or real(path))

@@ -53,17 +53,37 @@ def test_a_forked_child_gets_threads_of_its_own(monkeypatch):
 
 
 def test_a_bounded_cache_drops_the_least_recently_used_past_either_bound():
-    cache = limits.BoundedCache(3, 100, size=len)
+    cache = limits.BoundedCache(3, 25, size=len)
     for key in "abc":
         cache.put(key, "x" * 10)
     assert cache.get("a") == "x" * 10  # now the most recent: "b" goes first
     cache.put("d", "x" * 10)
     assert "b" not in cache and len(cache) == 3 and all(k in cache for k in "acd")
-    cache.put("e", "x" * 85)  # "c" goes for the count, then "a" for the bytes (10 + 10 + 85 > 100)
-    assert [k for k in "acde" if k in cache] == ["d", "e"]
-    cache.put("f", "x" * 500)  # past the bytes alone: kept, its caller is using it
-    assert len(cache) == 1 and cache.get("f") == "x" * 500 and cache.get("e") is None
-    cache.put("f", "y")  # a new value for a key replaces it
-    assert cache.get("f") == "y" and len(cache) == 1
+    cache.put("e", "x" * 85)  # "c" goes for the count; the newest is not counted in the bytes
+    assert [k for k in "acde" if k in cache] == ["a", "d", "e"]
+    cache.put("f", "x" * 5)  # "a" for the count, then "d" and "e" for the bytes (10 + 85 > 25)
+    assert [k for k in "adef" if k in cache] == ["f"]
+    cache.put("g", "x" * 500)  # kept whatever its size: its caller is using it
+    assert cache.get("f") == "x" * 5 and cache.get("g") == "x" * 500
+    cache.put("g", "y")  # a new value for a key replaces it
+    assert cache.get("g") == "y" and len(cache) == 2
+    assert [v for v in cache.values()] == ["x" * 5, "y"]  # the least recently used first
     cache.clear()
-    assert len(cache) == 0 and cache.get("f") is None
+    assert len(cache) == 0 and cache.get("g") is None
+
+
+def test_a_bounded_cache_counts_entries_as_they_are_now_and_keeps_what_it_is_told_to():
+    sizes = {"a": 1, "b": 1, "c": 1}
+    grown = limits.BoundedCache(10, 15, size=sizes.get)
+    grown.put("a", "a")
+    grown.put("b", "b")
+    sizes["a"] = 100  # grown since it was put: counted at its size now
+    grown.put("c", "c")
+    assert grown.values() == ["b", "c"]
+    pinned = limits.BoundedCache(2, 100, size=len, keep=lambda v: v.startswith("k"))
+    for key in ("k1", "x", "y"):
+        pinned.put(key, key)
+    assert pinned.values() == ["k1", "x", "y"]  # past the count, but the oldest is kept, and what came after it
+    pinned.get("k1")
+    pinned.put("z", "z")
+    assert pinned.values() == ["k1", "z"]  # "x" and "y" go; "k1" is held where it now stands

@@ -825,7 +825,6 @@ def test_the_geometry_cache_is_bounded_in_memory(renderer, monkeypatch):
     """An object that moves gets new triangles every frame. The renderer keeps old ones only
     within GEOMETRY_CACHE_BYTES (the least recently drawn go first), not 64 of them whatever
     their size; the frames are still those rendered alone."""
-    from wgshade.gpu import renderer as module
     from wgshade.scene.animation import frame_scenes
 
     s = _moving_sphere(6)
@@ -833,7 +832,7 @@ def test_the_geometry_cache_is_bounded_in_memory(renderer, monkeypatch):
     newest = next(reversed(renderer._geometry.values()))  # 13 segments: no other test's triangles
     moved = lambda: [g for g in renderer._geometry.values() if len(g.faces) == len(newest.faces)]  # noqa: E731
     assert len(moved()) == 6  # within the default bound, every place is kept
-    monkeypatch.setattr(module, "GEOMETRY_CACHE_BYTES", int(2.5 * newest.nbytes()))
+    monkeypatch.setattr(renderer._geometry, "nbytes", int(2.5 * newest.nbytes()))
     for f in frame_scenes(_moving_sphere(7))[1:]:  # six more places, none of them cached
         renderer.render(f)
     assert len(moved()) <= 3 and sum(g.nbytes() for g in renderer._geometry.values()) <= 3.5 * newest.nbytes()
@@ -845,7 +844,7 @@ def test_a_frame_keeps_the_triangles_it_draws_whatever_the_bound(renderer, monke
     (a light moved) makes none of them again."""
     from wgshade.gpu import renderer as module
 
-    monkeypatch.setattr(module, "GEOMETRY_CACHE_BYTES", 1)
+    monkeypatch.setattr(renderer._geometry, "nbytes", 1)
     objects = [O(shape="sphere", segments=12, translate=(-1.0, 0.0, 0.0)), O(shape="torus", translate=(1.0, 0.0, 0.0)),
                O(shape="sphere", segments=10, translate=(0.0, 1.0, 0.0))]
     renderer.render(scene(objects, [L(position=(2.0, 2.0, 3.0))], size=32))

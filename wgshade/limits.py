@@ -63,37 +63,48 @@ def check_memory(need: int, what: str, *, key: str, file: str) -> None:
 
 
 class BoundedCache:
-    """A least-recently-used cache kept to ``entries`` entries and ``nbytes`` bytes (as
-    ``size`` counts an entry's), whichever binds first; the newest entry is kept whatever its
-    size, since its caller is using it. Safe to share between threads.
+    """A least-recently-used cache kept to ``entries`` entries and ``nbytes`` bytes besides its
+    newest entry (as ``size`` counts an entry's, when the cache is trimmed: an entry may grow
+    after it is put), whichever binds first. The newest entry is kept whatever its size, since
+    its caller is using it, and so is any that ``keep`` holds to: the least recently used go
+    first, up to the first of those. Safe to share between threads.
 
     A count alone does not bound memory: eight meshes of five million triangles are about
     2 GB each way they are kept."""
 
-    def __init__(self, entries: int, nbytes: int, size: Callable[[object], int]):
-        self.entries, self.nbytes, self._size = entries, nbytes, size
-        self._items: OrderedDict[Hashable, tuple[object, int]] = OrderedDict()
+    def __init__(self, entries: int, nbytes: int, size: Callable[[object], int],
+                 keep: Callable[[object], bool] | None = None):
+        self.entries, self.nbytes, self._size, self._keep = entries, nbytes, size, keep
+        self._items: OrderedDict[Hashable, object] = OrderedDict()
         self._lock = threading.Lock()
 
     def get(self, key: Hashable):
         """The entry for ``key``, now the most recently used; None where there is none."""
         with self._lock:
             hit = self._items.get(key)
-            if hit is None:
-                return None
-            self._items.move_to_end(key)
-            return hit[0]
+            if hit is not None:
+                self._items.move_to_end(key)
+            return hit
 
     def put(self, key: Hashable, value) -> None:
         """Keep ``value`` as the newest entry, dropping the least recently used beyond the bounds."""
-        size = self._size(value)
         with self._lock:
             self._items.pop(key, None)
-            self._items[key] = value, size
-            total = sum(s for _, s in self._items.values())
-            while len(self._items) > 1 and (len(self._items) > self.entries or total > self.nbytes):
-                _, (_, dropped) = self._items.popitem(last=False)
-                total -= dropped
+            self._items[key] = value
+            older = list(self._items.values())[:-1]
+            total = sum(self._size(v) for v in older)
+            for old_key, old in list(self._items.items())[:-1]:
+                if len(self._items) <= self.entries and total <= self.nbytes:
+                    break
+                if self._keep is not None and self._keep(old):
+                    break
+                total -= self._size(old)
+                del self._items[old_key]
+
+    def values(self) -> list:
+        """The entries, the least recently used first."""
+        with self._lock:
+            return list(self._items.values())
 
     def clear(self) -> None:
         with self._lock:

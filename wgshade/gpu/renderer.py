@@ -7,7 +7,6 @@ import dataclasses
 import math
 import os
 import pickle
-from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -19,6 +18,7 @@ from ..errors import SceneError, ShaderError
 from ..geometry.camera import product4, render_space, view_projection
 from ..geometry.objects import Mesh, back_faces_hidden, covers_image, geometry_key, object_mesh
 from ..geometry.shapes import plane_corners
+from ..limits import BoundedCache
 from ..output import SRGB8_BUCKET_SHIFT, srgb8_buckets, srgb8_edges, srgb_encode
 from ..scene.animation import frame_scenes
 from ..scene.model import Object, Scene
@@ -50,7 +50,7 @@ BACKGROUND_WGSL = (Path(__file__).parent / "background.wgsl").read_text(encoding
 NARROW_CLEAR = 0.5  # the background is drawn over the pixels last written where they are less of the image
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
 GEOMETRY_CACHE = 64  # objects' triangles kept for reuse: at most this many ...
-GEOMETRY_CACHE_BYTES = 1 << 30  # ... and this much memory beyond what the frame in hand draws
+GEOMETRY_CACHE_BYTES = 1 << 30  # ... and this much memory besides the newest (limits.BoundedCache)
 
 
 @dataclass
@@ -305,8 +305,10 @@ class Renderer:
         self._pipelines: dict[tuple[PipelineKey, bool], wgpu.GPURenderPipeline] = {}
         self._modules: dict[PipelineKey, wgpu.GPUShaderModule] = {}
         self._layouts: dict[Features, tuple] = {}
-        self._geometry: OrderedDict[tuple, _GeometryBuffers] = OrderedDict()  # least recently drawn first
         self._frames_planned = 0
+        # objects' triangles kept for reuse, never those the frame in hand draws
+        self._geometry = BoundedCache(GEOMETRY_CACHE, GEOMETRY_CACHE_BYTES, _GeometryBuffers.nbytes,
+                                      keep=lambda gb: gb.drawn_in == self._frames_planned)
         self._background_pipelines: tuple | None = None  # (bind group layout, {depth: pipeline}), made when first needed
         self._storage: dict[tuple, wgpu.GPUBuffer] = {}  # reusable buffer slots by name
         self._uploaded: dict[tuple, bytes] = {}  # what each slot holds
@@ -511,9 +513,8 @@ class Renderer:
         # the planes buffer depends on the interpolation; flat shading has none
         constant_normals = pipeline.constant_normals
         key = (*geometry_key(obj), obj.shading, constant_normals, obj.interpolation if obj.shading != "flat" else None)
-        if key in self._geometry:
-            self._geometry.move_to_end(key)
-            gb = self._geometry[key]
+        gb = self._geometry.get(key)
+        if gb is not None:
             gb.drawn_in = self._frames_planned
             return gb
         mesh = object_mesh(obj)
@@ -530,23 +531,10 @@ class Renderer:
                                   len(data), index_data=index)
         gb.solid, gb.convex = mesh.solid, mesh.convex
         gb.drawn_in = self._frames_planned
-        self._trim_geometry()
-        self._geometry[key] = gb
+        # an object that moves every frame gets new triangles every frame: kept by count
+        # alone, 64 of a large mesh's took tens of GB
+        self._geometry.put(key, gb)
         return gb
-
-    def _trim_geometry(self) -> None:
-        """Make room for one more object's triangles: drop the least recently drawn beyond
-        :data:`GEOMETRY_CACHE` of them or :data:`GEOMETRY_CACHE_BYTES`, never one that the
-        frame in hand draws. An object that moves every frame gets new triangles every frame;
-        kept by count alone, 64 of a large mesh's took tens of GB."""
-        total = sum(g.nbytes() for g in self._geometry.values())
-        while self._geometry:
-            key, oldest = next(iter(self._geometry.items()))
-            if oldest.drawn_in == self._frames_planned or (len(self._geometry) < GEOMETRY_CACHE
-                                                            and total <= GEOMETRY_CACHE_BYTES):
-                return
-            total -= oldest.nbytes()
-            del self._geometry[key]
 
     def _planes(self, gb: _GeometryBuffers, pipeline: PipelineKey, vp: np.ndarray, w: int, h: int,
                 linear: bool, culled: bool) -> wgpu.GPUBuffer:
