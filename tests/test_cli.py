@@ -138,7 +138,7 @@ def test_a_wgpu_error_that_escapes_is_one_line_and_exit_3(renderer, tmp_path, mo
     def fail(self, *args, **kwargs):
         raise wgpu.GPUOutOfMemoryError("Not enough memory left.\nCaused by:\n  Allocation failed")
 
-    monkeypatch.setattr(type(renderer), "_submit", fail)  # every frame, float or 8-bit, is submitted there
+    monkeypatch.setattr(type(renderer.frames), "submit", fail)  # every frame, float or 8-bit, is submitted there
     path = tmp_path / "s.toml"
     path.write_text(SCENE)
     out = tmp_path / "o.png"

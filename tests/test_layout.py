@@ -162,8 +162,8 @@ def test_a_vertex_layout_and_its_wgsl_agree(key):
     import numpy as np
 
     from wgshade.geometry.shapes import sphere
+    from wgshade.gpu.geometry import GeometryBuffers
     from wgshade.gpu.records import flat_corners, record_planes, records
-    from wgshade.gpu.renderer import _GeometryBuffers
     from wgshade.shading.compose import compose
     from wgshade.shading.features import vertex_layout
 
@@ -191,8 +191,8 @@ def test_a_vertex_layout_and_its_wgsl_agree(key):
         return
     data, index = records(mesh, key)
     assert data.shape[1] == layout.width(0)
-    gb = _GeometryBuffers(None, None, index.size, mesh.positions, mesh.normals, mesh.faces, key.shading,
-                          key.constant_normals, len(data))
+    gb = GeometryBuffers(None, None, index.size, mesh.positions, mesh.normals, mesh.faces, key.shading,
+                         key.constant_normals, len(data))
     vp = np.diag([0.5, 0.5, -0.1, 1.0])
     vp[2, 3], vp[3, 2], vp[3, 3] = 0.5, 0.0, 1.0
     assert record_planes(gb, key, vp, 32, 32, linear=False)[0].shape[1] == layout.width(1)

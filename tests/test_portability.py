@@ -116,8 +116,8 @@ def test_a_render_process_that_aborts_leaves_the_old_output(renderer, tmp_path, 
     out.write_bytes(b"the user's previous render")
     r = _python(f"""
         import os, sys
-        import wgshade.gpu.renderer
-        wgshade.gpu.renderer.Renderer._submit = lambda self, *a, **k: os.abort()
+        import wgshade.gpu.frames
+        wgshade.gpu.frames.FrameDrawer.submit = lambda self, *a, **k: os.abort()
         from wgshade.cli import main
         sys.exit(main(["render", "-o", {str(out)!r}]))
         """, {})

@@ -24,7 +24,7 @@ def _scene(width=48):
 
 
 def _pool(renderer, srgb8=False) -> ReadbackPool:
-    return renderer._target.lent8 if srgb8 else renderer._target.lent
+    return renderer.frames.target.lent8 if srgb8 else renderer.frames.target.lent
 
 
 @pytest.mark.parametrize("srgb8", [False, True])

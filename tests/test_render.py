@@ -600,19 +600,19 @@ def test_the_depth_test_stays_unless_one_convex_solid_is_culled(renderer, case):
 def test_a_torus_taken_for_convex_shows_through_itself(renderer, monkeypatch):
     """The convexity test is what keeps the image right: a torus seen nearly edge-on, drawn
     culled without a depth test, shows its far side through its near side (118 pixels)."""
-    from wgshade.gpu import renderer as gpu_renderer
+    from wgshade.gpu import geometry as gpu_geometry
     from wgshade.reference.raster import raster_reference
 
     s = wgshade.validate_scene(scene([O(shape="torus", segments=(32, 16), rotate=(80, 0, 0))], [POINT], size=96))
     cares = ~raster_reference(s).fragments.dont_care
     right = wgshade.Renderer().render(s)
-    monkeypatch.setattr(gpu_renderer, "_GeometryBuffers", _convex_buffers(gpu_renderer._GeometryBuffers))
+    monkeypatch.setattr(gpu_geometry, "GeometryBuffers", _convex_buffers(gpu_geometry.GeometryBuffers))
     wrong = wgshade.Renderer().render(s)
     assert (np.abs(wrong - right)[cares] > 1e-3).any(axis=-1).sum() > 20
 
 
 def _convex_buffers(cls):
-    """_GeometryBuffers whose mesh is always taken for convex."""
+    """GeometryBuffers whose mesh is always taken for convex."""
     class Convex(cls):
         def __setattr__(self, name, value):
             super().__setattr__(name, True if name == "convex" else value)
@@ -636,10 +636,10 @@ LEFT_OUT = {  # (objects, sections, the least share of triangles left out)
 
 def _set_up_whole(monkeypatch):
     """record_planes as the renderer calls it, but setting up every triangle."""
-    from wgshade.gpu import renderer as gpu_renderer
+    from wgshade.gpu import geometry as gpu_geometry
 
-    real = gpu_renderer.record_planes
-    monkeypatch.setattr(gpu_renderer, "record_planes", lambda *a, **k: real(*a, **{**k, "leave_out": False}))
+    real = gpu_geometry.record_planes
+    monkeypatch.setattr(gpu_geometry, "record_planes", lambda *a, **k: real(*a, **{**k, "leave_out": False}))
 
 
 @pytest.mark.parametrize("name", LEFT_OUT)
@@ -654,7 +654,8 @@ def test_triangles_the_gpu_cannot_draw_get_no_set_up(monkeypatch, name):
     before = renderer.stats["triangles_left_out"]
     image = renderer.render(s)
     left_out = renderer.stats["triangles_left_out"] - before
-    (_, _, gb, _, _), = renderer._last_frame.draws
+    gb = renderer._last_frame.draws[0].geometry
+    assert len(renderer._last_frame.draws) == 1
     triangles = gb.count // 3
     assert left_out >= share * triangles, (left_out, triangles)
     assert gb.drawn[1] == 3 * (triangles - left_out)  # the index buffer drawn holds the rest
@@ -675,7 +676,7 @@ def test_objects_that_share_triangles_share_what_is_left_out(renderer):
         before = renderer.stats["triangles_left_out"]
         renderer.render(wgshade.validate_scene(scene(objects, [POINT], size=48)))
         assert renderer.stats["triangles_left_out"] == before
-        assert len({id(gb) for _, _, gb, _, _ in renderer._last_frame.draws}) == 1
+        assert len({id(d.geometry) for d in renderer._last_frame.draws}) == 1
     renderer.render(wgshade.validate_scene(scene([culled], [POINT], size=48)))
     assert renderer.stats["triangles_left_out"] > before  # alone, its back faces are left out
 
@@ -704,7 +705,7 @@ def test_objects_are_drawn_nearest_first_with_the_same_image(renderer):
     ball = O(shape="sphere", segments=16, material=shiny(16))
     bead = O(shape="sphere", segments=8, scale=0.2, translate=(0.4, 0.3, 1.4), shading="gouraud")
     def counts() -> list[int]:
-        return [gb.count for _, _, gb, _, _ in renderer._last_frame.draws]
+        return [d.geometry.count for d in renderer._last_frame.draws]
 
     alone = []
     for obj in (bead, ball, floor):
@@ -829,22 +830,22 @@ def test_the_geometry_cache_is_bounded_in_memory(renderer, monkeypatch):
 
     s = _moving_sphere(6)
     alone = [renderer.render(f) for f in frame_scenes(s)]
-    newest = next(reversed(renderer._geometry.values()))  # 13 segments: no other test's triangles
-    moved = lambda: [g for g in renderer._geometry.values() if len(g.faces) == len(newest.faces)]  # noqa: E731
+    newest = next(reversed(renderer.geometry.cache.values()))  # 13 segments: no other test's triangles
+    moved = lambda: [g for g in renderer.geometry.cache.values() if len(g.faces) == len(newest.faces)]  # noqa: E731
     assert len(moved()) == 6  # within the default bound, every place is kept
-    monkeypatch.setattr(renderer._geometry, "nbytes", int(2.5 * newest.nbytes()))
+    monkeypatch.setattr(renderer.geometry.cache, "nbytes", int(2.5 * newest.nbytes()))
     for f in frame_scenes(_moving_sphere(7))[1:]:  # six more places, none of them cached
         renderer.render(f)
-    assert len(moved()) <= 3 and sum(g.nbytes() for g in renderer._geometry.values()) <= 3.5 * newest.nbytes()
+    assert len(moved()) <= 3 and sum(g.nbytes() for g in renderer.geometry.cache.values()) <= 3.5 * newest.nbytes()
     assert all(np.array_equal(a, b) for a, b in zip(alone, renderer.render_frames(s), strict=True))
 
 
 def test_a_frame_keeps_the_triangles_it_draws_whatever_the_bound(renderer, monkeypatch):
     """Objects of one frame above GEOMETRY_CACHE_BYTES together are all kept: the next frame
     (a light moved) makes none of them again."""
-    from wgshade.gpu import renderer as module
+    from wgshade.gpu import geometry as module
 
-    monkeypatch.setattr(renderer._geometry, "nbytes", 1)
+    monkeypatch.setattr(renderer.geometry.cache, "nbytes", 1)
     objects = [O(shape="sphere", segments=12, translate=(-1.0, 0.0, 0.0)), O(shape="torus", translate=(1.0, 0.0, 0.0)),
                O(shape="sphere", segments=10, translate=(0.0, 1.0, 0.0))]
     renderer.render(scene(objects, [L(position=(2.0, 2.0, 3.0))], size=32))
@@ -879,9 +880,9 @@ def _narrowing_scenes() -> list:
 
 def test_the_clear_is_narrowed_to_the_pixels_the_frames_before_wrote(renderer, monkeypatch):
     """Where the frames since the last clear wrote a small part of the target, the background
-    is drawn over that part only (Renderer._narrow_clear), and every image is the same, bit
+    is drawn over that part only (Target.narrowed), and every image is the same, bit
     for bit, as with the whole target cleared; a rectangle too small is caught."""
-    from wgshade.gpu import renderer as module
+    from wgshade.gpu import plan, target
 
     def images():
         out = []
@@ -889,15 +890,15 @@ def test_the_clear_is_narrowed_to_the_pixels_the_frames_before_wrote(renderer, m
             out.append(renderer.render(s))
         return out
 
-    renderer._target = None
+    renderer.frames.target = None
     before = renderer.stats["clears_narrowed"]
     narrowed = images()
     assert renderer.stats["clears_narrowed"] - before >= 4
-    monkeypatch.setattr(module, "NARROW_CLEAR", -1.0)  # the whole target cleared every time
+    monkeypatch.setattr(target, "NARROW_CLEAR", -1.0)  # the whole target cleared every time
     cleared = images()
     assert all(np.array_equal(a.view(np.uint32), b.view(np.uint32)) for a, b in zip(narrowed, cleared, strict=True))
-    monkeypatch.setattr(module, "NARROW_CLEAR", 0.5)
-    monkeypatch.setattr(module, "BOX_MARGIN", -4.0)  # a defect: the rectangle 4 px short on each side
-    renderer._target = None
+    monkeypatch.setattr(target, "NARROW_CLEAR", 0.5)
+    monkeypatch.setattr(plan, "BOX_MARGIN", -4.0)  # a defect: the rectangle 4 px short on each side
+    renderer.frames.target = None
     short = images()
     assert not all(np.array_equal(a, b) for a, b in zip(short, cleared, strict=True))

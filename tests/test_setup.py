@@ -103,7 +103,7 @@ def test_two_objects_of_one_mesh_keep_their_own_interpolation(renderer):
     (one buffer rewritten for both would draw one of them with the other's weights)."""
     objs = [O(shape="sphere", segments=12, interpolation=i) for i in ("perspective", "screen")]
     renderer.render(scene(objs, [L(position=(1, 2, 3))], size=32))
-    (_, _, _, first, _), (_, _, _, second, _) = renderer._last_frame.draws
+    first, second = (d.planes for d in renderer._last_frame.draws)
     assert first is not None and second is not None and first is not second
 
 
@@ -186,7 +186,7 @@ def test_a_mesh_set_up_in_parts_gets_the_same_bits_as_in_one(renderer, monkeypat
 
     s = scene([O(shape="torus", segments=(22, 20), shading=shading)], [L(position=(1, 2, 3))], size=48)
     renderer.render(s)
-    gb = next(g for g in renderer._geometry.values() if g.shading == shading and len(g.faces) == 880)
+    gb = next(g for g in renderer.geometry.cache.values() if g.shading == shading and len(g.faces) == 880)
     (key,) = pipeline_keys(wgshade.validate_scene(s))
     vp = view_projection(s.camera, W, H)
     whole, _ = records.record_planes(gb, key, vp, W, H, linear=False, leave_out=False)

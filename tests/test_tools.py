@@ -81,7 +81,7 @@ def test_the_peers_narrow_their_clear_where_wgshade_does_and_draw_the_same(bench
     assert not bench.peer_tests_depth(frames[0])
     _, *inputs = bench.peer_inputs(frames[0])
     narrowed, clearing = (bare.make_mesh_frame(*inputs, depth=False, cull=True, narrowed=n) for n in (True, False))
-    renderer._target = None  # a 64² target another test left with a small box would narrow the first frame too
+    renderer.frames.target = None  # a 64² target another test left with a small box would narrow the first frame too
     before = renderer.stats["clears_narrowed"]
     ours = list(renderer.render_frames(orbit, 6))
     assert renderer.stats["clears_narrowed"] - before == 5  # every frame but the first

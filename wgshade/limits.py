@@ -72,9 +72,11 @@ class BoundedCache:
     A count alone does not bound memory: eight meshes of five million triangles are about
     2 GB each way they are kept."""
 
-    def __init__(self, entries: int, nbytes: int, size: Callable[[object], int],
+    def __init__(self, entries: int, nbytes: int = 0, size: Callable[[object], int] | None = None,
                  keep: Callable[[object], bool] | None = None):
-        self.entries, self.nbytes, self._size, self._keep = entries, nbytes, size, keep
+        # no ``size``: bounded by count alone (device objects whose memory the driver holds)
+        self.entries, self.nbytes, self._keep = entries, nbytes, keep
+        self._size = size if size is not None else (lambda _: 0)
         self._items: OrderedDict[Hashable, object] = OrderedDict()
         self._lock = threading.Lock()
 
@@ -100,6 +102,12 @@ class BoundedCache:
                     break
                 total -= self._size(old)
                 del self._items[old_key]
+
+    def discard(self, predicate: Callable[[Hashable, object], bool]) -> None:
+        """Drop every entry for whose key and value ``predicate`` is true."""
+        with self._lock:
+            for key in [k for k, v in self._items.items() if predicate(k, v)]:
+                del self._items[key]
 
     def values(self) -> list:
         """The entries, the least recently used first."""

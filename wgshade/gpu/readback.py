@@ -60,6 +60,20 @@ def copy_rows(rows: np.ndarray, out: np.ndarray | None = None, *, bands: bool = 
     return out
 
 
+def copy_out(readback: wgpu.GPUBuffer, row_bytes: int, w: int, h: int, out: np.ndarray | None = None, *,
+             bands: bool = True) -> np.ndarray:
+    """(h, w, 4) float32: the mapped float ``readback``, rows ``row_bytes`` apart, into ``out``
+    (default: a new array) in one copy (:func:`copy_rows`, in bands where the device is idle);
+    unmaps it."""
+    try:
+        mapped = np.frombuffer(readback.read_mapped(copy=False), dtype=np.float32)
+        rows = mapped[: h * row_bytes // 4].reshape(h, row_bytes // 4)[:, : 4 * w].reshape(h, w, 4)
+        out = copy_rows(rows, out, bands=bands)
+    finally:
+        readback.unmap()
+    return out
+
+
 class _Lease:
     """A mapped buffer's memory as an array interface; gives the buffer back when collected."""
 

@@ -5,7 +5,6 @@ formed on the host."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,9 +13,6 @@ from ..limits import threaded_map
 from ..shading.features import Features, PipelineKey, vertex_layout
 from ..shading.layout import VertexLayout
 from .setup import camera_vertices, corner_slack, may_be_drawn, outcodes, part_planes, triangle_lines
-
-if TYPE_CHECKING:  # the renderer imports this module
-    from .renderer import _GeometryBuffers
 
 
 def flat_corners(mesh, key: PipelineKey) -> np.ndarray:
@@ -101,10 +97,11 @@ def records(mesh, key: PipelineKey) -> tuple[np.ndarray, np.ndarray]:
 PART = 16384  # triangles set up at a time: the temporaries stay in the cache and memory stays bounded
 
 
-def record_planes(gb: _GeometryBuffers, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
+def record_planes(gb, key: PipelineKey, vp: np.ndarray, width: int, height: int, *,
                   linear: bool, culled: bool = False, leave_out: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """What each triangle's record needs of this camera, in the vertex layout's buffer 1,
-    and which triangles the GPU may draw.
+    and which triangles the GPU may draw. ``gb`` is the object's
+    :class:`wgshade.gpu.geometry.GeometryBuffers`.
 
     Gouraud: the anchor and the three weight planes (:func:`setup.weight_planes`). Phong: the
     anchor, the plane of the weights' sum, and the planes of the position and, unless

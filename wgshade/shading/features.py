@@ -191,24 +191,30 @@ def surface_struct(f: Features) -> Struct:
 
 @dataclass(frozen=True)
 class Binding:
-    """One array of structs bound to the shaders: where it sits and in which address space."""
+    """One struct, or array of structs, bound to the shaders: where it sits and in which
+    address space. The one declaration of a resource: the WGSL (:meth:`wgsl`), and the GPU's
+    bind group layout and bind group entries (:mod:`wgshade.gpu.bindings`), come from it."""
 
     group: int
     binding: int
     var: str
     struct: Struct
-    count: int
+    count: int | None = None  # None: one struct, not an array
 
     @property
     def space(self) -> str:
         """``"uniform"`` (fixed-size array, faster on lavapipe) when it fits, else ``"storage"``."""
+        if self.count is None:
+            return "uniform"
         return "uniform" if self.struct.size * self.count <= UNIFORM_LIMIT else "storage"
 
     def wgsl(self) -> str:
+        at = f"@group({self.group}) @binding({self.binding})"
+        if self.count is None:
+            return f"{at} var<uniform> {self.var}: {self.struct.name};"
         if self.space == "uniform":
-            return (f"@group({self.group}) @binding({self.binding}) "
-                    f"var<uniform> {self.var}: array<{self.struct.name}, {self.count}>;")
-        return f"@group({self.group}) @binding({self.binding}) var<storage, read> {self.var}: array<{self.struct.name}>;"
+            return f"{at} var<uniform> {self.var}: array<{self.struct.name}, {self.count}>;"
+        return f"{at} var<storage, read> {self.var}: array<{self.struct.name}>;"
 
 
 KINDS = ("point", "directional", "spot")
@@ -275,18 +281,25 @@ def flat_values(key: PipelineKey) -> FlatValues:
     return FlatValues(camera + ((("normal", V3),) if key.constant_normals else ()))
 
 
+@lru_cache(maxsize=None)
+def frame_bindings(f: Features) -> tuple[Binding, ...]:
+    """Group 0, set once per frame: the frame's uniform, then the lights of each kind present."""
+    return (Binding(0, 0, "frame", frame_struct(f)), *light_bindings(f).values())
+
+
+@lru_cache(maxsize=None)
+def material_bindings(f: Features) -> tuple[Binding, ...]:
+    """Group 1, set per object: the material's uniform, then its colour products with the lights."""
+    colours = colours_binding(f)
+    return (Binding(1, 0, "material", material_struct(f)),) + ((colours,) if colours is not None else ())
+
+
 def prologue(f: Features) -> str:
     """Generated WGSL: the structs and the resource declarations of these features."""
     parts = [frame_struct(f).wgsl(), material_struct(f).wgsl(), surface_struct(f).wgsl(),
              light_colours_struct(f).wgsl()]
-    decls = ["@group(0) @binding(0) var<uniform> frame: Frame;",
-             "@group(1) @binding(0) var<uniform> material: Material;"]
-    for b in light_bindings(f).values():
-        parts.append(b.struct.wgsl())
-        decls.append(b.wgsl())
-    colours = colours_binding(f)
-    if colours is not None:
-        decls.append(colours.wgsl())
+    parts += [b.struct.wgsl() for b in light_bindings(f).values()]
+    decls = [b.wgsl() for b in (*frame_bindings(f), *material_bindings(f))]
     return "\n\n".join(parts) + "\n\n" + "\n".join(decls) + "\n"
 
 
