@@ -13,7 +13,7 @@ from helpers import ANIMATED, assert_matches_reference, run_cli
 import wgshade
 from wgshade.errors import SceneError
 from wgshade.scene.animation import frame_scenes
-from wgshade.scene.validate import loads_scene
+from wgshade.scene.loading import loads_scene
 
 SCENE = ANIMATED
 

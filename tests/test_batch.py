@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from helpers import run_cli
 
-from wgshade.scene.validate import load_scene
+from wgshade.scene.loading import load_scene
 from wgshade.verify.batch import COLUMNS, exit_code, run_batch
 
 SCENE = """

@@ -23,7 +23,7 @@ from test_batch import SCENE, read_csv, write_scenes
 from wgshade.distributed import LocalRunner, render_frames
 from wgshade.distributed.cluster import PLUGIN, DaskRunner, Dispatch
 from wgshade.distributed.local import Task
-from wgshade.scene.validate import load_scene
+from wgshade.scene.loading import load_scene
 from wgshade.verify import stability, sweep
 from wgshade.verify.batch import run_batch
 

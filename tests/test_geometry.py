@@ -319,7 +319,7 @@ def test_a_mesh_file_is_parsed_once_for_validation_geometry_and_rendering_again(
     """The cache's decorator sat on torus(), so every new scene parsed its mesh files twice
     (validation, then geometry) and the watcher parsed them again on every edit."""
     import wgshade.geometry.meshes as geometry
-    from wgshade.scene.validate import load_scene
+    from wgshade.scene.loading import load_scene
 
     trimesh.creation.icosphere(subdivisions=1).export(tmp_path / "m.obj")
     (tmp_path / "s.toml").write_text('[[object]]\nshape = "mesh"\npath = "m.obj"\n')
@@ -488,7 +488,7 @@ def test_the_shapes_and_mesh_files_kept_are_bounded_in_bytes(tmp_path, monkeypat
     stays (and is not parsed again), and objects made from the files are the same as before."""
     import wgshade.geometry.meshes as geometry
     from wgshade.geometry import objects
-    from wgshade.scene.validate import load_scene
+    from wgshade.scene.loading import load_scene
 
     scenes = []
     for i in range(3):

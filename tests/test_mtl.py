@@ -8,7 +8,7 @@ import pytest
 from helpers import run_cli
 
 import wgshade
-from wgshade.scene.validate import load_scene
+from wgshade.scene.loading import load_scene
 
 MTL = """# two materials and a texture map wgshade does not use
 newmtl warm

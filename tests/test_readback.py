@@ -14,7 +14,7 @@ from helpers import ANIMATED
 from wgshade.gpu import readback
 from wgshade.gpu.readback import ReadbackPool, copy_rows
 from wgshade.scene.animation import frame_scenes
-from wgshade.scene.validate import loads_scene
+from wgshade.scene.loading import loads_scene
 
 PHONG = ANIMATED.replace("segments = 16", 'segments = 16\nshading = "phong"')
 

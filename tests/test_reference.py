@@ -233,3 +233,32 @@ def test_the_rows_spans_keep_every_pair_inside_or_in_the_band():
     assert kept(_spans(t, boxes, 64, 48), spans=False) == (spans, n_spans)
     assert spans == whole and len(whole) > 20_000
     assert n_spans < 0.7 * n_whole, (n_spans, n_whole)
+
+
+def test_the_reference_derives_the_anchors_the_set_up_uses():
+    """Both sides need where a triangle's planes are anchored; each derives it, and the two
+    agree bit for bit: random triangles, some crossing the eye plane, some far off the image,
+    one at infinity, at odd and even sizes."""
+    from wgshade.gpu.setup import anchors
+    from wgshade.reference.raster import anchor_pixels
+
+    rng = np.random.default_rng(7)
+    clip = rng.normal(size=(5000, 3, 4)) * np.array([3.0, 3.0, 1.0, 1.0])
+    clip[:, :, 3] = np.abs(clip[:, :, 3]) + 0.05
+    clip[::7, 0, 3] *= -1.0  # a vertex behind the eye
+    clip[::11, 1, 3] = 0.0  # one on the eye plane
+    clip[3, 0, :] = [np.inf, 1.0, 0.5, 1.0]  # at infinity
+    clip[::13] *= 1e6  # far off the image
+    for width, height in ((64, 48), (1, 1), (1025, 333)):
+        np.testing.assert_array_equal(anchor_pixels(clip, width, height), anchors(clip, width, height))
+
+
+def test_the_budget_derives_which_interpolation_is_affine_as_the_shader_path_does():
+    from wgshade.reference.budget import affine
+    from wgshade.shading.features import affine_interpolation
+
+    for projection in ("perspective", "orthographic"):
+        for interpolation in ("perspective", "screen"):
+            s = wgshade.validate_scene(scene([O(shape="sphere", interpolation=interpolation)], [L(position=(1, 1, 3))],
+                                             camera=wgshade.Camera(projection=projection)))
+            assert affine(s.objects[0], s) == affine_interpolation(s.objects[0], s)

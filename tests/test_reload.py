@@ -129,7 +129,7 @@ def test_scene_fault_names_file_line_column_and_shows_the_line():
 
 
 def test_scene_fault_takes_tomls_own_position():
-    from wgshade.scene.validate import loads_scene
+    from wgshade.scene.loading import loads_scene
 
     text = b'[render]\nwidth = 48\nheight = = 3\n'
     with pytest.raises(SceneError) as e:

@@ -815,7 +815,7 @@ def test_a_plane_that_leaves_pixels_uncovered_is_cleared(renderer, obj, camera):
 def _moving_sphere(frames: int = 6):
     from helpers import ANIMATED
 
-    from wgshade.scene.validate import loads_scene
+    from wgshade.scene.loading import loads_scene
 
     text = ANIMATED.replace("frames = 6", f"frames = {frames}").replace("segments = 16", "segments = 13") + (
         '[[animation.path]]\nkey = "object[0].translate"\nfrom = [0, 0, 0]\nto = [0.3, -0.2, 0.1]\n')

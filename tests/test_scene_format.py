@@ -10,8 +10,8 @@ import re
 import pytest
 
 import wgshade
+from wgshade.scene.loading import loads_scene
 from wgshade.scene.model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings
-from wgshade.scene.validate import loads_scene
 
 DOC = pathlib.Path(__file__).resolve().parent.parent / "docs" / "scene-format.md"
 # the doc's table headings, the dataclass behind each, and the TOML name of a field where it differs

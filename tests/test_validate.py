@@ -245,7 +245,7 @@ def test_a_scene_of_half_a_billion_triangles_is_refused_within_a_second(tmp_path
     ('shape = "sphere"\nsegments = 8\nsubdivide = 3', "subdivide"),
 ])
 def test_every_shape_counts_against_max_triangles(tmp_path, shape, key):
-    from wgshade.scene.validate import load_scene
+    from wgshade.scene.loading import load_scene
 
     path = _file(tmp_path, f"[render]\nmax_triangles = 3000\n[[object]]\n{shape}\n")
     with pytest.raises(wgshade.SceneError, match="over render.max_triangles = 3 000") as e:
@@ -279,7 +279,7 @@ def test_the_estimate_bounds_what_is_built():
 
 
 def test_the_objects_together_count(tmp_path):
-    from wgshade.scene.validate import load_scene
+    from wgshade.scene.loading import load_scene
 
     one = '[[object]]\nshape = "torus"\nsegments = [30, 30]\n'  # 1800 triangles
     path = _file(tmp_path, "[render]\nmax_triangles = 3000\n" + one + one)
@@ -292,7 +292,7 @@ def test_a_mesh_file_too_large_is_refused_before_it_is_parsed(tmp_path, monkeypa
     import trimesh
 
     import wgshade.geometry.meshes
-    from wgshade.scene.validate import load_scene
+    from wgshade.scene.loading import load_scene
 
     ico = trimesh.creation.icosphere(subdivisions=3)  # 1280 triangles
     for ext in ("obj", "stl", "ply"):
@@ -308,9 +308,32 @@ def test_a_mesh_file_too_large_is_refused_before_it_is_parsed(tmp_path, monkeypa
 
 @pytest.mark.parametrize("value", ["0", "-5", "1.5", '"many"', "true", str(1 << 31)])
 def test_max_triangles_itself_is_checked(tmp_path, value):
-    from wgshade.scene.validate import load_scene
+    from wgshade.scene.loading import load_scene
 
     path = _file(tmp_path, f"[render]\nmax_triangles = {value}\n")
     with pytest.raises(wgshade.SceneError) as e:
         wgshade.validate_scene(load_scene(path))
     assert e.value.key == "render.max_triangles"
+
+
+def test_a_validated_scene_is_its_own_type_and_not_validated_again():
+    """validate_scene returns a ValidScene; given one back unchanged, it returns it as it is.
+    Changed in place, replaced or pickled (another process's), it is validated anew."""
+    import dataclasses
+    import pickle
+
+    s = wgshade.Scene(objects=[wgshade.Object(shape="sphere")], lights=[wgshade.Light(position=(1, 1, 3))])
+    v = wgshade.validate_scene(s)
+    assert type(v) is wgshade.ValidScene and type(s) is wgshade.Scene
+    assert wgshade.validate_scene(v) is v
+    v.lights[0].position = (2.0, 1.0, 3.0)
+    again = wgshade.validate_scene(v)
+    assert again is not v and again.lights[0].position == (2.0, 1.0, 3.0)
+    assert wgshade.validate_scene(again) is again
+    copy = dataclasses.replace(again, lights=[wgshade.Light(position=(0, 0, 1))])
+    assert wgshade.validate_scene(copy) is not copy
+    back = pickle.loads(pickle.dumps(again))
+    assert back == again and wgshade.validate_scene(back) is not back
+    again.objects[0].segments = "many"  # in place, and invalid: validation sees it
+    with pytest.raises(wgshade.SceneError, match=r"object\[0\]\.segments"):
+        wgshade.validate_scene(again)

@@ -15,7 +15,7 @@ from helpers import run_cli
 from test_reload import SCENE
 
 from wgshade.output import srgb_encode
-from wgshade.scene.validate import load_scene
+from wgshade.scene.loading import load_scene
 from wgshade.shading.compose import read_sources
 from wgshade.watch.watcher import Watcher
 

@@ -6,8 +6,9 @@ from .errors import DeviceError, SceneError, ShaderError, UsageError, WgshadeErr
 from .gpu.renderer import Renderer
 from .reference import reference
 from .scene.animation import frame_scenes
-from .scene.model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene
-from .scene.validate import load_scene, scene_from_dict, validate_scene
+from .scene.loading import load_scene, scene_from_dict
+from .scene.model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene, ValidScene
+from .scene.validate import validate_scene
 from .verify.compare import Comparison, check
 from .watch.watcher import Watcher
 
@@ -18,6 +19,7 @@ except _metadata.PackageNotFoundError:  # a checkout that is not installed
 
 __all__ = [
     "Animation", "Camera", "DeviceError", "Path", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
+    "ValidScene",
     "SceneError", "ShaderError", "UsageError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
     "Renderer", "reference", "Comparison", "check", "Watcher", "frame_scenes",
 ]

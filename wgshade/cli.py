@@ -30,7 +30,7 @@ from .output import (
 from .provenance import made_by, provenance, version_line
 from .reference import reference
 from .scene.animation import animation_of
-from .scene.validate import load_scene, scene_from_dict
+from .scene.loading import load_scene, scene_from_dict
 from .shading.compose import export_sources
 from .verify import stability, sweep
 from .verify.batch import check_batch, exit_code, run_batch

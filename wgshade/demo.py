@@ -7,7 +7,7 @@ highlight that a big polygon loses, and the Phong highlight that survives.
 
 import tomllib
 
-from .scene.validate import scene_from_dict
+from .scene.loading import scene_from_dict
 
 DEMO_TOML = """
 [render]

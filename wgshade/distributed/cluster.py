@@ -17,7 +17,7 @@ from distributed.comm.addressing import parse_host_port
 from ..errors import UsageError
 from ..gpu.renderer import Renderer
 from ..shading.compose import read_sources
-from .local import Task
+from .tasks import Task
 
 PLUGIN = "wgshade-renderer"
 SHARE_BYTES = 1 << 20  # arrays larger than this go to the cluster once, not once per task

@@ -1,34 +1,13 @@
-"""Tasks, and the in-process runner every command uses unless told ``--workers``/``--scheduler``."""
+"""The in-process runner every command uses unless told ``--workers``/``--scheduler``."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Iterable, Iterator
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 from ..errors import UsageError
 from ..gpu.renderer import Renderer
-
-
-@dataclass(frozen=True)
-class Task:
-    """One unit of work: ``fn(renderer, *args)``.
-
-    Parameters
-    ----------
-    fn : callable
-        A module-level function (Dask pickles it by reference), called with the worker's
-        renderer first.
-    args : tuple
-        Its other arguments (picklable).
-    group : hashable, optional
-        Tasks of one group need the same pipelines (their specialization): a cluster runs a
-        group on as few workers as balance allows, so the pipelines compile once there.
-    """
-
-    fn: Callable[..., Any]
-    args: tuple = ()
-    group: Hashable = None
+from .tasks import Task
 
 
 class LocalRunner:

@@ -1,11 +1,37 @@
-"""The module-level task functions the commands hand to a runner (Dask pickles them by
-reference): each takes the worker's renderer first, as provenance.made_by does already."""
+"""Tasks, and the module-level task functions the commands hand to a runner (Dask pickles
+them by reference): each takes the worker's renderer first, as provenance.made_by does
+already."""
 
 from __future__ import annotations
+
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..scene.model import Scene
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work: ``fn(renderer, *args)``.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function (Dask pickles it by reference), called with the worker's
+        renderer first.
+    args : tuple
+        Its other arguments (picklable).
+    group : hashable, optional
+        Tasks of one group need the same pipelines (their specialization): a cluster runs a
+        group on as few workers as balance allows, so the pipelines compile once there.
+    """
+
+    fn: Callable[..., Any]
+    args: tuple = ()
+    group: Hashable = None
 
 
 def render(renderer, scene: Scene, srgb8: bool = False) -> np.ndarray:

@@ -439,8 +439,7 @@ def part_planes(lines: TriangleLines, camera: CameraVertices, width: int, height
 
 
 def _columns_of(a: np.ndarray, part: slice | np.ndarray) -> np.ndarray:
-    """``a[..., part]``, C-ordered where ``part`` lists triangles (indexing would put that
-    axis's stride innermost, and einsum then runs 13× slower)."""
+    """``a[..., part]``, C-ordered (indexing by a list of triangles: einsum 13× slower)."""
     return a[..., part] if isinstance(part, slice) else a.take(part, axis=-1)
 
 

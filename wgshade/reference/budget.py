@@ -28,7 +28,6 @@ import numpy as np
 from ..geometry.camera import render_space
 from ..geometry.objects import flat_attributes, has_constant_normals
 from ..scene.model import Light, Material, Scene
-from ..shading.features import affine_interpolation
 from .lighting import attenuation, dot, raised_whole, reflect_dir, safe_normalize, shade, spot_cos_cutoff
 from .parts import by_parts
 
@@ -269,7 +268,7 @@ def attribute_err(values: np.ndarray, frag: dict, xy: np.ndarray, *, divided: bo
     return np.nan_to_num(err, nan=np.inf)
 
 
-# --- one pair of functions per shading mode, as the reference's (raster.SHADE) -------------
+# --- one pair of functions per shading mode, as the reference's (modes.SHADE) -------------
 # The first of each pair does the mode's once-per-vertex or per-face share; the second, per
 # pixel, takes what it returned, the winning triangle and weights of each pixel, whether the
 # pixel sees the back, the rasterizer's plane data and the pixel centres, and returns the
@@ -311,10 +310,18 @@ def gouraud_budget(vertices, tri, b, back, frag, xy) -> np.ndarray:
     return bnd + interp_err(colours, frag, xy)
 
 
+def affine(obj, scene: Scene) -> bool:
+    """Whether the weights' sum is constant over each of ``obj``'s triangles, so that the GPU
+    divides by it once on the host and not per pixel: where the interpolation is affine in
+    the pixel position, screen-linear or, under an orthographic camera, every vertex's w = 1.
+    Derived here from that definition; tests/test_budget.py holds it to the shader path's."""
+    return obj.interpolation == "screen" or scene.camera.projection == "orthographic"
+
+
 def phong_budget_vertices(obj, mesh, scene, behind: bool) -> tuple:
     """What Phong interpolates, in float64, and how (affine, constant normals)."""
     return (mesh.faces, mesh.positions.astype(np.float64), mesh.normals.astype(np.float64), obj.material, scene,
-            affine_interpolation(obj, scene), has_constant_normals(obj))
+            affine(obj, scene), has_constant_normals(obj))
 
 
 def phong_budget(vertices, tri, b, back, frag, xy) -> np.ndarray:

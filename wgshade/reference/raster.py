@@ -14,12 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.camera import render_space, view_projection
-from ..geometry.objects import flat_attributes, object_meshes
-from ..gpu.setup import anchors
+from ..geometry.objects import object_meshes
 from ..limits import check_memory
 from ..scene.model import Scene
-from .lighting import safe_normalize, shade
-from .parts import ahead, by_parts
+from .modes import shade_pixels
+from .parts import ahead
 
 # Pixel centres closer than this to a triangle edge are don't-care (in pixels).
 # lavapipe snaps vertices to 1/256 pixel, moving an edge by at most √2/512 px; the
@@ -59,7 +58,7 @@ class Fragments:
         The winner is interpolated screen-linearly.
     anchor : (H, W, 2) float64
         Where the GPU's triangle set-up anchors the winner's weight planes
-        (:func:`wgshade.setup.anchors`), in pixels.
+        (:func:`anchor_pixels`), in pixels.
     The last five feed the interpolation error of docs/error-budget.md.
     """
 
@@ -338,7 +337,32 @@ def _payload(w: _Winners, t: _Triangles, det: np.ndarray, obj_of, first, linear_
         bary=w.bary.reshape(shape + (3,)), front=per_pixel(det[tw] > 0, False),
         plane=w.lam.reshape(shape + (3,)), plane_grad=per_pixel(t.lgrad[tw], 0.0),
         clip_w=per_pixel(t.clip[:, :, 3][tw], 0.0), linear=per_pixel(linear_of[tw], False),
-        anchor=per_pixel(anchors(t.clip, width, height)[tw], 0.0))
+        anchor=per_pixel(anchor_pixels(t.clip, width, height)[tw], 0.0))
+
+
+def anchor_pixels(clip: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(T, 2) float64: where the GPU's set-up anchors each triangle's planes, derived here
+    from its definition (docs/error-budget.md), not taken from the GPU path: the pixel centre
+    under the triangle's screen centroid, kept inside the image; the image's centre for a
+    triangle with a vertex at or behind the eye. A centroid that is not a number (a vertex
+    at infinity) goes to the first pixel. tests/test_reference.py holds it to the set-up's.
+
+    Parameters
+    ----------
+    clip : (T, 3, 4) float64
+        Each triangle's vertices in clip space.
+    """
+    w = clip[..., 3]
+    in_front = (w > 0).all(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        x, y = clip[..., 0] / w, clip[..., 1] / w  # (T, 3) normalized device coordinates
+        centre = ((x[:, 0] + x[:, 1] + x[:, 2]) / 3.0 + 1.0) * (width / 2.0), \
+                 (1.0 - (y[:, 0] + y[:, 1] + y[:, 2]) / 3.0) * (height / 2.0)
+    out = np.empty((len(clip), 2))
+    for axis, (c, size) in enumerate(zip(centre, (width, height), strict=True)):
+        pixel = np.where(np.isnan(c), 0.5, np.minimum(np.maximum(np.floor(c) + 0.5, 0.5), size - 0.5))
+        out[:, axis] = np.where(in_front, pixel, size / 2.0)
+    return out
 
 
 def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: list[bool],
@@ -367,70 +391,6 @@ def rasterize(clips: list[np.ndarray], faces: list[np.ndarray], screen_linear: l
     chunks = _chunks(_boxes(clip_tri, width, height, pairs_per_chunk), pairs_per_chunk)
     winners = _visible(t, chunks, obj_of, linear_of, width, height)
     return _payload(winners, t, det, obj_of, first, linear_of, width, height)
-
-
-# --- one pair of functions per shading mode: the colour of each covered pixel -------------
-# The first of each pair does what the mode does once per vertex or face (the vertex stage's
-# share: Gouraud lights the vertices); the second, per pixel, takes what it returned, the
-# winning triangle and weights of each pixel and whether that pixel sees the triangle's back
-# (two-sided lighting), and returns (N, 3). The pixels are shaded in parts side by side, and
-# the first runs once for all of them.
-
-def flat_faces(mesh, material, scene, behind: bool) -> tuple:
-    """What flat shading sends per face: its centroid and unit normal, in float64."""
-    centroid, normal = (a.astype(np.float64) for a in flat_attributes(mesh))
-    return centroid, safe_normalize(normal), material, scene
-
-
-def shade_flat(faces, tri, b, back) -> np.ndarray:
-    """One colour per face: the centroid lit with the face normal (−n from behind). Lit per
-    pixel, which costs less than per face wherever faces outnumber the pixels."""
-    centroid, n, material, scene = faces
-    return np.where(back, shade(centroid[tri], -n[tri], material, scene), shade(centroid[tri], n[tri], material, scene))
-
-
-def gouraud_vertices(mesh, material, scene, behind: bool) -> tuple:
-    """Light the vertices (with −n too where a pixel may see a back)."""
-    P = mesh.positions.astype(np.float64)
-    n = safe_normalize(mesh.normals.astype(np.float64))
-    return mesh.faces, shade(P, n, material, scene), shade(P, -n, material, scene) if behind else None
-
-
-def shade_gouraud(lit, tri, b, back) -> np.ndarray:
-    """Mix the vertices' colours (:func:`gouraud_vertices`) with the weights."""
-    faces, front, behind = lit
-    colours = np.einsum("ni,nic->nc", b, front[faces[tri]])
-    if behind is not None and back.any():
-        colours = np.where(back, np.einsum("ni,nic->nc", b, behind[faces[tri]]), colours)
-    return colours
-
-
-def phong_vertices(mesh, material, scene, behind: bool) -> tuple:
-    """What Phong interpolates: the vertices' positions and normals, in float64."""
-    return mesh.faces, mesh.positions.astype(np.float64), mesh.normals.astype(np.float64), material, scene
-
-
-def shade_phong(vertices, tri, b, back) -> np.ndarray:
-    """Mix the positions and normals with the weights, renormalize, light every pixel."""
-    faces, positions, normals, material, scene = vertices
-    idx = faces[tri]
-    P = np.einsum("ni,nic->nc", b, positions[idx])
-    n = safe_normalize(np.einsum("ni,nic->nc", b, normals[idx]))
-    return shade(P, np.where(back, -n, n), material, scene)
-
-
-SHADE = {"flat": (flat_faces, shade_flat), "gouraud": (gouraud_vertices, shade_gouraud),
-         "phong": (phong_vertices, shade_phong)}
-
-
-def shade_pixels(shading: str, mesh, tri, b, back, material, scene) -> np.ndarray:
-    """(N, 3): the colour of N pixels of one object in ``shading`` mode: the mode's
-    once-per-mesh stage, then its pixels in consecutive parts, in threads
-    (:func:`parts.by_parts`). Each pixel's colour depends on that pixel alone, so the
-    result is the same in any number of parts."""
-    per_mesh, per_pixel = SHADE[shading]
-    done = per_mesh(mesh, material, scene, bool(back.any()))
-    return by_parts(lambda p: per_pixel(done, tri[p], b[p], back[p]), len(tri))
 
 
 @dataclass

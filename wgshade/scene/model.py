@@ -9,6 +9,7 @@ Defaults are the contract's, and otherwise OpenGL 1.x's.
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import dataclass, field
 from typing import Optional, Sequence, Union
 
@@ -150,3 +151,37 @@ class Scene:
     animation: Optional[Animation] = None  # a frame sequence (render --frames)
     source: str = "<scene>"  # the file it came from, for error messages
     base_dir: Optional[str] = None  # folder that relative mesh paths start from
+
+
+class ValidScene(Scene):
+    """A scene as :func:`wgshade.validate_scene` returns it: every value checked and in its
+    canonical form (tuples of floats, absolute mesh paths, defaults filled in).
+
+    Made only by validation. What takes one does not validate it again: validating it again
+    costs one pickle, to see that nothing was changed in place since (a changed one is
+    validated anew). A copy made with :func:`dataclasses.replace`, or one that comes back
+    from a pickle (another process's), is validated again when it is next used.
+    """
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_checked", None)  # bytes of this very state: a pickle leaves it out
+        return state
+
+    def unchanged(self) -> bool:
+        """Whether the scene still holds what its validation checked."""
+        checked = self.__dict__.get("_checked")
+        if checked is None:
+            return False
+        try:
+            return pickle.dumps(self, protocol=5) == checked
+        except Exception:  # noqa: BLE001 (anything a user hung on it)
+            return False
+
+    def seal(self) -> ValidScene:
+        """Note what validation checked (called by :func:`wgshade.validate_scene` alone)."""
+        try:
+            self.__dict__["_checked"] = pickle.dumps(self, protocol=5)
+        except Exception:  # noqa: BLE001 (a value that does not pickle: validated again each time)
+            self.__dict__["_checked"] = None
+        return self

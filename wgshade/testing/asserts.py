@@ -17,9 +17,11 @@ from ..gpu.renderer import Renderer
 from ..output import atomic_open, png8, write_image
 from ..reference import reference as analytic_or_raster
 from ..reference.budget import raster_budget
-from ..reference.raster import raster_reference, shade_pixels
+from ..reference.modes import shade_pixels
+from ..reference.raster import raster_reference
+from ..scene.loading import load_scene
 from ..scene.model import Material, Scene
-from ..scene.validate import load_scene, validate_scene
+from ..scene.validate import validate_scene
 from ..verify.compare import compare_images, heatmap, pixel_verdicts
 
 # Where artifact folders go: the plugin sets it from --wgshade-artifacts or pytest's basetemp.

@@ -16,8 +16,9 @@ from ..errors import SceneError, UsageError, WgshadeError
 from ..gpu.device import wgpu_cause
 from ..output import atomic_open, check_exr, png8, progress_bar, srgb_encode, write_image
 from ..provenance import made_by, provenance
+from ..scene.loading import load_scene
 from ..scene.model import Scene
-from ..scene.validate import load_scene, validate_scene
+from ..scene.validate import validate_scene
 from ..shading.features import pipeline_keys, scene_features
 from .compare import render_and_check
 

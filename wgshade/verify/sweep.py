@@ -19,8 +19,9 @@ from ..errors import SceneError
 from ..geometry.objects import object_meshes
 from ..output import atomic_open, progress_bar
 from ..reference import reference
+from ..scene.loading import load_scene
 from ..scene.model import Scene
-from ..scene.validate import load_scene, validate_scene
+from ..scene.validate import validate_scene
 
 MODES = ("flat", "gouraud", "phong")
 LADDER = (8, 16, 32, 64, 128)  # segments around; a torus gets [n, n // 2]

@@ -22,7 +22,7 @@ from ..output import atomic_open, png8, srgb_encode, write_image
 from ..reference.analytic import analytic_reference
 from ..reference.budget import raster_budget
 from ..reference.raster import raster_reference
-from ..scene.validate import loads_scene
+from ..scene.loading import loads_scene
 from ..shading.compose import SHADER_FILES
 from ..verify.compare import compare_images, heatmap, pixel_verdicts
 

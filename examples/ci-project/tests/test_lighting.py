@@ -7,8 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from wgshade.testing import (assert_matches_golden, assert_matches_reference, assert_wgsl_close, inputs,
-                             wgsl_function)
+from wgshade.testing import assert_matches_golden, assert_matches_reference, assert_wgsl_close, inputs, wgsl_function
 
 HERE = pathlib.Path(__file__).parent.parent
 
