@@ -139,3 +139,113 @@ def test_a_gif_that_would_not_fit_in_memory_is_exit_2_before_rendering(tmp_path,
     r = run_cli("render", scene, "--frames", "3", "-o", tmp_path / "a.npy")
     assert r.returncode == 0, r.stderr
     assert np.load(tmp_path / "a.npy").shape == (3, 40, 48, 4)
+
+
+# --- faults of the disk and the folder: one line, exit 2, nothing partial -----------------------
+
+class _FullDisk:
+    """``open`` for the writer whose files take ``room`` bytes in all, then fail as a full disk."""
+
+    def __init__(self, room: int):
+        self.room, self.real = room, open
+
+    def __call__(self, path, mode="r", **kwargs):
+        f = self.real(path, mode, **kwargs)
+        outer = self
+
+        class Full:
+            def write(self, data):
+                n = memoryview(data).nbytes if not isinstance(data, str) else len(data)
+                if n > outer.room:
+                    import errno
+
+                    raise OSError(errno.ENOSPC, "No space left on device")
+                outer.room -= n
+                return f.write(data)
+
+            def __getattr__(self, name):
+                return getattr(f, name)
+
+            def __enter__(self):
+                return self
+
+            def __exit__(self, *exc):
+                f.close()
+
+        return Full()
+
+
+def _leftovers(folder) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith(".wgshade-"))
+
+
+@pytest.mark.parametrize("output", ["out.npy", "out.png"])
+def test_a_full_disk_is_one_line_and_exit_2_and_the_old_file_stays(tmp_path, monkeypatch, output):
+    import wgshade.writer
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    out = tmp_path / output
+    out.write_bytes(b"the user's previous render")
+    monkeypatch.setattr(wgshade.writer, "open", _FullDisk(100), raising=False)
+    r = run_cli("render", scene, "-o", out)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr == f"wgshade: {out}: cannot write: No space left on device\n"
+    assert out.read_bytes() == b"the user's previous render" and _leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("output", ["f.png", "f.npy"])
+def test_a_frame_sequence_on_a_full_disk_says_how_many_frames_it_wrote(tmp_path, monkeypatch, output):
+    """Numbered PNGs: the frames before the fault are there, whole; one .npy: nothing is."""
+    import wgshade.writer
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE + "\n[animation]\nframes = 5\n[[animation.path]]\nkey = \"camera.eye\"\norbit = 90\n")
+    frame = run_cli("render", scene, "-o", tmp_path / "one.png")
+    assert frame.returncode == 0
+    room = 2 * (tmp_path / "one.png").stat().st_size + 10 if output.endswith(".png") else 100
+    monkeypatch.setattr(wgshade.writer, "open", _FullDisk(room), raising=False)
+    r = run_cli("render", scene, "--frames", "-o", tmp_path / output)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    if output.endswith(".png"):
+        assert r.stderr == f"wgshade: {tmp_path / 'f_0002.png'}: cannot write: No space left on device " \
+                           "(2 of 5 frames written)\n"
+        assert sorted(p.name for p in tmp_path.glob("f_*.png")) == ["f_0000.png", "f_0001.png"]
+    else:
+        assert r.stderr == f"wgshade: {tmp_path / 'f.npy'}: cannot write: No space left on device " \
+                           "(0 of 5 frames written)\n"
+        assert not (tmp_path / "f.npy").exists()
+    assert _leftovers(tmp_path) == []
+
+
+def test_a_folder_that_cannot_hold_files_is_one_line_and_exit_2(tmp_path):
+    """/proc is a folder that the process may write to by its permissions and that takes no
+    new file: the fault shows when the file is made."""
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    for args in (("render", scene, "-o", "/proc/x.png"), ("reference", scene, "-o", "/proc/x.npy")):
+        r = run_cli(*args)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr
+        assert r.stderr.startswith(f"wgshade: /proc/x.{args[-1][-3:]}: cannot write: "), r.stderr
+
+
+def test_a_real_full_disk_when_a_small_tmpfs_can_be_mounted(tmp_path):
+    """The same fault from the kernel, where this machine lets the suite mount a 16 KiB tmpfs (the image is 30 KB)."""
+    import shutil
+    import subprocess
+
+    folder = tmp_path / "small"
+    folder.mkdir()
+    if shutil.which("mount") is None or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16k", "tmpfs", str(folder)],
+                                                       capture_output=True).returncode != 0:
+        pytest.skip("mounting a tmpfs needs root and a kernel that allows it")
+    try:
+        scene = tmp_path / "s.toml"
+        scene.write_text(SCENE)
+        for name in ("x.npy", "x.png"):
+            (folder / name).write_bytes(b"old")
+        r = run_cli("render", scene, "-o", folder / "x.npy")
+        assert r.returncode == 2 and r.stderr == f"wgshade: {folder / 'x.npy'}: cannot write: No space left on device\n"
+        assert (folder / "x.npy").read_bytes() == b"old" and _leftovers(folder) == []
+    finally:
+        subprocess.run(["umount", str(folder)], check=False)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
@@ -14,6 +13,7 @@ import numpy as np
 
 from . import limits
 from .errors import SceneError
+from .writer import OutputError, atomic_open, atomic_path
 
 FORMATS = (".npy", ".png", ".exr")
 # Rec. 709 / sRGB primaries and the D65 white point (x, y each): what linear RGB means here
@@ -101,36 +101,6 @@ def srgb8_buckets() -> np.ndarray:
     return below.astype(np.uint8)
 
 
-def _usual_permissions(path: str) -> None:
-    """mkstemp makes 0600 files; give the ones open() would (0666 less the umask)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-
-
-class atomic_open:
-    """``open()`` for writing that leaves either the old file or the complete new one:
-    the data goes to a temporary file in the same folder, renamed over ``path`` on success."""
-
-    def __init__(self, path: str, mode: str = "w", **kwargs):
-        self.path, self.mode, self.kwargs = path, mode, kwargs
-
-    def __enter__(self):
-        folder = os.path.dirname(os.path.abspath(self.path))
-        fd, self.tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=os.path.splitext(self.path)[1], dir=folder)
-        self.file = os.fdopen(fd, self.mode, **self.kwargs)
-        return self.file
-
-    def __exit__(self, kind, value, tb):
-        self.file.close()
-        if kind is None:
-            _usual_permissions(self.tmp)
-            os.replace(self.tmp, self.path)
-        elif os.path.exists(self.tmp):
-            os.unlink(self.tmp)
-        return False
-
-
 def write_image(path: str, image: np.ndarray, *, dtype=np.float32, depth: int = 8,
                 provenance: dict[str, str] | None = None) -> None:
     """Write an (H, W, 4) linear RGBA image to ``path`` via a temporary file and a rename.
@@ -152,8 +122,10 @@ def write_image(path: str, image: np.ndarray, *, dtype=np.float32, depth: int = 
     if depth not in (8, 16):
         raise SceneError(f"must be 8 or 16, got {depth}", key="--depth", file=path)
     with atomic_open(path, "wb") as f:
-        if ext == ".npy":
-            np.save(f, np.ascontiguousarray(image, dtype=dtype))
+        if ext == ".npy":  # what np.save writes, through f.write: a full disk is an OSError with its errno
+            data = np.ascontiguousarray(image, dtype=np.dtype(dtype).newbyteorder("<"))
+            _npy_header(f, data.shape, data.dtype)
+            f.write(data.data)
         elif depth == 16:
             write_png16(f, srgb_encode(image[..., :3], bits=16))
         else:
@@ -183,17 +155,12 @@ def write_exr(path: str, image: np.ndarray, provenance: dict[str, str]) -> None:
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
               "chromaticities": CHROMATICITIES}
     header.update({f"wgshade:{k}": str(v) for k, v in provenance.items()})
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=".exr", dir=folder)
-    os.close(fd)
-    try:
-        with OpenEXR.File(header, {"RGBA": np.ascontiguousarray(image, dtype=np.float32)}) as f:
-            f.write(tmp)
-        _usual_permissions(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_path(path) as tmp:
+        try:
+            with OpenEXR.File(header, {"RGBA": np.ascontiguousarray(image, dtype=np.float32)}) as f:
+                f.write(tmp)
+        except RuntimeError as e:  # the bindings' word for a write that failed
+            raise OutputError(path, str(e)) from None
 
 
 def progress_bar(done: int, total: int, label: str = "") -> None:
@@ -258,9 +225,9 @@ def check_sequence_memory(path: str, count: int, width: int, height: int, *, fil
                             f"{os.path.splitext(path)[1][1:].upper()}", key="animation.frames", file=file)
 
 
-def _npy_header(f, shape: tuple) -> None:
-    """The header ``np.save`` writes for a C-ordered float32 array of ``shape``."""
-    header = {"descr": np.lib.format.dtype_to_descr(np.dtype("<f4")), "fortran_order": False, "shape": shape}
+def _npy_header(f, shape: tuple, dtype="<f4") -> None:
+    """The header ``np.save`` writes for a C-ordered array of ``shape`` and ``dtype``."""
+    header = {"descr": np.lib.format.dtype_to_descr(np.dtype(dtype)), "fortran_order": False, "shape": shape}
     try:
         np.lib.format.write_array_header_1_0(f, header)
     except ValueError:  # a header of more than 64 KiB: the format's version 2.0
@@ -283,8 +250,28 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, 
 
     ext = check_sequence_path(path)
     paths = sequence_paths(path, count)
-    keep = []
-    writing: list = []  # the writer thread's futures, oldest first
+    keep: list = []  # GIF and MP4 frames, for the end
+    submitted: list = []  # the writer thread's futures (numbered files)
+    try:
+        _write_frames(path, ext, paths, frames, count, keep, submitted, progress, depth, provenance)
+        if ext == ".gif":
+            data = iio.imwrite("<bytes>", np.stack(keep), extension=".gif", duration=1000.0 / fps, loop=0)
+            with atomic_open(path, "wb") as f:
+                f.write(data)
+        elif ext == ".mp4":
+            with atomic_path(path) as tmp:
+                iio.imwrite(tmp, np.stack(keep), plugin="FFMPEG", fps=fps)
+    except OutputError as e:  # a full disk or a folder gone: the frames that are there, and the fault
+        written = sum(f.done() and not f.cancelled() and f.exception() is None for f in submitted)
+        raise OutputError(e.path, f"{e.fault} ({written} of {count} frames written)") from None
+    return paths
+
+
+def _write_frames(path: str, ext: str, paths: list[str], frames, count: int, keep: list, submitted: list,
+                  progress, depth: int, provenance) -> None:
+    """The frames in, for :func:`write_sequence`: numbered files written in a writer thread
+    (their futures in ``submitted``), an .npy frame by frame, GIF and MP4 frames into ``keep``."""
+    writing: list = []  # the writer thread's futures not yet waited for, oldest first
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="wgshade-writer") as writer, \
             contextlib.ExitStack() as stack:
         array = None  # the .npy file being written
@@ -292,6 +279,7 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, 
             for i, image in enumerate(frames):
                 if ext in (".png", ".exr"):
                     writing.append(writer.submit(write_image, paths[i], image, depth=depth, provenance=provenance))
+                    submitted.append(writing[-1])
                     while len(writing) > WRITE_AHEAD:  # bounded: a slow disk holds the renderer back
                         writing.pop(0).result()
                 elif ext == ".npy":  # frame by frame: 1 000 frames at 1024² would be 16 GB held, twice
@@ -315,19 +303,3 @@ def write_sequence(path: str, frames, count: int, *, fps: float, progress=None, 
             for f in writing:  # an error or Ctrl-C: let the files being written finish or fail
                 f.cancel()
             raise
-    if ext == ".gif":
-        data = iio.imwrite("<bytes>", np.stack(keep), extension=".gif", duration=1000.0 / fps, loop=0)
-        with atomic_open(path, "wb") as f:
-            f.write(data)
-    elif ext == ".mp4":
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix=".wgshade-", suffix=".mp4", dir=folder)
-        os.close(fd)
-        try:
-            iio.imwrite(tmp, np.stack(keep), plugin="FFMPEG", fps=fps)
-            _usual_permissions(tmp)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-    return paths

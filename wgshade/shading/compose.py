@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ShaderError
-from ..output import atomic_open
+from ..writer import atomic_open
 from .features import KINDS, PREPROCESSOR_NAMES, PipelineKey, flat_values, prologue, vertex_layout
 
 SHADER_FILES = ("lighting.wgsl", "lights.wgsl", "interpolate.wgsl", "vertex_lit.wgsl", "fragment_lit.wgsl")

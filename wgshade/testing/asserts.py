@@ -14,7 +14,7 @@ import numpy as np
 
 from ..gpu.device import fingerprint
 from ..gpu.renderer import Renderer
-from ..output import atomic_open, png8, write_image
+from ..output import png8, write_image
 from ..reference import reference as analytic_or_raster
 from ..reference.budget import raster_budget
 from ..reference.modes import shade_pixels
@@ -23,6 +23,7 @@ from ..scene.loading import load_scene
 from ..scene.model import Material, Scene
 from ..scene.validate import validate_scene
 from ..verify.compare import compare_images, heatmap, pixel_verdicts
+from ..writer import atomic_open
 
 # Where artifact folders go: the plugin sets it from --wgshade-artifacts or pytest's basetemp.
 ARTIFACT_ROOT: Path | None = None

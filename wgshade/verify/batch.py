@@ -14,12 +14,13 @@ import numpy as np
 from ..distributed import LocalRunner, Task
 from ..errors import SceneError, UsageError, WgshadeError
 from ..gpu.device import wgpu_cause
-from ..output import atomic_open, check_exr, png8, progress_bar, srgb_encode, write_image
+from ..output import check_exr, png8, progress_bar, srgb_encode, write_image
 from ..provenance import made_by, provenance
 from ..scene.loading import load_scene
 from ..scene.model import Scene
 from ..scene.validate import validate_scene
 from ..shading.features import pipeline_keys, scene_features
+from ..writer import atomic_open
 from .compare import render_and_check
 
 FORMATS = ("png", "npy", "exr")

@@ -30,13 +30,13 @@ import numpy as np
 
 from ..distributed import LocalRunner, Task
 from ..gpu.harness import evaluate_wgsl
-from ..output import atomic_open
 from ..reference import lighting as ref
 from ..reference.analytic import analytic_reference
 from ..reference.budget import DOT_ERR, EPS, NORMALIZE_ERR, ROUND, pow_rel_err, raster_budget, specular_rel_err
 from ..reference.raster import raster_reference
 from ..scene.model import Camera, Light, Lighting, Material, Object, RenderSettings, Scene
 from ..scene.validate import validate_scene
+from ..writer import atomic_open
 from .compare import compare_images
 
 SIZE = 48  # render cases are small: the reference's cost, not the GPU's, sets the catalogue's time

@@ -17,11 +17,12 @@ from .. import Camera, Light, Material, Object, RenderSettings
 from ..distributed import LocalRunner, Task
 from ..errors import SceneError
 from ..geometry.objects import object_meshes
-from ..output import atomic_open, progress_bar
+from ..output import progress_bar
 from ..reference import reference
 from ..scene.loading import load_scene
 from ..scene.model import Scene
 from ..scene.validate import validate_scene
+from ..writer import atomic_open
 
 MODES = ("flat", "gouraud", "phong")
 LADDER = (8, 16, 32, 64, 128)  # segments around; a torus gets [n, n // 2]

@@ -18,13 +18,14 @@ import numpy as np
 
 from ..errors import SceneError, ShaderError, WgshadeError
 from ..gpu.renderer import Renderer
-from ..output import atomic_open, png8, srgb_encode, write_image
+from ..output import png8, srgb_encode, write_image
 from ..reference.analytic import analytic_reference
 from ..reference.budget import raster_budget
 from ..reference.raster import raster_reference
 from ..scene.loading import loads_scene
 from ..shading.compose import SHADER_FILES
 from ..verify.compare import compare_images, heatmap, pixel_verdicts
+from ..writer import OutputError, atomic_open
 
 READ_TRIES = 6  # an empty or still-growing file is read again, up to this many times
 READ_WAIT = 0.025  # seconds between tries: editors finish a save within a few ms
@@ -291,11 +292,14 @@ class ReloadSession:
             return Outcome(False, str(e))
 
         png = png8(srgb_encode(image[..., :3]))
-        if self.out.lower().endswith(".png"):  # the bytes write_image would make: encode once
-            with atomic_open(self.out, "wb") as f:
-                f.write(png)
-        else:
-            write_image(self.out, image)
+        try:
+            if self.out.lower().endswith(".png"):  # the bytes write_image would make: encode once
+                with atomic_open(self.out, "wb") as f:
+                    f.write(png)
+            else:
+                write_image(self.out, image)
+        except OutputError as e:  # a full disk: said on the page and the terminal, the watch goes on
+            return Outcome(False, str(e))
         figures = {"compile_ms": 1e3 * compile_s, "render_ms": 1e3 * render_s,
                    "pipelines_compiled": compiled, "width": scene.render.width, "height": scene.render.height}
         heat_png = b""
