@@ -902,3 +902,32 @@ def test_the_clear_is_narrowed_to_the_pixels_the_frames_before_wrote(renderer, m
     renderer.frames.target = None
     short = images()
     assert not all(np.array_equal(a, b) for a, b in zip(short, cleared, strict=True))
+
+
+def test_a_python_built_scene_rendered_again_is_not_validated_again(renderer, monkeypatch):
+    """The plan remembers the scene as it was asked for: a scene built in Python whose values
+    share one tuple (which pickles unlike its validated twin) finds it the second time."""
+    import wgshade.gpu.renderer as gpu
+
+    grey = (0.5, 0.5, 0.5)
+    s = scene([O(shape="sphere", segments=12, material=M(diffuse=grey, specular=grey, shininess=8))],
+              [L(position=(1.0, 1.0, 3.0), diffuse=grey, specular=grey)])
+    first = renderer.render(s)
+    calls = []
+    real = gpu.validate_scene
+    monkeypatch.setattr(gpu, "validate_scene", lambda x: calls.append(1) or real(x))
+    assert np.array_equal(renderer.render(s), first) and not calls
+    s.lights[0].position = (-1.0, 1.0, 3.0)  # in place: validated again
+    assert not np.array_equal(renderer.render(s), first) and calls
+
+
+def test_the_cache_bound_is_the_renderers_to_set():
+    """Renderer(cache_bytes=0) keeps no triangles beyond those of the frame in hand; the
+    default keeps the three spheres."""
+    def kept(r) -> int:
+        for segments in (8, 9, 10):
+            r.render(scene([O(shape="sphere", segments=segments)], [L(position=(1.0, 1.0, 3.0))], size=16))
+        return len(r.geometry.cache)
+
+    assert kept(wgshade.Renderer(cache_bytes=0)) == 1
+    assert kept(wgshade.Renderer()) == 3

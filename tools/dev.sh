@@ -3,6 +3,7 @@
 #   bash tools/dev.sh render -o demo.png     # any wgshade command line
 #   bash tools/dev.sh test [pytest args]     # the whole suite, then the rendering tests on
 #                                            # llvmpipe's 128-bit path
+#                                            # and builds the documentation site (mkdocs --strict)
 # Installs Debian's Vulkan loader and lavapipe (libvulkan1, mesa-vulkan-drivers), for
 # `test` also chromium and chromium-driver, Mesa's EGL and OpenGL (libegl1,
 # libgl1-mesa-dri), and a virtual environment in .venv with the
@@ -49,15 +50,17 @@ fi
 cmd="${1:-}"
 [ $# -gt 0 ] && shift
 # The GPU tests that render, once more on llvmpipe's 128-bit path (LP_NATIVE_VECTOR_WIDTH=128;
-# on a CPU with AVX wgshade runs it with the code of a CPU without, see docs/portability.md).
+# on a CPU with AVX wgshade runs it with the code of a CPU without, see docs/where-it-runs.md).
 other_paths=(tests/test_render.py tests/test_animation.py tests/test_budget.py tests/test_setup.py
              tests/test_stability.py tests/test_tools.py tests/test_portability.py)
 case "$cmd" in
     test)
         cd "$root"
         [ $# -gt 0 ] && exec "$venv/bin/python" -m pytest "$@"
-        "$venv/bin/ruff" check wgshade tests tools  # pyproject.toml's rule set
+        "$venv/bin/ruff" check .  # pyproject.toml's rule set, on the whole tree
         "$venv/bin/python" -m pytest -n 2  # two processes, each with its own device (pytest-xdist)
+        echo "--- the documentation site: mkdocs build --strict" >&2
+        NO_MKDOCS_2_WARNING=1 "$venv/bin/mkdocs" build --strict --quiet --site-dir "$(mktemp -d)"
         echo "--- examples/ci-project, as a user's CI runs it" >&2
         bash "$root/tools/example_ci.sh"
         echo "--- again with LP_NATIVE_VECTOR_WIDTH=128" >&2

@@ -4,7 +4,7 @@ chains of FLOPS operations in all, timed as ten dispatches against one in a subm
 
     python tools/lavapipe_compute.py [FLOPS ...] [--invocations N]
 
-docs/performance.md weighs the triangle set-up in float-float on the device with it.
+docs/performance-log.md weighs the triangle set-up in float-float on the device with it.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ with 3 point lights of tools/bench.py (back faces culled), two float32 targets:
 
 Each is timed to completion (a 16-byte buffer read after the submit), per frame. If the
 device set up or binned one pass while it shaded the one before, two frames would take less
-than twice one; docs/performance.md reads the figures.
+than twice one; docs/performance-log.md reads the figures.
 """
 
 from __future__ import annotations

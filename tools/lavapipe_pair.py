@@ -7,7 +7,7 @@ Each step is timed to completion (Vulkan: a 16-byte buffer read after the submit
 glFinish), on a float32 RGBA target with a fragment shader that writes a constant:
 - an empty pass; a clear only; a full-screen draw over the old contents; clear + draw;
 - clear + draw + readback to NumPy.
-The differences between the rows are what each step costs; docs/performance.md reads them.
+The differences between the rows are what each step costs; docs/performance-log.md reads them.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ evaluates as two planes and divides:
 
 Each pair makes the same image (checked), then is timed in alternating blocks, each frame
 read into a new array. Only a pass with no depth test could write its frame the second way
-(two fragments of one pixel would race); docs/performance.md reads the figures.
+(two fragments of one pixel would race); docs/performance-log.md reads the figures.
 """
 
 from __future__ import annotations

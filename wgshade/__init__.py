@@ -11,6 +11,7 @@ from .scene.model import Animation, Camera, Light, Lighting, Material, Object, P
 from .scene.validate import validate_scene
 from .verify.compare import Comparison, check
 from .watch.watcher import Watcher
+from .writer import OutputError
 
 try:
     __version__ = _metadata.version("wgshade")
@@ -18,8 +19,8 @@ except _metadata.PackageNotFoundError:  # a checkout that is not installed
     __version__ = "0+unknown"
 
 __all__ = [
-    "Animation", "Camera", "DeviceError", "Path", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene",
-    "ValidScene",
-    "SceneError", "ShaderError", "UsageError", "WgshadeError", "load_scene", "scene_from_dict", "validate_scene",
-    "Renderer", "reference", "Comparison", "check", "Watcher", "frame_scenes",
+    "Animation", "Camera", "Path", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene", "ValidScene",
+    "load_scene", "scene_from_dict", "validate_scene", "frame_scenes",
+    "DeviceError", "OutputError", "SceneError", "ShaderError", "UsageError", "WgshadeError",
+    "Renderer", "reference", "Comparison", "check", "Watcher",
 ]

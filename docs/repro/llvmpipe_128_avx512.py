@@ -12,7 +12,7 @@ render --print-wgsl`, comments stripped) drawing the 18 triangles of a 3×3 grid
 its two vertex buffers. It is fragile in the way a code-generation fault is: drawing the same
 triangles non-indexed, or inlining `shade`, or dropping the `safe_normalize` of the vertex
 normals, each makes the crash go away; disabling AVX-512 code generation removes it for every
-variant tried, the bare meshes of tools/bare.py included. See docs/portability.md.
+variant tried, the bare meshes of tools/bare.py included. See docs/where-it-runs.md.
 """
 
 import numpy as np

@@ -23,7 +23,7 @@ def ensure_environment() -> dict[str, str]:
       folder, a private one is made (0700, in the temporary folder).
     - ``LP_NATIVE_VECTOR_WIDTH=128`` on a CPU with AVX: llvmpipe then emits AVX code for
       128-bit vectors and corrupts its heap on indexed meshes (even a bare wgpu-py pipeline;
-      with AVX-512 on Mesa 22.3, with AVX2 too on Mesa 25.0; docs/portability.md). The CPUs
+      with AVX-512 on Mesa 22.3, with AVX2 too on Mesa 25.0; docs/where-it-runs.md). The CPUs
       whose own path is 128 bits have no AVX: ``GALLIUM_OVERRIDE_CPU_CAPS=sse4.1`` gives their
       code, which renders on both. A value the user set is left alone.
 

@@ -182,7 +182,7 @@ class GeometryStore:
     def _kept(self, gb: GeometryBuffers, kept: np.ndarray | None) -> tuple | None:
         """An index buffer of only the triangles ``kept``, in their order, and its count (None:
         every triangle is kept). lavapipe then neither shades the vertices of the others nor
-        bins them (0.95–1.00× the time of the sphere's frames: docs/performance.md), and the
+        bins them (0.95–1.00× the time of the sphere's frames: docs/performance-log.md), and the
         image is the same: the GPU drew no fragment of them."""
         if kept is None:
             return None

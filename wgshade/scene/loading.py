@@ -62,7 +62,26 @@ def _build_animation(table: Any) -> Animation:
 
 
 def scene_from_dict(data: dict, *, source: str = "<scene>", base_dir: str | None = None) -> Scene:
-    """Build and validate a scene from a mapping shaped like the TOML file."""
+    """Build and validate a scene from a mapping shaped like the TOML file.
+
+    Parameters
+    ----------
+    data : dict
+        Tables as the TOML file has them: ``{"render": {...}, "light": [{...}], ...}``.
+    source : str, optional
+        Where it came from, for error messages.
+    base_dir : str, optional
+        The folder relative mesh paths start from.
+
+    Returns
+    -------
+    ValidScene
+
+    Raises
+    ------
+    SceneError
+        An unknown table or key, or any invalid value.
+    """
     try:
         for k in data:
             if k not in _TABLES and k not in _ARRAYS and k != "animation":
@@ -82,6 +101,15 @@ def scene_from_dict(data: dict, *, source: str = "<scene>", base_dir: str | None
 
 def load_scene(path: str | os.PathLike) -> Scene:
     """Read and validate a TOML scene file (see docs/scene-format.md).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; relative mesh paths in it start from its folder.
+
+    Returns
+    -------
+    ValidScene
 
     Raises
     ------

@@ -18,6 +18,18 @@ Vec3 = Sequence[float]
 
 @dataclass
 class RenderSettings:
+    """The image: its size, background and the scene's triangle budget (``[render]``).
+
+    Parameters
+    ----------
+    width, height : int
+        Pixels, 1 to 65536.
+    background : sequence of 3 float
+        Linear RGB of pixels no surface covers.
+    max_triangles : int
+        The most triangles the objects may make together (wgshade's addition to the format).
+    """
+
     width: int = 256
     height: int = 256
     background: Vec3 = (0.0, 0.0, 0.0)
@@ -26,6 +38,21 @@ class RenderSettings:
 
 @dataclass
 class Camera:
+    """The viewer (``[camera]``): a look-at view and a perspective or orthographic projection.
+
+    Parameters
+    ----------
+    eye, target, up : sequence of 3 float
+        World-space eye point, the point looked at, and the up direction.
+    projection : {"perspective", "orthographic"}
+    fov_y : float
+        Vertical field of view in degrees (perspective).
+    height : float
+        Height of the view in world units (orthographic).
+    near, far : float
+        The clip planes' distances from the eye, 0 < near < far.
+    """
+
     eye: Vec3 = (0.0, 0.0, 5.0)
     target: Vec3 = (0.0, 0.0, 0.0)
     up: Vec3 = (0.0, 1.0, 0.0)
@@ -38,6 +65,20 @@ class Camera:
 
 @dataclass
 class Lighting:
+    """Scene-wide lighting switches (``[lighting]``).
+
+    Parameters
+    ----------
+    model : {"phong", "blinn"}
+        The specular term: the mirror vector r·v, or the halfway vector n·h.
+    viewer : {"local", "infinite"}
+        The view vector from each point to the eye, or one constant direction.
+    global_ambient : sequence of 3 float
+        Ia of the ambient term every material reflects, ρa·Ia.
+    two_sided : bool
+        Light back faces with the normal flipped.
+    """
+
     model: str = "phong"  # or "blinn"
     viewer: str = "local"  # or "infinite"
     global_ambient: Vec3 = (0.2, 0.2, 0.2)
@@ -65,6 +106,16 @@ class Light:
 
 @dataclass
 class Material:
+    """A surface's reflectances (``[object.material]``): OpenGL 1.x's defaults.
+
+    Parameters
+    ----------
+    ambient, diffuse, specular, emission : sequence of 3 float
+        ρa, ρd, ρs and the emitted Ie, linear RGB.
+    shininess : float
+        The specular exponent f.
+    """
+
     ambient: Vec3 = (0.2, 0.2, 0.2)
     diffuse: Vec3 = (0.8, 0.8, 0.8)
     specular: Vec3 = (0.0, 0.0, 0.0)
@@ -143,6 +194,23 @@ class Animation:
 
 @dataclass
 class Scene:
+    """A whole scene: what the TOML file holds, and where it came from.
+
+    Parameters
+    ----------
+    render : RenderSettings
+    camera : Camera
+    lighting : Lighting
+    lights : list of Light
+    objects : list of Object
+    animation : Animation, optional
+        A frame sequence (``render --frames``).
+    source : str
+        The file it came from, for error messages; ``"<scene>"`` when built in Python.
+    base_dir : str, optional
+        The folder relative mesh paths start from (default: the working directory).
+    """
+
     render: RenderSettings = field(default_factory=RenderSettings)
     camera: Camera = field(default_factory=Camera)
     lighting: Lighting = field(default_factory=Lighting)

@@ -64,7 +64,21 @@ def pixel_terms(scene: Scene, res, row: int, col: int) -> list[tuple[str, np.nda
     """The reference's terms at a covered pixel: emission plus global ambient, then each light's
     ambient, diffuse and specular (3 floats each), in the scene's light order. They add up to
     the reference's colour there: each shading mode's colour is linear in the lighting, so a
-    term is that mode's colour with only that term's material colour and that one light."""
+    term is that mode's colour with only that term's material colour and that one light.
+
+    Parameters
+    ----------
+    scene : ValidScene
+    res : wgshade.reference.raster.RasterResult
+        Its raster reference.
+    row, col : int
+        A covered pixel.
+
+    Returns
+    -------
+    list of (str, (3,) float64)
+        Each term's name and linear RGB.
+    """
     s = scene
     k, tri, b = res.fragments.obj[row, col], res.fragments.tri[row, col:col + 1], res.fragments.bary[row, col][None]
     back = np.array([[s.lighting.two_sided and not res.fragments.front[row, col]]])
@@ -199,7 +213,17 @@ _SAME_MACHINE = ("adapter", "backend", "driver", "vector_width", "cpu_vendor", "
 
 def golden_path(name: str) -> Path:
     """``<test folder>/<test module>/<name>.npy``: next to the test file, in a folder named after
-    the test module (the metadata beside it as ``<name>.json``)."""
+    the test module (the metadata beside it as ``<name>.json``).
+
+    Parameters
+    ----------
+    name : str
+        Letters, digits, ``.``, ``-`` and ``_``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     if not re.fullmatch(r"[\w.-]+", name):
         raise ValueError(f"a golden's name is letters, digits, '.', '-' and '_', got {name!r}")
     test = CURRENT_TEST
@@ -226,6 +250,21 @@ def assert_matches_golden(scene, name: str, *, atol: float, rtol: float, max_bad
     the test file (:func:`golden_path`) with a JSON record of how they were made (adapter,
     driver and Mesa version, CPU, llvmpipe's vector width, wgshade and wgpu versions). A missing
     golden is written and the test fails, saying so; ``--wgshade-update`` rewrites goldens.
+
+    Parameters
+    ----------
+    scene : str, os.PathLike or Scene
+        A TOML file or a scene.
+    name : str
+        The golden's name (:func:`golden_path`).
+    atol, rtol : float
+        The tolerance of each channel.
+    max_bad_fraction : float, optional
+        The share of pixels allowed over it.
+    renderer : Renderer, optional
+        Default: the plugin's session renderer, or a new one.
+    shaders : str or os.PathLike, optional
+        A folder of WGSL files to render with instead of the built-in ones.
 
     Raises
     ------

@@ -38,7 +38,17 @@ def wgsl_function(source_or_path, name: str, *, renderer=None, constants: dict |
 
 
 def ulp32(x: np.ndarray) -> np.ndarray:
-    """The spacing of float32 at |x| (the smallest normal's spacing below it)."""
+    """The spacing of float32 at |x| (the smallest normal's spacing below it).
+
+    Parameters
+    ----------
+    x : array_like
+        Any shape.
+
+    Returns
+    -------
+    ndarray of float64, the shape of ``x``
+    """
     a = np.abs(np.asarray(x, dtype=np.float64)).astype(np.float32)
     a = np.maximum(a, np.finfo(np.float32).tiny)
     return (np.nextafter(a, np.float32(np.inf)) - a).astype(np.float64)
@@ -52,6 +62,17 @@ def assert_wgsl_close(fn: Callable, reference: Callable, inputs, *, ulp: float |
     The inputs are rounded to float32 first, for both: the bound is then the function's own.
     A value passes when it is within ``ulp`` ULP or within ``atol + rtol·|ref|`` (the absolute
     part covers results near 0, where a ULP is tiny); NaN and Inf must agree exactly.
+
+    Parameters
+    ----------
+    fn : callable
+        The WGSL function, from :func:`wgsl_function`.
+    reference : callable
+        The same formula in float64 NumPy, vectorized: vec3 arguments as (N, 3), f32 as (N,).
+    inputs : tuple of ndarray
+        The arguments, one array per parameter.
+    ulp, rtol, atol : float, optional
+        The tolerance; at least one.
 
     Raises
     ------

@@ -65,6 +65,7 @@ class Comparison:
         return self.coverage_mismatches == 0 and self.over_budget == 0
 
     def summary(self) -> str:
+        """The figures on one line, ending in PASS or FAIL."""
         return (f"compared {self.compared} px: coverage mismatches {self.coverage_mismatches}, "
                 f"over budget {self.over_budget}; max abs {self.max_abs:.3g}, rmse {self.rmse:.3g}, "
                 f"max err/budget {self.max_budget_ratio:.3g}, max err/goal {self.max_goal_ratio:.3g} "
@@ -159,7 +160,29 @@ def png_outside_budget(png: np.ndarray, ref: np.ndarray, budget: np.ndarray, don
 
 
 def check(scene: Scene, renderer=None) -> Comparison:
-    """Render ``scene`` on the GPU and compare it with the raster reference."""
+    """Render ``scene`` on the GPU and compare it with the raster reference.
+
+    Every pixel is held to its derived error budget (docs/error-budget.md); pixels within the
+    rasterization margin of an edge are don't-care.
+
+    Parameters
+    ----------
+    scene : Scene
+    renderer : Renderer, optional
+        The device to render on (default: a new one).
+
+    Returns
+    -------
+    Comparison
+        The figures; ``Comparison.passed`` is the verdict.
+
+    Raises
+    ------
+    SceneError
+        An invalid scene.
+    ShaderError
+        The WGSL failed to compile.
+    """
     return render_and_check(scene, renderer)[1]
 
 
