@@ -20,6 +20,8 @@ markdown_extensions:
   - pymdownx.snippets:
       base_path: ["."]
       check_paths: true
+hooks:
+  - tools/mkdocs_hooks.py
 plugins:
   - search
   - mkdocstrings:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -242,3 +243,49 @@ def test_the_flat_values_and_their_packing_agree(key, two_sided):
         assert f"v.{name}" in code.split("fn fs_main")[1], name
     if key.shading == "phong":
         assert flat.fields[: len(vertex_layout(key).groups[1])] == vertex_layout(key).groups[1]
+
+
+# --- the bindings: one declaration, and what the GPU's layouts and the WGSL make of it ---------
+
+_DECL = re.compile(r"@group\((\d+)\)\s*@binding\((\d+)\)\s*var(?:<([\w, ]+)>)?\s+(\w+)\s*:\s*([^;]+);")
+_SPACES = {"uniform": "uniform", "storage, read": "read_only_storage", "storage, read_write": "storage"}
+
+
+def _declared(code: str) -> dict[tuple[int, int], tuple[str, str]]:
+    """(group, binding) -> (slot kind, name) of each resource the WGSL declares."""
+    out = {}
+    for group, binding, space, name, type_ in _DECL.findall(code):
+        kind = "texture" if type_.strip().startswith("texture_") else _SPACES[space.strip()]
+        out[int(group), int(binding)] = (kind, name)
+    return out
+
+
+@pytest.mark.parametrize("features", [
+    Features(point=True, counts=(2, 0, 0)),
+    Features(point=True, directional=True, spot=True, attenuation=True, ambient=True, specular=True,
+             counts=(1, 2, 3)),
+    Features(spot=True, specular=True, viewer="infinite", counts=(0, 0, 1400)),  # colours in storage
+])
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_the_bind_groups_the_gpu_makes_are_the_ones_the_wgsl_declares(features, shading):
+    """The lit pipelines' layouts come from shading.features' Binding records through
+    gpu.bindings.slots; the composed WGSL's declarations come from the same records: both are
+    held to each other here, binding by binding and kind by kind."""
+    from wgshade.gpu.bindings import slots
+    from wgshade.shading.compose import builtin_shader_dir, compose, read_sources
+    from wgshade.shading.features import PipelineKey, frame_bindings, material_bindings
+
+    key = PipelineKey(features, shading)
+    code = compose(key, read_sources(builtin_shader_dir()), str(builtin_shader_dir())).code
+    made = {(b.group, s.binding): (s.kind, b.var)
+            for group in (frame_bindings(features), material_bindings(features))
+            for b, s in zip(group, slots(group), strict=True)}
+    assert made == _declared(code)
+
+
+def test_the_built_in_passes_declare_the_slots_their_layouts_are_made_from():
+    from wgshade.gpu import pipelines
+
+    for code, group in ((pipelines.BACKGROUND_WGSL, pipelines.BACKGROUND_SLOTS),
+                        (pipelines.SRGB8_WGSL, pipelines.SRGB8_SLOTS)):
+        assert {k: kind for k, (kind, _) in _declared(code).items()} == {(0, s.binding): s.kind for s in group}

@@ -246,7 +246,7 @@ class ValidScene(Scene):
         except Exception:  # noqa: BLE001 (anything a user hung on it)
             return False
 
-    def seal(self) -> ValidScene:
+    def _seal(self) -> ValidScene:
         """Note what validation checked (called by :func:`wgshade.validate_scene` alone)."""
         try:
             self.__dict__["_checked"] = pickle.dumps(self, protocol=5)

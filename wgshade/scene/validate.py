@@ -343,7 +343,7 @@ def validate_scene(scene: Scene) -> ValidScene:
                          key="render.max_triangles", file=file)
     if scene.animation is not None:
         out.animation = section("animation", validate_animation, scene.animation, out)
-    return out.seal()
+    return out._seal()
 
 
 def _explicit_keys(m: Material) -> frozenset[str]:
