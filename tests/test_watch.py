@@ -308,8 +308,9 @@ def test_ctrl_c_stops_the_watcher_and_its_worker_cleanly(tmp_path):
     for pid in children:
         os.kill(int(pid), signal.SIGINT)
     out, err = p.communicate(timeout=15)
-    assert p.returncode == 0, err
+    assert p.returncode == 130, err
     assert out.strip().endswith("stopped") and "Traceback" not in err + out, err
+    assert err.strip().splitlines()[-1] == "wgshade watch: interrupted (SIGINT); no partial file was left", err
     assert not any(os.path.exists(f"/proc/{pid}") and _parent(pid) == p.pid for pid in children)
     assert sorted(x.name for x in folder.iterdir()) == ["out.diff.png", "out.png", "s.toml", "sh"]  # no temp files
 

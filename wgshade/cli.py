@@ -7,7 +7,9 @@ import dataclasses
 import itertools
 import json
 import os
+import signal
 import sys
+import threading
 from collections import Counter
 
 import numpy as np
@@ -15,13 +17,14 @@ import wgpu
 
 from .demo import demo_scene
 from .distributed import LocalRunner, Task, render_frames, runner_for
-from .errors import SceneError, UsageError, WgshadeError
+from .errors import SceneError, Terminated, UsageError, WgshadeError
 from .gpu.device import cpu_flags, cpu_model, ensure_environment, fingerprint, wgpu_cause
 from .gpu.renderer import Renderer
 from .output import (
     check_output_path,
     check_sequence_memory,
     check_sequence_path,
+    end_progress_line,
     progress_bar,
     sequence_wants_srgb8,
     write_image,
@@ -70,8 +73,10 @@ def cmd_watch(args) -> int:
         print(f"watching {args.scene}" + (f" and the WGSL in {args.shaders}" if args.shaders else "")
               + "; Ctrl-C stops", flush=True)
         watcher.run()
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, Terminated):  # the worker and the page closed, then main's exit code (130, 143)
+        watcher.close()
+        print("stopped", flush=True)
+        raise
     finally:
         watcher.close()
     print("stopped", flush=True)
@@ -358,13 +363,21 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    previous = _on_sigterm(_terminate)
     try:
         return args.fn(args)
     except WgshadeError as e:  # SceneError, ShaderError, DeviceError
+        end_progress_line()
         print(f"wgshade: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        end_progress_line()
+        print(f"wgshade {args.command}: interrupted (SIGINT); no partial file was left", file=sys.stderr)
         return 130
+    except Terminated:
+        end_progress_line()
+        print(f"wgshade {args.command}: terminated (SIGTERM); no partial file was left", file=sys.stderr)
+        return 143
     except Exception as e:  # a wgpu error nothing above turned into a fault of the input: exit 3
         if not _is_wgpu_error(e):
             raise
@@ -372,6 +385,19 @@ def main(argv: list[str] | None = None) -> int:
         raw = str(getattr(e, "message", None) or e).strip() or type(e).__name__
         print(f"wgshade: wgpu error ({type(e).__name__}): {wgpu_cause(raw)}", file=sys.stderr)
         return 3
+    finally:
+        _on_sigterm(previous)
+
+
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _on_sigterm(handler):
+    """Set SIGTERM's handler (in the main thread only: elsewhere Python refuses); returns the one before."""
+    if handler is None or threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, handler)
 
 
 def _is_wgpu_error(e: BaseException) -> bool:

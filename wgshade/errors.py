@@ -78,6 +78,11 @@ class UsageError(WgshadeError, ValueError):
         return self.line()
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised where the process was, so that what it was writing is cleaned up as
+    after Ctrl-C (a BaseException, as KeyboardInterrupt is: no ``except Exception`` takes it)."""
+
+
 class DeviceError(WgshadeError):
     """No usable adapter or device (e.g. lavapipe is not installed)."""
 

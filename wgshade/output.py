@@ -171,9 +171,20 @@ def progress_bar(done: int, total: int, label: str = "") -> None:
     width = 30
     filled = int(width * done / max(total, 1))
     sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<32}")
+    _bar_open[0] = done != total
     if done == total:
         sys.stderr.write("\n")
     sys.stderr.flush()
+
+
+_bar_open = [False]  # a progress bar's line is on stderr without its newline
+
+
+def end_progress_line() -> None:
+    """End a progress bar's unfinished line, so that a message after it has a line of its own."""
+    if _bar_open[0]:
+        sys.stderr.write("\n")
+        _bar_open[0] = False
 
 
 SEQUENCE_FORMATS = (".png", ".exr", ".gif", ".mp4", ".npy")

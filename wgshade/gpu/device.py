@@ -137,6 +137,11 @@ def shader_error(composed: Composed, label: str, exc: Exception, folder: str | o
     return ShaderError(message, path=path, line=src_line, col=col, raw=raw)
 
 
+def device_lost(e: BaseException) -> bool:
+    """Whether a wgpu error says the device is lost (wgpu-native: "Parent device is lost")."""
+    return "device is lost" in str(getattr(e, "message", None) or e).lower()
+
+
 def wgpu_cause(raw: str) -> str:
     """The innermost cause of a wgpu error chain ("Validation Error / Caused by: / In X / ...")
     first, then the rest of the chain: the raw text, on one line."""

@@ -22,7 +22,7 @@ from .records import flat_corners, record_planes, records
 from .setup import TriangleLines
 
 GEOMETRY_CACHE = 64  # objects' triangles kept for reuse: at most this many ...
-GEOMETRY_CACHE_BYTES = 1 << 30  # ... and this much memory besides the newest (limits.BoundedCache)
+GEOMETRY_CACHE_BYTES = 1 << 28  # ... and this much memory besides the newest (limits.BoundedCache)
 
 
 @dataclass

@@ -10,20 +10,22 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import threading
 
 import numpy as np
+import wgpu
 
-from ..errors import ShaderError
+from ..errors import DeviceError, ShaderError, UsageError
 from ..scene.animation import frame_scenes
 from ..scene.model import Scene
 from ..scene.validate import validate_scene
 from ..shading.compose import builtin_shader_dir, compose, read_sources
 from ..shading.features import PipelineKey, pipeline_keys
 from .buffers import BufferSlots
-from .device import describe_adapter, request_adapter
+from .device import describe_adapter, device_lost, request_adapter, wgpu_cause
 from .frames import FrameDrawer
 from .geometry import GEOMETRY_CACHE_BYTES, GeometryStore
 from .pipelines import PipelineCache
@@ -61,35 +63,89 @@ class Renderer:
         ``stats["triangles_left_out"]`` counts them.
     cache_bytes : int, optional
         The memory that objects' triangles not drawn in the current frame may keep for reuse
-        (default 1 GiB).
+        (default 256 MiB: about forty spheres of 130 000 triangles; a service that renders
+        ever new geometry holds at most that much of it). The frame in hand keeps its own
+        triangles whatever the bound.
 
     Notes
     -----
-    One renderer may be shared by threads: each call that uses the device holds the
-    renderer's lock, so renders run one at a time and give the images of a single thread.
+    **Threads.** One renderer may be shared by any number of threads: :meth:`render`,
+    :meth:`render_frames`, :meth:`prepare`, :func:`wgshade.check` and the testing assertions
+    each hold the renderer's lock while they use the device, so renders run one at a time and
+    give, bit for bit, the images of a single thread. A generator from :meth:`render_frames`
+    takes the lock a frame at a time and may be advanced from any thread; renders of other
+    threads may come between its frames.
+
+    **Resources.** :meth:`close`, or leaving a ``with Renderer() as r:`` block, releases the
+    device. A lost device is a :class:`~wgshade.DeviceError`; the next call makes a new one.
     """
 
     def __init__(self, *, shader_dir: str | os.PathLike | None = None, specialize: bool = True,
                  tile: int = MAX_TILE, cull: bool = True, cache_bytes: int = GEOMETRY_CACHE_BYTES):
-        self.specialize, self.cull = specialize, cull
+        self.specialize, self.cull, self.cache_bytes, self._tile = specialize, cull, int(cache_bytes), int(tile)
+        self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
+        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0,
+                      "clears_left_out": 0, "clears_narrowed": 0, "depth_tests_left_out": 0, "triangles_left_out": 0,
+                      "devices_lost": 0}
+        self._lock = threading.RLock()
+        self._closed = self._lost = False
+        self._open(read_sources(self.shader_dir))
+
+    def _open(self, sources: dict[str, str]) -> None:
+        """A device and every part that holds its objects, made anew."""
         self.adapter = request_adapter()
         self.device = self.adapter.request_device_sync(required_limits={})
         self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
         # the largest pass: a texture the device takes, whose readback fits one buffer
         buffer_side = math.isqrt(int(self.device.limits["max-buffer-size"]) // 16) // 64 * 64
-        self.tile = max(1, min(int(tile), self.max_texture, buffer_side))
-        self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
-        self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0,
-                      "clears_left_out": 0, "clears_narrowed": 0, "depth_tests_left_out": 0, "triangles_left_out": 0}
-        self._lock = threading.RLock()
-        self.pipelines = PipelineCache(self.device, read_sources(self.shader_dir), self.shader_dir, self.stats)
+        self.tile = max(1, min(self._tile, self.max_texture, buffer_side))
+        self.pipelines = PipelineCache(self.device, sources, self.shader_dir, self.stats)
         self.slots = BufferSlots(self.device)
-        self.geometry = GeometryStore(self.device, self.stats, cache_bytes)
+        self.geometry = GeometryStore(self.device, self.stats, self.cache_bytes)
         self.frames = FrameDrawer(self.device, self.pipelines, self.slots, self.stats, self.max_texture)
         self.planner = Planner(self.pipelines, self.slots, self.geometry, self.frames.target_for,
-                               specialize=specialize, cull=cull, tile=self.tile,
+                               specialize=self.specialize, cull=self.cull, tile=self.tile,
                                shares_viewport=self.frames.shares_viewport)
         self._last_frame: FramePlan | None = None  # the last scene's draws: an equal scene reuses them
+
+    @contextlib.contextmanager
+    def _device(self):
+        """Hold the lock for one use of the device: refused once closed; after a lost device, on
+        a new one; a loss while in use is a DeviceError."""
+        with self._lock:
+            if self._closed:
+                raise UsageError("this renderer is closed: make a new wgshade.Renderer()")
+            if self._lost:
+                self._open(self.pipelines.sources)
+                self._lost = False
+            try:
+                yield
+            except wgpu.GPUError as e:
+                if not device_lost(e):
+                    raise
+                self._lost = True
+                self.stats["devices_lost"] += 1
+                raise DeviceError(f"the GPU device was lost ({wgpu_cause(str(e))}); the next call makes a new one") \
+                    from None
+
+    def close(self) -> None:
+        """Release the device, with every buffer, texture and pipeline it holds. Frames lent
+        with ``copy=False`` stay readable; any later call raises :class:`~wgshade.UsageError`.
+        Closing again does nothing."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            for part in (self.geometry, self.slots, self.frames, self.pipelines):
+                part.clear()
+            self._last_frame = None
+            self.device.destroy()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     @property
     def adapter_description(self) -> str:
@@ -152,7 +208,7 @@ class Renderer:
             A pipeline of ``scene`` failed to compile from the new sources.
         """
         folder = os.fspath(folder) if folder is not None else self.shader_dir
-        with self._lock:
+        with self._device():
             if sources == self.sources:
                 self.shader_dir = self.pipelines.shader_dir = folder
                 return False
@@ -178,7 +234,7 @@ class Renderer:
         int
             How many pipelines were compiled.
         """
-        with self._lock:
+        with self._device():
             before = self.stats["pipelines"]
             self.planner.prepare(validate_scene(scene))
             return self.stats["pipelines"] - before
@@ -216,7 +272,7 @@ class Renderer:
         ShaderError
             The WGSL failed to compile.
         """
-        with self._lock:
+        with self._device():
             plan = self._last_frame
             if plan is None or not plan.still_valid(scene):
                 plan = self._new_plan(validate_scene(scene))
@@ -254,7 +310,7 @@ class Renderer:
         steps = self._frames(frame_scenes(scene, frames), srgb8, copy)  # validated there: not again here
         try:
             while True:
-                with self._lock:  # a step at a time: other threads' renders may come between frames
+                with self._device():  # a step at a time: other threads' renders may come between frames
                     frame = next(steps, None)
                 if frame is None:
                     return
@@ -285,5 +341,5 @@ class Renderer:
         -------
         (H, W, 3) uint8
         """
-        with self._lock:
+        with self._device():
             return self.frames.encode_srgb8(image)
