@@ -7,6 +7,7 @@ import logging
 import os
 import re
 import tempfile
+import threading
 from functools import lru_cache
 
 import wgpu
@@ -107,6 +108,39 @@ def request_adapter() -> wgpu.GPUAdapter:
     if adapter is None:
         raise DeviceError("no WebGPU adapter; apt-get install libvulkan1 mesa-vulkan-drivers")
     return adapter
+
+
+# Devices of renderers closed or collected, for the next renderer: wgpu-native keeps 0.3 to
+# 1.3 MB of every device it makes (measured on lavapipe, destroyed or not), so a service that
+# makes a renderer per request would grow without bound. A device comes back only with
+# nothing of its old renderer left on it (Renderer.close releases it all).
+_SPARE: list[tuple[wgpu.GPUAdapter, wgpu.GPUDevice]] = []
+_SPARE_LOCK = threading.Lock()
+SPARE_DEVICES = 2
+
+
+def open_device() -> tuple[wgpu.GPUAdapter, wgpu.GPUDevice]:
+    """An adapter and a device of its: a spare one (:func:`spare_device`), else new ones.
+
+    Raises
+    ------
+    DeviceError
+        No adapter (:func:`request_adapter`).
+    """
+    with _SPARE_LOCK:
+        if _SPARE:
+            return _SPARE.pop()
+    adapter = request_adapter()
+    return adapter, adapter.request_device_sync(required_limits={})
+
+
+def spare_device(adapter: wgpu.GPUAdapter, device: wgpu.GPUDevice) -> None:
+    """Keep a device that nothing uses any more for the next :func:`open_device`."""
+    with _SPARE_LOCK:
+        if len(_SPARE) < SPARE_DEVICES:
+            _SPARE.append((adapter, device))
+            return
+    device.destroy()
 
 
 def describe_adapter(adapter: wgpu.GPUAdapter) -> str:

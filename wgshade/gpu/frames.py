@@ -8,6 +8,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import wgpu
 
+from ..errors import UsageError
 from ..geometry.camera import product4
 from ..output import srgb_encode
 from ..scene.model import Scene
@@ -131,6 +132,8 @@ class FrameDrawer:
         submit them; the device works on them while the host goes on."""
         target = plan.target
         w, h = size or (target.width, target.height)
+        if readback.map_state != "unmapped":  # wgpu-native would panic in the submit, and abort Python
+            raise UsageError("a readback buffer is still mapped; a frame read back before was not released")
         encoder = self.device.create_command_encoder()
         bg = plan.background
         depth = {"view": target.depth_view, "depth_load_op": wgpu.LoadOp.clear,

@@ -19,7 +19,7 @@ from ..output import SRGB8_BUCKET_SHIFT
 from ..shading.compose import compose
 from ..shading.features import Features, PipelineKey, frame_bindings, material_bindings, vertex_layout
 from .bindings import Slot, layout_entries, slots
-from .device import shader_error, wgpu_cause
+from .device import device_lost, shader_error, wgpu_cause
 
 COLOUR_FORMAT = wgpu.TextureFormat.rgba32float
 DEPTH_FORMAT = wgpu.TextureFormat.depth32float
@@ -95,6 +95,8 @@ class PipelineCache:
             try:
                 module = self.device.create_shader_module(label=key.stage_file, code=composed.code)
             except wgpu.GPUError as e:
+                if device_lost(e):  # not the shader's fault: the renderer says so (a DeviceError)
+                    raise
                 raise shader_error(composed, key.stage_file, e, self.shader_dir) from None
             self.stats["shader_modules"] += 1
             return module
@@ -109,6 +111,8 @@ class PipelineCache:
             try:
                 pipeline = self._lit_pipeline(key, module, constants, cull)
             except wgpu.GPUError as e:  # e.g. an edited shader lost an entry point or changed a binding
+                if device_lost(e):
+                    raise
                 raw = str(getattr(e, "message", None) or e).strip()
                 path = os.path.join(self.shader_dir, key.stage_file)
                 raise ShaderError(f"{path}: error: {wgpu_cause(raw)}", path=path, raw=raw) from None

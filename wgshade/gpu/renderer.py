@@ -14,6 +14,7 @@ import contextlib
 import math
 import os
 import threading
+import weakref
 
 import numpy as np
 import wgpu
@@ -25,7 +26,7 @@ from ..scene.validate import validate_scene
 from ..shading.compose import builtin_shader_dir, compose, read_sources
 from ..shading.features import PipelineKey, pipeline_keys
 from .buffers import BufferSlots
-from .device import describe_adapter, device_lost, request_adapter, wgpu_cause
+from .device import describe_adapter, device_lost, open_device, spare_device, wgpu_cause
 from .frames import FrameDrawer
 from .geometry import GEOMETRY_CACHE_BYTES, GeometryStore
 from .pipelines import PipelineCache
@@ -93,8 +94,9 @@ class Renderer:
 
     def _open(self, sources: dict[str, str]) -> None:
         """A device and every part that holds its objects, made anew."""
-        self.adapter = request_adapter()
-        self.device = self.adapter.request_device_sync(required_limits={})
+        self.adapter, self.device = open_device()
+        # a renderer collected without close() gives its device back too
+        self._spare = weakref.finalize(self, spare_device, self.adapter, self.device)
         self.max_texture = int(self.device.limits["max-texture-dimension-2d"])
         # the largest pass: a texture the device takes, whose readback fits one buffer
         buffer_side = math.isqrt(int(self.device.limits["max-buffer-size"]) // 16) // 64 * 64
@@ -124,14 +126,16 @@ class Renderer:
                 if not device_lost(e):
                     raise
                 self._lost = True
+                self._spare.detach()  # a lost device is no one's spare
                 self.stats["devices_lost"] += 1
                 raise DeviceError(f"the GPU device was lost ({wgpu_cause(str(e))}); the next call makes a new one") \
                     from None
 
     def close(self) -> None:
-        """Release the device, with every buffer, texture and pipeline it holds. Frames lent
-        with ``copy=False`` stay readable; any later call raises :class:`~wgshade.UsageError`.
-        Closing again does nothing."""
+        """Release every buffer, texture and pipeline the renderer made, and its device (kept
+        for the next renderer this process makes: wgpu-native does not give back all of a
+        device's memory). Frames lent with ``copy=False`` stay readable; any later call raises
+        :class:`~wgshade.UsageError`. Closing again does nothing."""
         with self._lock:
             if self._closed:
                 return
@@ -139,7 +143,10 @@ class Renderer:
             for part in (self.geometry, self.slots, self.frames, self.pipelines):
                 part.clear()
             self._last_frame = None
-            self.device.destroy()
+            if self._lost:
+                self.device.destroy()
+            else:  # released: the next renderer may take it (device.open_device)
+                self._spare()
 
     def __enter__(self) -> Renderer:
         return self
@@ -307,6 +314,8 @@ class Renderer:
         image : (H, W, 4) float32, or (H, W, 3) uint8 with ``srgb8``
             As :meth:`render`, one per frame.
         """
+        with self._device():  # a closed renderer says so before the scene is looked at
+            pass
         steps = self._frames(frame_scenes(scene, frames), srgb8, copy)  # validated there: not again here
         try:
             while True:
