@@ -242,3 +242,36 @@ def test_ctrl_c_cancels_and_leaves_no_partial_file(tmp_path):
     left = os.listdir(out)
     assert "batch.csv" not in left and not [f for f in left if f.startswith(".wgshade-")]
     assert 1 <= len(left) < 24  # cancelled: not every scene ran
+
+
+def _dies_on_the_third(renderer, v, check, fmt):
+    """scene_task, but a worker that runs the third scene dies (SIGKILL) every time."""
+    from wgshade.verify import batch
+
+    if v.source.endswith("s2.toml"):
+        os.kill(os.getpid(), signal.SIGKILL)
+    return batch.scene_task(renderer, v, check, fmt)
+
+
+def test_a_scene_whose_worker_dies_each_time_is_reported_and_the_batch_completes(shared_device, tmp_path,
+                                                                                monkeypatch):
+    """Dask gives up on a task after its workers die ``allowed-failures`` times: that scene is a
+    ``lost`` row of batch.csv (exit 3), every other scene is rendered, and nothing hangs."""
+    import threading
+
+    from wgshade.verify import batch
+
+    paths = write_scenes(tmp_path, 5)
+    monkeypatch.setattr(batch, "scene_task", _dies_on_the_third)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), DaskRunner(workers=2) as runner:
+        rows = []
+        t = threading.Thread(target=lambda: rows.extend(run_batch(paths, str(tmp_path / "out"), runner=runner,
+                                                                  progress=quiet)))
+        t.start()
+        t.join(timeout=180)
+        assert not t.is_alive(), "the batch hung"
+    assert [r.status for r in rows] == ["rendered", "rendered", "lost", "rendered", "rendered"]
+    assert "its worker died each time it ran" in rows[2].error and batch.exit_code(rows) == 3
+    table = read_csv(tmp_path / "out" / "batch.csv")
+    assert [t["status"] for t in table] == ["rendered", "rendered", "lost", "rendered", "rendered"]
+    assert sorted(os.listdir(tmp_path / "out")) == ["batch.csv", "s0.png", "s1.png", "s3.png", "s4.png"]

@@ -13,15 +13,17 @@ import numpy as np
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
 from distributed.comm import parse_address
 from distributed.comm.addressing import parse_host_port
+from distributed.scheduler import KilledWorker
 
-from ..errors import UsageError
+from ..errors import DeviceError, UsageError
 from ..gpu.renderer import Renderer
 from ..shading.compose import read_sources
-from .tasks import Task
+from .tasks import Lost, Task
 
 PLUGIN = "wgshade-renderer"
 SHARE_BYTES = 1 << 20  # arrays larger than this go to the cluster once, not once per task
 IN_FLIGHT = 2  # tasks a worker holds: one running, one ready to start as it finishes
+STUCK_S = 1.0  # no result for this long: ask the scheduler whether a task waits for a worker that died
 
 
 class RendererPlugin(WorkerPlugin):
@@ -42,6 +44,11 @@ class RendererPlugin(WorkerPlugin):
 def _call(fn, args: tuple):
     worker = get_worker()
     return worker.address, fn(worker.plugins[PLUGIN].renderer, *args)
+
+
+def _task_states(dask_scheduler, keys: list[str]) -> dict[str, str]:
+    """On the scheduler: the state of each of ``keys`` it knows."""
+    return {k: dask_scheduler.tasks[k].state for k in keys if k in dask_scheduler.tasks}
 
 
 def worker_addresses(client: Client) -> list[str]:
@@ -153,13 +160,16 @@ class DaskRunner:
         kind = "a local Dask cluster" if self.cluster is not None else "the Dask cluster"
         return f"{kind} at {self.client.scheduler.address}, {self.workers} workers"
 
-    def imap(self, tasks: Iterable[Task], *, ordered: bool = True) -> Iterator[tuple[int, Any]]:
+    def imap(self, tasks: Iterable[Task], *, ordered: bool = True,
+             keep_lost: bool = False) -> Iterator[tuple[int, Any]]:
         """``(index, result)`` of every task, in order (``ordered``) or as each completes.
 
         Each worker holds at most :data:`IN_FLIGHT` tasks, chosen by :class:`Dispatch` as it
         finishes one, so results never pile up and pipelines are reused where the balance
-        allows. A task lost with its worker runs again elsewhere; leaving early (an error,
-        Ctrl-C) cancels what is left.
+        allows. A task lost with its worker runs again elsewhere; one whose workers die each
+        time (Dask's ``allowed-failures``) is a :class:`DeviceError`, or with ``keep_lost`` a
+        :class:`Lost` result in its place. Leaving early (an error, Ctrl-C) cancels what is
+        left.
         """
         tasks = list(tasks)
         token = uuid.uuid4().hex[:12]
@@ -167,7 +177,9 @@ class DaskRunner:
         dispatch = Dispatch(tasks)
         running: dict[str, int] = {}  # worker -> its tasks in flight
         pending: dict[str, tuple] = {}  # future key -> (index, future, worker)
-        done = as_completed(loop=self.client.loop)
+        # results gathered by the client's loop as each task ends, not by a result() call later:
+        # a result left on a worker that then dies would make that call wait for ever
+        done = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
 
         def share(a):
             if isinstance(a, np.ndarray) and a.nbytes > SHARE_BYTES:
@@ -176,27 +188,65 @@ class DaskRunner:
                 return shared[id(a)][1]
             return a
 
+        def submit(i: int, w: str | None, again: int = 0) -> None:
+            t = tasks[i]
+            key = f"wgshade-{t.fn.__name__}-{token}-{i}" + (f"-again{again}" if again else "")
+            where = {"workers": [w], "allow_other_workers": True} if w else {}  # elsewhere if w is lost
+            f = self.client.submit(_call, t.fn, tuple(share(a) for a in t.args), pure=False, key=key, **where)
+            running[w] = running.get(w, 0) + 1
+            pending[f.key] = (i, f, w, again)
+            done.add(f)
+
         def fill() -> None:
             for w in worker_addresses(self.client):
                 while dispatch and running.get(w, 0) < IN_FLIGHT:
-                    i = dispatch.next_for(w)
-                    t = tasks[i]
-                    f = self.client.submit(_call, t.fn, tuple(share(a) for a in t.args), pure=False,
-                                           key=f"wgshade-{t.fn.__name__}-{token}-{i}", workers=[w],
-                                           allow_other_workers=True)  # elsewhere if w is lost
-                    running[w] = running.get(w, 0) + 1
-                    pending[f.key] = (i, f, w)
-                    done.add(f)
+                    submit(dispatch.next_for(w), w)
+
+        def unstick() -> None:
+            """Tasks the scheduler holds as "no-worker" though workers are up: the worker they
+            were given to died, and Dask gives a task loosely restricted to it to no new one
+            (measured with distributed 2026.11: it waits for ever). Submitted again, anywhere."""
+            if not worker_addresses(self.client):
+                return
+            states = self.client.run_on_scheduler(_task_states, keys=list(pending))
+            for key, state in states.items():
+                if state == "no-worker" and key in pending:
+                    i, f, w, again = pending.pop(key)
+                    running[w] -= 1
+                    self.client.cancel([f])
+                    submit(i, None, again + 1)
+
+        def completions():
+            while pending:
+                with done.thread_condition:  # as_completed notifies it as each result comes in
+                    if not done.has_ready():
+                        done.thread_condition.wait(timeout=STUCK_S)
+                if done.has_ready():
+                    yield from done.next_batch(block=False)
+                else:
+                    unstick()
 
         ready: dict[int, Any] = {}
         following = 0
         try:
             fill()
-            for f in done:
-                i, _, w = pending.pop(f.key)
+            for f, outcome in completions():
+                if f.key not in pending:  # a future given up on and submitted again (unstick)
+                    continue
+                i, _, w, _ = pending.pop(f.key)
                 running[w] -= 1
-                where, result = f.result()
-                dispatch.ran(where, i)
+                if f.status == "error":  # (type, exception, traceback)
+                    outcome = outcome[1]
+                if isinstance(outcome, KilledWorker):
+                    reason = f"its worker died each time it ran ({outcome})"
+                    if not keep_lost:
+                        raise DeviceError(f"task {i} ({tasks[i].fn.__name__}): {reason}") from None
+                    result = Lost(reason)
+                elif isinstance(outcome, BaseException):
+                    raise outcome
+                else:
+                    where, result = outcome
+                    dispatch.ran(where, i)
                 fill()
                 if not ordered:
                     yield i, result
@@ -207,7 +257,7 @@ class DaskRunner:
                     following += 1
         finally:
             if pending:
-                self.client.cancel([f for _, f, _ in pending.values()], force=True)
+                self.client.cancel([f for _, f, _, _ in pending.values()], force=True)
 
     def close(self) -> None:
         self.client.close()

@@ -37,8 +37,10 @@ class LocalRunner:
     def where(self) -> str:
         return f"this process ({self.renderer.adapter_description})"
 
-    def imap(self, tasks: Iterable[Task], *, ordered: bool = True) -> Iterator[tuple[int, Any]]:
-        """``(index, result)`` of every task, as each completes (here, always in order)."""
+    def imap(self, tasks: Iterable[Task], *, ordered: bool = True,
+             keep_lost: bool = False) -> Iterator[tuple[int, Any]]:
+        """``(index, result)`` of every task, as each completes (here, always in order; no
+        task is lost in this process, so ``keep_lost`` changes nothing)."""
         for i, t in enumerate(tasks):
             yield i, t.fn(self.renderer, *t.args)
 

@@ -34,6 +34,14 @@ class Task:
     group: Hashable = None
 
 
+@dataclass(frozen=True)
+class Lost:
+    """A task whose worker died each time it ran it (Dask gave up on it): what a runner
+    yields for it where the caller keeps going without it (``imap(..., keep_lost=True)``)."""
+
+    reason: str
+
+
 def render(renderer, scene: Scene, srgb8: bool = False) -> np.ndarray:
     """One frame: (H, W, 4) float32, or (H, W, 3) uint8 sRGB, as :meth:`Renderer.render`."""
     return renderer.render(scene, srgb8=srgb8)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..distributed import LocalRunner, Task
+from ..distributed.tasks import Lost
 from ..errors import SceneError, UsageError, WgshadeError
 from ..gpu.device import wgpu_cause
 from ..output import check_exr, png8, progress_bar, srgb_encode, write_image
@@ -26,7 +27,7 @@ from .compare import render_and_check
 FORMATS = ("png", "npy", "exr")
 COLUMNS = ("scene", "status", "seconds", "max_error_over_budget", "pixels_over_budget", "error")
 # what a row's status says, and the exit code it asks for (the batch exits with the largest)
-STATUS_EXIT = {"rendered": 0, "pass": 0, "fail": 1, "error": 3, "bad-input": 2}
+STATUS_EXIT = {"rendered": 0, "pass": 0, "fail": 1, "error": 3, "lost": 3, "bad-input": 2}
 EXIT_ORDER = (2, 3, 1, 0)  # bad input first: it is the user's to fix
 
 
@@ -35,7 +36,8 @@ class Row:
     """One scene's line of batch.csv.
 
     ``status``: ``rendered`` (no check asked), ``pass``/``fail`` (the check), ``bad-input``
-    (the scene or a file it names is invalid), ``error`` (anything else, e.g. the device).
+    (the scene or a file it names is invalid), ``error`` (anything else, e.g. the device),
+    ``lost`` (on a cluster, its worker died each time it ran it).
     """
 
     scene: str
@@ -150,9 +152,14 @@ def run_batch(paths: list[str], folder: str, *, fmt: str = "png", check: bool = 
         where.append(i)
     done = len(paths) - len(tasks)
     progress(done, len(paths), "scenes")
-    for j, out in runner.imap(tasks, ordered=False):
+    for j, out in runner.imap(tasks, ordered=False, keep_lost=True):
         i = where[j]
         p = paths[i]
+        if isinstance(out, Lost):  # the rest of the batch goes on
+            rows[i] = Row(p, "lost", error=out.reason)
+            done += 1
+            progress(done, len(paths), scene_name(p))
+            continue
         target = os.path.join(folder, f"{scene_name(p)}.{fmt}")
         if fmt == "exr" and out.data is not None:
             write_image(target, out.data, provenance=provenance(p, **out.made))
