@@ -275,3 +275,20 @@ def test_a_scene_whose_worker_dies_each_time_is_reported_and_the_batch_completes
     table = read_csv(tmp_path / "out" / "batch.csv")
     assert [t["status"] for t in table] == ["rendered", "rendered", "lost", "rendered", "rendered"]
     assert sorted(os.listdir(tmp_path / "out")) == ["batch.csv", "s0.png", "s1.png", "s3.png", "s4.png"]
+
+
+def test_a_scene_with_a_mesh_from_memory_goes_to_the_workers(shared_device, cluster):
+    """Its arrays travel in the pickled scene: the frames are this process's, bit for bit."""
+    import trimesh
+
+    import wgshade
+
+    m = trimesh.creation.icosphere(subdivisions=2)
+    s = wgshade.validate_scene(wgshade.Scene(
+        render=wgshade.RenderSettings(width=48, height=48),
+        objects=[wgshade.Object.from_trimesh(m, material=wgshade.Material(specular=(1, 1, 1), shininess=12))],
+        lights=[wgshade.Light(position=(1.0, 2.0, 3.0))],
+        animation=wgshade.Animation(frames=3, paths=[wgshade.Path(key="light[0].position", orbit=90.0)])))
+    here = list(LocalRunner(renderer=shared_device).renderer.render_frames(s))
+    there = list(render_frames(cluster, s))
+    assert len(there) == 3 and all(np.array_equal(a, b) for a, b in zip(here, there, strict=True))

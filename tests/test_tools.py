@@ -161,3 +161,19 @@ def test_the_minimal_pair_makes_one_image_on_both_drivers():
     last = pair.STEPS[-1]
     assert np.array_equal(vk[last](), gl[last]())
     assert all(vk[s]() is None and gl[s]() is None for s in pair.STEPS[:-1])
+
+
+def test_the_threads_case_renders_one_threads_images_in_every_arrangement():
+    """tools/bench_threads.py times what it checks: each arrangement's images are one
+    thread's (the case asserts it), over a small run."""
+    bench_threads = _tool("bench_threads")
+    rates = bench_threads.threads_case(renders=8, rounds=1)
+    assert sorted(rates) == sorted(["1 thread", "2 threads, one renderer", "4 threads, one renderer",
+                                    "2 threads, a renderer each"])
+    assert all(len(r) == 1 and r[0] > 0 for r in rates.values())
+
+
+def test_the_soak_counts_renders_and_finds_no_error_in_a_short_run(renderer):
+    result = _tool("soak").Soak(renderer).run(3.0, threads=2, every=1.0)
+    assert result["renders"] > 10 and result["errors"] == [] and result["mismatches"] == []
+    assert result["samples"] and all(s["rss_mb"] > 0 for s in result["samples"])

@@ -31,6 +31,8 @@ per-pixel work, checked to give the same image, alternating in blocks in one pro
 10. `--only gouraud`: the 3-light Gouraud sphere at 1024² as drawn, and with its shaders
    edited to light one corner of three or to leave the interpolation out (wrong images, on
    purpose), and with the sphere out of view: what those parts of the frame cost.
+11. `--only threads`: renders from 1, 2 and 4 threads sharing one renderer, and from 2
+   threads with a renderer each (tools/bench_threads.py).
 """
 
 from __future__ import annotations
@@ -825,7 +827,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=6, help="alternating blocks per case")
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
-    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference", "culling", "gouraud"),
+    ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference", "culling", "gouraud",
+                                       "threads"),
                     help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
@@ -847,6 +850,11 @@ def main() -> None:
         return
     if args.only == "gouraud":
         print_gouraud(args.rounds)
+        return
+    if args.only == "threads":
+        from bench_threads import print_threads
+
+        print_threads(rounds=max(3, args.rounds // 2))
         return
     if args.only == "culling":
         print_culling([s for s in sizes if s <= 1024], args.repeat, args.rounds)
@@ -906,6 +914,9 @@ def main() -> None:
     print_gl(sizes, args.repeat, args.rounds)
     print_culling([s for s in sizes if s <= 1024], args.repeat, args.rounds)
     print_batch(max(3, args.rounds // 2))
+    from bench_threads import print_threads
+
+    print_threads(rounds=max(3, args.rounds // 2))
 
 
 if __name__ == "__main__":

@@ -38,6 +38,8 @@ def estimate_triangles(obj: Object) -> int:
         n = 2 * obj.segments[0] * obj.segments[1]
     elif obj.shape == "implicit":
         n = _implicit_estimate(obj.f, obj.bounds, obj.resolution)
+    elif obj.mesh is not None:  # from memory: validated, MeshArrays
+        n = len(obj.mesh.faces)
     else:
         mesh = load_mesh(obj.path)
         n = len(mesh.faces) if obj.group is None else len(mesh.group(obj.group).faces)

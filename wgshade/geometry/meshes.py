@@ -4,6 +4,7 @@ modification time, and counted before they are parsed."""
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 from dataclasses import dataclass
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..limits import BoundedCache, array_bytes
+from ..scene.model import MeshArrays
 from .shapes import unit
 
 
@@ -70,17 +72,11 @@ def _parse_mesh(path: str) -> LoadedMesh:
             continue
         has_normals = "vertex_normals" in g._cache
         normals = np.asarray(g.vertex_normals, dtype=np.float64) if has_normals else None
-        m3 = np.asarray(transform, dtype=np.float64)[:3, :3]
-        v = np.asarray(g.vertices, dtype=np.float64) @ m3.T + np.asarray(transform)[:3, 3]
-        f = np.asarray(g.faces, dtype=np.int64)
-        if np.linalg.det(m3) < 0:
-            f = f[:, ::-1]
-        if normals is not None:
-            normals = unit(normals @ np.linalg.inv(m3))  # M^-T n, as rows
+        v, f, normals, smooth_normals = _placed(g.vertices, g.faces, normals, transform)
         vertices.append(v)
         faces.append(f + offset)
         file_normals.append(normals)
-        smooth.append(np.asarray(trimesh.Trimesh(v, f, process=False).vertex_normals))
+        smooth.append(smooth_normals)
         material = getattr(getattr(g.visual, "material", None), "name", None)
         groups.append((str(material or name), count, count + len(f)))
         offset += len(v)
@@ -94,6 +90,107 @@ def _parse_mesh(path: str) -> LoadedMesh:
         if a is not None:
             a.setflags(write=False)
     return LoadedMesh(*arrays, groups=tuple(groups))
+
+
+def _placed(vertices, faces, normals, transform) -> tuple:
+    """One geometry of a file, or a mesh from memory (the identity ``transform``), as drawn:
+    float64 vertices moved by the (4, 4) ``transform``, int64 faces (turned where it mirrors),
+    its normals by M^-T renormalized, and trimesh's angle-weighted vertex normals."""
+    import trimesh  # noqa: PLC0415 (heavy: imported where first needed)
+
+    m3 = np.asarray(transform, dtype=np.float64)[:3, :3]
+    v = np.asarray(vertices, dtype=np.float64) @ m3.T + np.asarray(transform, dtype=np.float64)[:3, 3]
+    f = np.asarray(faces, dtype=np.int64)
+    if np.linalg.det(m3) < 0:
+        f = f[:, ::-1]
+    if normals is not None:
+        normals = unit(np.asarray(normals, dtype=np.float64) @ np.linalg.inv(m3))  # M^-T n, as rows
+    return v, f, normals, np.asarray(trimesh.Trimesh(v, f, process=False).vertex_normals)
+
+
+def memory_mesh(arrays: MeshArrays) -> LoadedMesh:
+    """A validated mesh from memory as a file's would be loaded (cached by its digest)."""
+    key = ("memory", arrays.digest)
+    mesh = _LOADED.get(key)
+    if mesh is None:
+        v, f, normals, smooth = _placed(arrays.vertices, arrays.faces, arrays.normals, np.eye(4))
+        for a in (v, f, normals, smooth):
+            if a is not None:
+                a.setflags(write=False)
+        mesh = LoadedMesh(v, f, normals, smooth, groups=(("mesh", 0, len(f)),))
+        _LOADED.put(key, mesh)
+    return mesh
+
+
+def mesh_arrays(value, *, key: str = "mesh") -> MeshArrays:
+    """Check what ``Object.mesh`` was given and keep it as :class:`MeshArrays`.
+
+    Parameters
+    ----------
+    value : trimesh.Trimesh or tuple
+        A Trimesh (its vertex normals count where it has them: set, or read from a file), or
+        ``(vertices, faces)`` or ``(vertices, faces, vertex_normals)``: (V, 3) numbers,
+        (F, 3) integers in [0, V), (V, 3) numbers.
+    key : str
+        The key path of the value, for messages.
+
+    Raises
+    ------
+    SceneError
+        A wrong type, shape or dtype, NaN or Inf, no faces, an index out of range, normals of
+        another count than the vertices or of zero length; at ``KEY.vertices``, ``KEY.faces``
+        or ``KEY.normals``.
+    """
+    if type(value).__name__ == "Trimesh" and hasattr(value, "faces"):
+        normals = value.vertex_normals if "vertex_normals" in value._cache else None
+        parts = (value.vertices, value.faces) + (() if normals is None else (normals,))
+    elif isinstance(value, (tuple, list)) and len(value) in (2, 3):
+        parts = tuple(value)
+    else:
+        raise SceneError(f"expected a trimesh.Trimesh, or (vertices, faces) or (vertices, faces, vertex_normals) "
+                         f"arrays, got {type(value).__name__}", key=key)
+    v = _rows(parts[0], f"{key}.vertices", "fiu")
+    if not np.isfinite(v).all():
+        bad = int(np.flatnonzero(~np.isfinite(v).all(axis=1))[0])
+        raise SceneError(f"vertex {bad} is not finite: {v[bad].tolist()}", key=f"{key}.vertices")
+    f = _rows(parts[1], f"{key}.faces", "iu")
+    if not len(f):
+        raise SceneError("has no faces: a mesh needs at least one triangle", key=f"{key}.faces")
+    out = (f < 0) | (f >= len(v))
+    if out.any():
+        bad = int(f[out].flat[0])
+        raise SceneError(f"index {bad} out of range for {len(v)} vertices", key=f"{key}.faces")
+    n = None
+    if len(parts) == 3 and parts[2] is not None:
+        n = _rows(parts[2], f"{key}.normals", "fiu")
+        if len(n) != len(v):
+            raise SceneError(f"{len(n)} normals for {len(v)} vertices", key=f"{key}.normals")
+        length = np.linalg.norm(n, axis=1)
+        if not (np.isfinite(length) & (length > 0)).all():
+            bad = int(np.flatnonzero(~(np.isfinite(length) & (length > 0)))[0])
+            raise SceneError(f"normal {bad} is {n[bad].tolist()}: not a direction", key=f"{key}.normals")
+    v, f = v.astype(np.float64), f.astype(np.int64)
+    n = None if n is None else n.astype(np.float64)
+    for a in (v, f, n):
+        if a is not None:
+            a.setflags(write=False)
+    digest = hashlib.sha256(b"".join(a.tobytes() for a in (v, f, n if n is not None else np.zeros(0)))
+                            + bytes([n is not None])).hexdigest()
+    return MeshArrays(v, f, n, digest)
+
+
+def _rows(value, key: str, kinds: str) -> np.ndarray:
+    """``value`` as an (N, 3) array of one of the dtype ``kinds``, or a SceneError at ``key``."""
+    try:
+        a = np.array(value, copy=True)
+    except (TypeError, ValueError) as e:
+        raise SceneError(f"not an array: {e}", key=key) from None
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise SceneError(f"expected shape (N, 3), got {a.shape}", key=key)
+    if a.dtype.kind not in kinds:
+        want = "integers" if kinds == "iu" else "numbers"
+        raise SceneError(f"expected {want}, got dtype {a.dtype}", key=key)
+    return np.ascontiguousarray(a)
 
 
 def load_mesh(path: str, *, key: str = "path") -> LoadedMesh:

@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import SceneError
 from ..limits import BoundedCache, array_bytes
 from ..scene.model import Object
-from .meshes import load_mesh
+from .meshes import load_mesh, memory_mesh
 from .shapes import face_normals, implicit, parametric, plane, sphere, subdivide, torus, unit
 
 
@@ -274,7 +274,7 @@ def _base_shape(obj: Object) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[
     elif obj.shape == "implicit":
         shape = implicit(obj)
     else:
-        mesh = load_mesh(obj.path)
+        mesh = memory_mesh(obj.mesh) if obj.mesh is not None else load_mesh(obj.path)
         if obj.group is not None:
             mesh = mesh.group(obj.group)
         if obj.normals == "face":
@@ -292,7 +292,7 @@ def geometry_key(obj: Object) -> tuple:
     mtime = os.stat(obj.path).st_mtime_ns if obj.path else 0
     return (obj.shape, obj.segments, obj.major, obj.minor, obj.subdivide, tuple(obj.translate), tuple(obj.rotate),
             tuple(obj.scale), obj.path, mtime, obj.normals, obj.x, obj.y, obj.z, obj.u, obj.v, obj.f, obj.bounds,
-            obj.resolution, obj.group)
+            obj.resolution, obj.group, obj.mesh.digest if obj.mesh is not None else None)
 
 
 def object_meshes(scene) -> list[Mesh]:

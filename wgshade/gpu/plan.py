@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import pickle
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -21,7 +20,7 @@ import wgpu
 from ..geometry.camera import render_space, view_projection
 from ..geometry.objects import covers_image
 from ..geometry.shapes import plane_corners
-from ..scene.model import Object, Scene
+from ..scene.model import Object, Scene, fingerprint
 from ..shading.features import (
     KINDS,
     Features,
@@ -158,14 +157,12 @@ def _field_names(cls) -> tuple[str, ...]:
 
 
 def pickled(scene) -> bytes | None:
-    """``scene`` as pickle bytes, or None if it does not pickle. Equal bytes mean equal values
-    of equal types all the way down, floats bit for bit (stricter than :func:`same_values`
-    only for −0.0 against 0.0, which then validates again), at a fifth of its cost or less
-    (36 against 120 µs for a plane and a light, 61 against 690 µs with 16 lights)."""
-    try:
-        return pickle.dumps(scene, protocol=5)
-    except Exception:  # noqa: BLE001 (anything a user put into a scene)
-        return None
+    """``scene`` as bytes (:func:`wgshade.scene.model.fingerprint`), or None if it does not
+    pickle. Equal bytes mean equal values of equal types all the way down, floats bit for bit
+    (stricter than :func:`same_values` only for −0.0 against 0.0, which then validates again),
+    at a fifth of its cost or less (36 against 120 µs for a plane and a light, 61 against
+    690 µs with 16 lights)."""
+    return fingerprint(scene)
 
 
 def mesh_mtimes(scene: Scene) -> tuple:

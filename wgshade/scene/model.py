@@ -9,9 +9,12 @@ Defaults are the contract's, and otherwise OpenGL 1.x's.
 
 from __future__ import annotations
 
+import io
 import pickle
 from dataclasses import dataclass, field
 from typing import Optional, Sequence, Union
+
+import numpy as np
 
 Vec3 = Sequence[float]
 
@@ -123,6 +126,36 @@ class Material:
     emission: Vec3 = (0.0, 0.0, 0.0)
 
 
+@dataclass(frozen=True, eq=False)
+class MeshArrays:
+    """A mesh from memory, as validation keeps it: checked, float64 and read-only.
+
+    Made by :func:`wgshade.validate_scene` from what ``Object.mesh`` was given (a
+    ``trimesh.Trimesh``, or ``(vertices, faces)`` or ``(vertices, faces, vertex_normals)``).
+    Two are equal when their arrays are: ``digest`` is a SHA-256 of their bytes.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+        Counter-clockwise from the front, indices into ``vertices``.
+    normals : (V, 3) float64 or None
+        Unit vertex normals given with the mesh (``normals = "file"``).
+    digest : str
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None
+    digest: str
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, MeshArrays) and other.digest == self.digest
+
+    def __hash__(self) -> int:
+        return hash(self.digest)
+
+
 @dataclass
 class Object:
     """One shape with its transform M = T·Rz·Ry·Rx·S and its material.
@@ -136,7 +169,10 @@ class Object:
     big polygons). ``path`` and ``normals`` apply to ``shape = "mesh"``; a
     relative ``path`` is resolved against the scene file's folder (the working
     directory for scenes built in Python). ``cull = False`` draws every face of a closed
-    mesh too (see :func:`wgshade.geometry.objects.back_faces_hidden`).
+    mesh too (see :func:`wgshade.geometry.objects.back_faces_hidden`). ``mesh``, in place of
+    ``path``, is a mesh from memory: a ``trimesh.Trimesh``, or NumPy ``(vertices, faces)`` or
+    ``(vertices, faces, vertex_normals)`` of shapes (V, 3), (F, 3) and (V, 3); ``normals``
+    then means what it means for a file (``"file"``: the normals given).
     """
 
     shape: str = "sphere"
@@ -163,6 +199,25 @@ class Object:
     materials: Optional[str] = None  # mesh: "file" takes each face's material from the OBJ's MTL
     group: Optional[str] = None  # mesh: draw only this material group (usemtl name) of the file
     cull: bool = True  # False: draw every face, even where back faces cannot be seen
+    mesh: object = None  # mesh from memory: trimesh.Trimesh or (vertices, faces[, normals]); validated, MeshArrays
+
+    @classmethod
+    def from_trimesh(cls, mesh, **keys) -> Object:
+        """An object of ``shape = "mesh"`` drawing a ``trimesh.Trimesh`` from memory.
+
+        Parameters
+        ----------
+        mesh : trimesh.Trimesh
+            Its vertex normals, where it has them (set, or read from a file), are
+            ``normals = "file"``.
+        **keys
+            Any other key of :class:`Object` (``material``, ``translate``, ``shading``…).
+
+        Returns
+        -------
+        Object
+        """
+        return cls(shape="mesh", mesh=mesh, **keys)
 
 
 @dataclass
@@ -221,6 +276,30 @@ class Scene:
     base_dir: Optional[str] = None  # folder that relative mesh paths start from
 
 
+class _Fingerprinter(pickle.Pickler):
+    def persistent_id(self, obj):
+        if isinstance(obj, MeshArrays):  # by its digest: a large mesh is not pickled every frame
+            return ("mesh", obj.digest)
+        if isinstance(obj, np.ndarray):  # a user's arrays, by their bytes
+            return ("array", obj.dtype.str, obj.shape, obj.tobytes())
+        if type(obj).__name__ == "Trimesh" and type(obj).__module__.startswith("trimesh"):  # what validation reads
+            normals = obj.vertex_normals if "vertex_normals" in obj._cache else None
+            return ("trimesh", *(self.persistent_id(np.asarray(a)) for a in (obj.vertices, obj.faces)),
+                    None if normals is None else self.persistent_id(np.asarray(normals)))
+        return None
+
+
+def fingerprint(scene) -> bytes | None:
+    """``scene`` as bytes that are equal where its values and types are, all the way down, floats
+    bit for bit (a pickle, a mesh from memory by its digest); None where it does not pickle."""
+    buffer = io.BytesIO()
+    try:
+        _Fingerprinter(buffer, protocol=5).dump(scene)
+    except Exception:  # noqa: BLE001 (anything a user put into a scene)
+        return None
+    return buffer.getvalue()
+
+
 class ValidScene(Scene):
     """A scene as :func:`wgshade.validate_scene` returns it: every value checked and in its
     canonical form (tuples of floats, absolute mesh paths, defaults filled in).
@@ -241,15 +320,9 @@ class ValidScene(Scene):
         checked = self.__dict__.get("_checked")
         if checked is None:
             return False
-        try:
-            return pickle.dumps(self, protocol=5) == checked
-        except Exception:  # noqa: BLE001 (anything a user hung on it)
-            return False
+        return fingerprint(self) == checked
 
     def _seal(self) -> ValidScene:
         """Note what validation checked (called by :func:`wgshade.validate_scene` alone)."""
-        try:
-            self.__dict__["_checked"] = pickle.dumps(self, protocol=5)
-        except Exception:  # noqa: BLE001 (a value that does not pickle: validated again each time)
-            self.__dict__["_checked"] = None
+        self.__dict__["_checked"] = fingerprint(self)  # None: it does not pickle, validated each time
         return self

@@ -13,10 +13,10 @@ from typing import Any
 
 from ..errors import SceneError
 from ..geometry.estimate import BYTES_PER_TRIANGLE, estimate_triangles
-from ..geometry.meshes import load_mesh, mesh_file_triangles
+from ..geometry.meshes import LoadedMesh, load_mesh, memory_mesh, mesh_arrays, mesh_file_triangles
 from ..geometry.mtl import obj_materials
 from .fields import MAX_COLOUR, boolean, choice, colour, expression, integer, number, value_range, vec3
-from .model import Camera, Light, Lighting, Material, Object, RenderSettings, Scene, ValidScene
+from .model import Camera, Light, Lighting, Material, MeshArrays, Object, RenderSettings, Scene, ValidScene
 from .paths import validate_animation
 
 SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
@@ -26,7 +26,7 @@ MAX_RESOLUTION = 256  # 256³ samples of f: about 130 MB a grid
 
 
 _SHAPE_KEYS = {"torus": ("major", "minor"), "parametric": ("x", "y", "z", "u", "v"),
-               "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals", "materials", "group")}
+               "implicit": ("f", "bounds", "resolution"), "mesh": ("path", "normals", "materials", "group", "mesh")}
 
 
 MAX_SUBDIVIDE = 6  # each round multiplies the triangles by 4
@@ -244,10 +244,13 @@ def _scale(value: Any) -> tuple[float, float, float]:
 
 
 def _mesh_file(o: Object, base_dir: str | None, subdivide: int, max_triangles: int) -> tuple[str, str, object]:
-    """The mesh's absolute path and normals; the file is counted (before it is parsed, where its
-    format allows) and loaded here, so that a bad file is reported at load time."""
+    """The mesh's absolute path (or its arrays, from memory) and normals; the file is counted
+    (before it is parsed, where its format allows) and loaded here, so that a bad file is
+    reported at load time."""
+    if o.mesh is not None:
+        return _mesh_memory(o, subdivide, max_triangles)
     if o.path is None:
-        raise SceneError("is required for shape = 'mesh'", key="path")
+        raise SceneError("is required for shape = 'mesh' (or mesh =, a mesh from memory)", key="path")
     if not isinstance(o.path, str) or not o.path:
         raise SceneError(f"expected a file path, got {o.path!r}", key="path")
     path = o.path if os.path.isabs(o.path) else os.path.join(base_dir or os.getcwd(), o.path)
@@ -266,6 +269,24 @@ def _mesh_file(o: Object, base_dir: str | None, subdivide: int, max_triangles: i
     return path, normals, mesh
 
 
+def _mesh_memory(o: Object, subdivide: int, max_triangles: int) -> tuple[MeshArrays, str, LoadedMesh]:
+    """A mesh from memory: its arrays checked (:func:`mesh_arrays`), its normals as a file's."""
+    if o.path is not None:
+        raise SceneError("and path are both given: a mesh comes from memory or from a file, not both",
+                         key="mesh")
+    if o.group is not None:
+        raise SceneError("applies to a mesh file (a material group of an OBJ), not to a mesh from memory", key="group")
+    arrays = o.mesh if isinstance(o.mesh, MeshArrays) else mesh_arrays(o.mesh, key="mesh")
+    if len(arrays.faces) * 4 ** subdivide > max_triangles:
+        raise SceneError(f"would make {_over(len(arrays.faces) * 4 ** subdivide, max_triangles)}",
+                         key="subdivide" if subdivide and len(arrays.faces) <= max_triangles else "mesh")
+    normals = "file" if o.normals is None and arrays.normals is not None else (o.normals or "smooth")
+    normals = choice(normals, "normals", MESH_NORMALS)
+    if normals == "file" and arrays.normals is None:
+        raise SceneError("is 'file' but the mesh was given without vertex normals", key="normals")
+    return arrays, normals, memory_mesh(arrays)
+
+
 def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings.max_triangles) -> list[Object]:
     """One object, step by step: its shape and that shape's keys, the transform, the mesh
     file, the material; then its triangles against the budget. A mesh with materials = "file"
@@ -277,6 +298,8 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
     subdivide = integer(o.subdivide, "subdivide", lo=0, hi=MAX_SUBDIVIDE)
     scale = _scale(o.scale)
     path, normals, mesh = _mesh_file(o, base_dir, subdivide, max_triangles) if shape == "mesh" else (None, None, None)
+    arrays = path if isinstance(path, MeshArrays) else None
+    path = None if arrays is not None else path
     groups = [(o.group, o.material)]
     if o.materials is not None:
         if shape != "mesh":
@@ -285,7 +308,8 @@ def _object(o: Object, base_dir: str | None, max_triangles: int = RenderSettings
     common = dict(shape=shape, shading=choice(o.shading, "shading", SHADINGS),
                   interpolation=choice(o.interpolation, "interpolation", INTERPOLATIONS), segments=segments,
                   translate=vec3(o.translate, "translate"), rotate=vec3(o.rotate, "rotate"), scale=scale, path=path,
-                  normals=normals, subdivide=subdivide, materials=o.materials, cull=boolean(o.cull, "cull"), **extra)
+                  normals=normals, subdivide=subdivide, materials=o.materials, cull=boolean(o.cull, "cull"), mesh=arrays,
+                  **extra)
     out = []
     for group, material in groups:
         try:
@@ -360,6 +384,9 @@ def _file_materials(o: Object, path: str, mesh) -> list[tuple[str, Material]]:
     values under the object's own [object.material] keys."""
     if o.materials != "file":
         raise SceneError(f'must be "file", got {o.materials!r}', key="materials")
+    if path is None:
+        raise SceneError("materials = \"file\" reads Wavefront OBJ/MTL files: a mesh from memory has none",
+                         key="materials")
     if not path.lower().endswith(".obj"):
         raise SceneError("materials = \"file\" reads Wavefront OBJ/MTL files", key="materials")
     library, _ = obj_materials(path)

@@ -174,7 +174,7 @@ def check(scene: Scene, renderer=None) -> Comparison:
     Returns
     -------
     Comparison
-        The figures; ``Comparison.passed`` is the verdict.
+        The figures; ``Comparison.ok`` is the verdict.
 
     Raises
     ------
