@@ -51,6 +51,7 @@ nav:
   - Home: index.md
   - Using wgshade:
       - Command line and Python API: usage.md
+      - "The render API: meshes and cameras": render-api.md
       - Scene format: scene-format.md
       - Testing shaders in CI: testing.md
       - Hot reload: watch.md

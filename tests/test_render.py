@@ -931,3 +931,31 @@ def test_the_cache_bound_is_the_renderers_to_set():
 
     assert kept(wgshade.Renderer(cache_bytes=0)) == 1
     assert kept(wgshade.Renderer()) == 3
+
+
+def test_equal_values_however_written_find_the_plan(renderer):
+    """Lists or tuples, one tuple shared or two, ints for floats, NumPy scalars, a number for a
+    uniform scale: the same validated values, so the same frame plan (validated, not planned
+    and uploaded again), and the same image. A value that differs makes a new plan."""
+    def written(kind: int):
+        grey = (0.5, 0.5, 0.5)
+        if kind == 0:
+            material, pos, scale, translate = M(diffuse=grey, specular=grey, shininess=8), (1.0, 2.0, 3.0), 1.5, (0.0, 0.1, 0.0)
+        elif kind == 1:
+            material, pos, scale, translate = M(diffuse=[0.5] * 3, specular=(0.5, 0.5, 0.5), shininess=8.0), [1, 2, 3], \
+                (1.5, 1.5, 1.5), [0, 0.1, 0]
+        else:
+            material = M(diffuse=np.full(3, 0.5), specular=tuple(np.float32(0.5) for _ in range(3)), shininess=np.int64(8))
+            pos, scale, translate = np.array([1.0, 2.0, 3.0]), np.float64(1.5), (np.float64(0.0), 0.1, 0)
+        return scene([O(shape="sphere", segments=12, material=material, scale=scale, translate=translate)],
+                     [L(position=pos)], size=48)
+
+    first = renderer.render(written(0))
+    plan = renderer._last_frame
+    for kind in (1, 2, 1, 0):
+        assert np.array_equal(renderer.render(written(kind)), first)
+        assert renderer._last_frame is plan, kind
+    moved = written(1)
+    moved.lights[0].position = [1, 2, 3.5]
+    renderer.render(moved)
+    assert renderer._last_frame is not plan

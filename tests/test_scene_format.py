@@ -20,7 +20,7 @@ TABLES = {
     "[camera]": (Camera, {}),
     "[lighting]": (Lighting, {}),
     "[[light]]": (Light, {}),
-    "[[object]]": (Object, {"material": None}),
+    "[[object]]": (Object, {"material": None, "mesh": None}),  # mesh: from memory, in Python only
     "[object.material]": (Material, {}),
     "[animation]": (Animation, {"paths": None}),
     "[[animation.path]]": (Path, {"start": "from", "end": "to"}),
@@ -95,7 +95,7 @@ def test_the_documented_defaults_are_the_models():
             assert row, (table, f.name)
             shown = row.group(1).strip().replace(" ", "")
             value = f.default
-            want = (str(list(value)) if isinstance(value, tuple) else
+            want = ("none" if value is None else str(list(value)) if isinstance(value, tuple) else
                     f'"{value}"' if isinstance(value, str) else str(value).lower() if isinstance(value, bool)
                     else f"{value:g}" if isinstance(value, float) else str(value)).replace(" ", "")
             want = re.sub(r"(\d)\.0(?=[],])", r"\1", want)

@@ -36,10 +36,20 @@ def _view_rows(camera: Camera) -> list[list[float]]:
     return rows + [[0.0, 0.0, 0.0, 1.0]]
 
 
-def _projection_rows(camera: Camera, aspect: float) -> list[list[float]]:
+def _projection_rows(camera: Camera, aspect: float, width: int | None = None,
+                     height: int | None = None) -> list[list[float]]:
     n, f = camera.near, camera.far
     p = [[0.0] * 4 for _ in range(4)]
-    if camera.projection == "perspective":
+    if camera.fx is not None:  # intrinsics: pixel u = fx·x/z + cx lands on the pixel whose centre is at u
+        if width is None or height is None:
+            raise ValueError("a camera with intrinsics needs the image's width and height")
+        # OpenCV puts pixel (0, 0)'s centre at (0, 0); OpenGL's (pyrender's) the image's corner
+        half = 0.5 if camera.convention == "opencv" else 0.0
+        p[0][0], p[0][2] = 2.0 * camera.fx / width, 1.0 - 2.0 * (camera.cx + half) / width
+        p[1][1], p[1][2] = 2.0 * camera.fy / height, 2.0 * (camera.cy + half) / height - 1.0
+        p[2][2], p[2][3] = f / (n - f), n * f / (n - f)
+        p[3][2] = -1.0
+    elif camera.projection == "perspective":
         t = 1.0 / math.tan(math.radians(camera.fov_y) / 2.0)
         p[0][0], p[1][1] = t / aspect, t
         p[2][2], p[2][3] = f / (n - f), n * f / (n - f)
@@ -57,9 +67,10 @@ def view_matrix(camera: Camera) -> np.ndarray:
     return np.array(_view_rows(camera))
 
 
-def projection_matrix(camera: Camera, aspect: float) -> np.ndarray:
-    """View -> clip for ``aspect = width / height``. (4, 4)."""
-    return np.array(_projection_rows(camera, aspect))
+def projection_matrix(camera: Camera, aspect: float, width: int | None = None, height: int | None = None) -> np.ndarray:
+    """View -> clip for ``aspect = width / height`` (a camera with intrinsics needs ``width`` and
+    ``height``). (4, 4)."""
+    return np.array(_projection_rows(camera, aspect, width, height))
 
 
 def product4(a, b) -> np.ndarray:
@@ -72,7 +83,7 @@ def product4(a, b) -> np.ndarray:
 
 def view_projection(camera: Camera, width: int, height: int) -> np.ndarray:
     """World -> clip, (4, 4) float64: projection times view (:func:`product4`)."""
-    return product4(_projection_rows(camera, width / height), _view_rows(camera))
+    return product4(_projection_rows(camera, width / height, width, height), _view_rows(camera))
 
 
 def pixel_centres_ndc(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:

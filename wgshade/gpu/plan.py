@@ -43,6 +43,7 @@ from .records import colour_row, light_row
 from .tiles import check_image_memory, tile_grid
 
 BOX_MARGIN = 2.0  # px: the GPU's float32 transform and snapping move a corner far less
+REMEMBERED = 4  # scenes as given that a plan knows again by their pickle
 
 
 @dataclass
@@ -111,11 +112,28 @@ class FramePlan:
     fingerprints: tuple | None = None  # the pickles it was made for (:meth:`remember`)
 
     def remember(self, asked) -> None:
-        """Take note of the scene this plan was asked for, as given, besides the validated one:
-        the same scene asked for again finds the plan however it was written. A Python-built
-        scene's relative mesh paths start from the working directory, so that is noted too."""
+        """Take note of a scene this plan was asked for, as given, besides the validated one
+        (the first fingerprint; the last few as given after it): the same scene asked for again
+        finds the plan at the cost of a pickle. A Python-built scene's relative mesh paths
+        start from the working directory, so that is noted too."""
+        if self.fingerprints is None:
+            self.fingerprints = tuple(p for p in (pickled(self.scene),) if p is not None)
         given = pickled(asked) if asked is not None else None
-        self.fingerprints = tuple(p for p in (pickled(self.scene), given and given + _here()) if p is not None)
+        if given is not None and self.fingerprints:
+            self.fingerprints = (self.fingerprints[0], given + _here(), *self.fingerprints[1:REMEMBERED])
+
+    def made_from(self, v: Scene) -> bool:
+        """Whether the validated scene ``v`` is this plan's: the same values, however the scene
+        it came from wrote them (lists or tuples, shared or not, ints for floats, NumPy scalars,
+        a number for a uniform scale), and no mesh file changed since."""
+        if self.fingerprints is None:
+            self.remember(None)
+        if not self.fingerprints or pickled(v) != self.fingerprints[0]:
+            return False
+        try:
+            return mesh_mtimes(self.scene) == self.mtimes
+        except OSError:
+            return False
 
     def still_valid(self, scene: Scene) -> bool:
         """Whether ``scene`` would make this plan again: its pickle is one this plan was made

@@ -282,7 +282,9 @@ class Renderer:
         with self._device():
             plan = self._last_frame
             if plan is None or not plan.still_valid(scene):
-                plan = self._new_plan(validate_scene(scene))
+                v = validate_scene(scene)
+                if plan is None or not plan.made_from(v):  # else: the same values, written otherwise
+                    plan = self._new_plan(v)
                 plan.remember(scene)
             return self.frames.draw8(plan, copy) if srgb8 else self.frames.draw(plan, copy)
 

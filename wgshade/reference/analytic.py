@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SceneError
-from ..geometry.camera import pixel_centres_ndc, view_matrix
+from ..geometry.camera import pixel_centres_ndc, projection_matrix, view_matrix
 from ..geometry.objects import model_matrix
 from ..scene.expr import derivative, evaluate, parse
 from ..scene.model import Scene
@@ -27,7 +27,12 @@ def camera_rays(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rot = view_matrix(c)[:3, :3]  # rows: right, up, back
     eye = np.asarray(c.eye, dtype=np.float64)
     aspect = w / h
-    if c.projection == "perspective":
+    if c.fx is not None:  # intrinsics: each pixel centre back through the projection's rows
+        p = projection_matrix(c, aspect, w, h)
+        d_view = np.stack([(x + p[0, 2]) / p[0, 0], (y + p[1, 2]) / p[1, 1], -np.ones_like(x)], axis=1)
+        d_view /= np.linalg.norm(d_view, axis=1, keepdims=True)
+        origins = np.broadcast_to(eye, d_view.shape)
+    elif c.projection == "perspective":
         t = np.tan(np.radians(c.fov_y) / 2.0)
         d_view = np.stack([x * t * aspect, y * t, -np.ones_like(x)], axis=1)
         d_view /= np.linalg.norm(d_view, axis=1, keepdims=True)

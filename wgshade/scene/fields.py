@@ -3,7 +3,9 @@ value or raises a SceneError at its key."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import numbers
 from typing import Any
 
 from ..errors import SceneError
@@ -19,7 +21,7 @@ MAX_COLOUR = 1e8
 
 def number(value: Any, key: str, *, lo: float | None = None, hi: float | None = None,
             lo_open: bool = False, hi_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # NumPy's scalars are Real too
         raise SceneError(f"expected a number, got {type(value).__name__} {value!r}", key=key)
     x = float(value)
     if not math.isfinite(x):
@@ -32,7 +34,7 @@ def number(value: Any, key: str, *, lo: float | None = None, hi: float | None = 
 
 
 def integer(value: Any, key: str, *, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise SceneError(f"expected an integer, got {type(value).__name__} {value!r}", key=key)
     if not lo <= value <= hi:
         raise SceneError(f"must be in [{lo}, {hi}], got {value}", key=key)
@@ -94,3 +96,19 @@ def boolean(value: Any, key: str) -> bool:
     if not isinstance(value, bool):
         raise SceneError(f"expected true or false, got {value!r}", key=key)
     return value
+
+
+def given_keys(obj, default) -> frozenset[str]:
+    """The keys of a table given: those the TOML file sets (``_explicit``, noted by the loader),
+    or for a dataclass built in Python those unlike ``default``'s."""
+    given = getattr(obj, "_explicit", None)
+    if given is not None:
+        return given
+    return frozenset(f.name for f in dataclasses.fields(obj) if _differs(getattr(obj, f.name), getattr(default, f.name)))
+
+
+def _differs(a, b) -> bool:
+    try:
+        return bool(a != b)
+    except (TypeError, ValueError):  # an array
+        return True

@@ -23,6 +23,9 @@ def _build(cls, table: Any, key: str):
     names = {f.name for f in dataclasses.fields(cls)}
     kwargs = dict(table)
     if cls is Object:
+        if "mesh" in kwargs:
+            raise SceneError("a mesh from memory is given in Python (Object(mesh=...)); a scene file names a "
+                             "mesh file with path", key=f"{key}.mesh")
         material = kwargs.pop("material", {})
         kwargs["material"] = _build(Material, material, f"{key}.material")
     for k in kwargs:
@@ -30,8 +33,8 @@ def _build(cls, table: Any, key: str):
             known = ", ".join(sorted(names))
             raise SceneError(f"unknown key (known: {known})", key=f"{key}.{k}")
     built = cls(**kwargs)
-    if cls is Material:  # the keys the file sets: they override a mesh file's own materials
-        built._explicit = frozenset(kwargs)
+    if cls in (Material, Camera):  # the keys the file sets: a material's override a mesh file's own; a
+        built._explicit = frozenset(kwargs)  # camera's fov_y with fx, or eye with view, contradict
     return built
 
 

@@ -9,12 +9,16 @@ Defaults are the contract's, and otherwise OpenGL 1.x's.
 
 from __future__ import annotations
 
+import copyreg
 import io
 import pickle
+import sys
 from dataclasses import dataclass, field
 from typing import Optional, Sequence, Union
 
 import numpy as np
+
+from ..errors import SceneError
 
 Vec3 = Sequence[float]
 
@@ -54,6 +58,17 @@ class Camera:
         Height of the view in world units (orthographic).
     near, far : float
         The clip planes' distances from the eye, 0 < near < far.
+    fx, fy, cx, cy : float, optional
+        Intrinsics in pixels, in place of ``fov_y``: the focal lengths and the principal
+        point, as a vision library's K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] holds them.
+    view : (4, 4) sequence of float, optional
+        The world-to-camera matrix, a rigid transform, in place of ``eye``, ``target`` and
+        ``up`` (validation derives those from it).
+    convention : {"opencv", "opengl"}
+        What ``view`` and ``cx``, ``cy`` mean. ``"opencv"``: the camera frame has x right,
+        y down and z forward, and pixel (0, 0)'s centre is at (0, 0). ``"opengl"``: x right, y
+        up, the camera looking down −z, and (0, 0) is the image's top-left corner (pyrender's
+        IntrinsicsCamera). Either way rows count down from the top.
     """
 
     eye: Vec3 = (0.0, 0.0, 5.0)
@@ -64,6 +79,51 @@ class Camera:
     height: float = 2.0  # world units, orthographic
     near: float = 0.1
     far: float = 100.0
+    fx: Optional[float] = None  # intrinsics in pixels, in place of fov_y
+    fy: Optional[float] = None
+    cx: Optional[float] = None
+    cy: Optional[float] = None
+    view: Optional[Sequence[Sequence[float]]] = None  # 4×4 world-to-camera, in place of eye, target and up
+    convention: str = "opencv"  # or "opengl": what view and cx, cy mean
+
+    @classmethod
+    def from_intrinsics(cls, K, width: int, height: int, *, view=None, convention: str = "opencv",
+                        near: float = 0.1, far: float = 100.0) -> Camera:
+        """A perspective camera from a vision library's intrinsic matrix.
+
+        Parameters
+        ----------
+        K : (3, 3) array_like
+            ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` in pixels (no skew).
+        width, height : int
+            The image it is for: the principal point must lie within it.
+        view : (4, 4) array_like, optional
+            World to camera, in ``convention``'s camera frame (default: the camera at the
+            origin looking along its forward axis).
+        convention : {"opencv", "opengl"}
+        near, far : float
+
+        Returns
+        -------
+        Camera
+
+        Raises
+        ------
+        SceneError
+            K not of that form, or its principal point outside the image.
+        """
+        k = np.asarray(K, dtype=np.float64)
+        if k.shape != (3, 3) or not np.isfinite(k).all() or k[0, 1] != 0 or k[1, 0] != 0 or \
+                tuple(k[2]) != (0.0, 0.0, 1.0):
+            raise SceneError(f"K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {k.tolist()}", key="camera.K")
+        if not (0 <= k[0, 2] <= width and 0 <= k[1, 2] <= height):
+            raise SceneError(f"the principal point ({k[0, 2]:g}, {k[1, 2]:g}) is outside the {width} × {height} image",
+                             key="camera.K")
+        if view is None:
+            view = np.eye(4)
+        return cls(fx=float(k[0, 0]), fy=float(k[1, 1]), cx=float(k[0, 2]), cy=float(k[1, 2]),
+                   view=tuple(tuple(float(x) for x in r) for r in np.asarray(view, dtype=np.float64)),
+                   convention=convention, near=near, far=far)
 
 
 @dataclass
@@ -276,25 +336,37 @@ class Scene:
     base_dir: Optional[str] = None  # folder that relative mesh paths start from
 
 
-class _Fingerprinter(pickle.Pickler):
-    def persistent_id(self, obj):
-        if isinstance(obj, MeshArrays):  # by its digest: a large mesh is not pickled every frame
-            return ("mesh", obj.digest)
-        if isinstance(obj, np.ndarray):  # a user's arrays, by their bytes
-            return ("array", obj.dtype.str, obj.shape, obj.tobytes())
-        if type(obj).__name__ == "Trimesh" and type(obj).__module__.startswith("trimesh"):  # what validation reads
-            normals = obj.vertex_normals if "vertex_normals" in obj._cache else None
-            return ("trimesh", *(self.persistent_id(np.asarray(a)) for a in (obj.vertices, obj.faces)),
-                    None if normals is None else self.persistent_id(np.asarray(normals)))
-        return None
+def _by_digest(m: MeshArrays):
+    return str, (m.digest,)  # a large mesh is not pickled every frame
+
+
+def _by_bytes(a: np.ndarray):
+    return tuple, ((a.dtype.str, a.shape, a.tobytes()),)
+
+
+def _trimesh_values(mesh):
+    """What validation reads of a Trimesh (mesh_arrays): its vertices, faces and given normals."""
+    normals = mesh.vertex_normals if "vertex_normals" in mesh._cache else None
+    return tuple, ((_by_bytes(np.asarray(mesh.vertices)), _by_bytes(np.asarray(mesh.faces)),
+                    None if normals is None else _by_bytes(np.asarray(normals))),)
 
 
 def fingerprint(scene) -> bytes | None:
     """``scene`` as bytes that are equal where its values and types are, all the way down, floats
-    bit for bit (a pickle, a mesh from memory by its digest); None where it does not pickle."""
+    bit for bit: a pickle, with a mesh from memory by its digest and a user's arrays and Trimesh
+    by their values; None where it does not pickle. The exceptions go through the pickler's
+    dispatch table, looked up in C for other types only, so the rest pickles at C speed."""
     buffer = io.BytesIO()
+    p = pickle.Pickler(buffer, protocol=5)
+    table = dict(copyreg.dispatch_table)
+    table[MeshArrays] = _by_digest
+    table[np.ndarray] = _by_bytes
+    trimesh = sys.modules.get("trimesh")
+    if trimesh is not None:
+        table[trimesh.Trimesh] = _trimesh_values
+    p.dispatch_table = table
     try:
-        _Fingerprinter(buffer, protocol=5).dump(scene)
+        p.dump(scene)
     except Exception:  # noqa: BLE001 (anything a user put into a scene)
         return None
     return buffer.getvalue()

@@ -7,7 +7,6 @@ what is wrong, so the command line can print it as one line and exit 2.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from typing import Any
 
@@ -15,8 +14,9 @@ from ..errors import SceneError
 from ..geometry.estimate import BYTES_PER_TRIANGLE, estimate_triangles
 from ..geometry.meshes import LoadedMesh, load_mesh, memory_mesh, mesh_arrays, mesh_file_triangles
 from ..geometry.mtl import obj_materials
-from .fields import MAX_COLOUR, boolean, choice, colour, expression, integer, number, value_range, vec3
-from .model import Camera, Light, Lighting, Material, MeshArrays, Object, RenderSettings, Scene, ValidScene
+from .cameras import camera as _camera
+from .fields import MAX_COLOUR, boolean, choice, colour, expression, given_keys, integer, number, value_range, vec3
+from .model import Light, Lighting, Material, MeshArrays, Object, RenderSettings, Scene, ValidScene
 from .paths import validate_animation
 
 SHAPES = ("plane", "sphere", "torus", "parametric", "implicit", "mesh")
@@ -82,32 +82,6 @@ def _check_triangles(o: Object, limit: int) -> int:
         key = "subdivide" if o.subdivide and count // 4 ** o.subdivide <= limit else _size_key(o)
         raise SceneError(f"would make {_over(count, limit)}", key=key)
     return count
-
-
-def _camera(c: Camera) -> Camera:
-    eye, target = vec3(c.eye, "eye"), vec3(c.target, "target")
-    up = vec3(c.up, "up", nonzero=True)
-    forward = [t - e for t, e in zip(target, eye, strict=False)]
-    length = math.sqrt(sum(f * f for f in forward))
-    if length <= 1e-12 * max(1.0, *map(abs, eye)):
-        raise SceneError(f"eye equals target ({list(eye)}): the view direction is undefined", key="target")
-    cross = (forward[1] * up[2] - forward[2] * up[1], forward[2] * up[0] - forward[0] * up[2],
-             forward[0] * up[1] - forward[1] * up[0])
-    up_len = math.sqrt(sum(u * u for u in up))
-    if math.sqrt(sum(x * x for x in cross)) <= 1e-9 * length * up_len:
-        raise SceneError("up is parallel to the view direction", key="up")
-    projection = choice(c.projection, "projection", ("perspective", "orthographic"))
-    fov_y = number(c.fov_y, "fov_y", lo=0, hi=180, lo_open=True, hi_open=True)
-    height = number(c.height, "height", lo=0, lo_open=True)
-    if projection == "perspective":
-        near = number(c.near, "near", lo=0, lo_open=True)
-    else:
-        near = number(c.near, "near")
-    far = number(c.far, "far")
-    if far <= near:
-        raise SceneError(f"must be greater than near ({near:g}), got {far:g}", key="far")
-    return Camera(eye=eye, target=target, up=up, projection=projection, fov_y=fov_y,
-                  height=height, near=near, far=far)
 
 
 def _lighting(g: Lighting) -> Lighting:
@@ -370,15 +344,6 @@ def validate_scene(scene: Scene) -> ValidScene:
     return out._seal()
 
 
-def _explicit_keys(m: Material) -> frozenset[str]:
-    """The material keys given: those of the TOML table, or in Python those unlike the defaults."""
-    given = getattr(m, "_explicit", None)
-    if given is not None:
-        return given
-    default = Material()
-    return frozenset(f.name for f in dataclasses.fields(Material) if getattr(m, f.name) != getattr(default, f.name))
-
-
 def _file_materials(o: Object, path: str, mesh) -> list[tuple[str, Material]]:
     """materials = "file": (group, material) for each material group of the OBJ, the MTL's
     values under the object's own [object.material] keys."""
@@ -390,7 +355,7 @@ def _file_materials(o: Object, path: str, mesh) -> list[tuple[str, Material]]:
     if not path.lower().endswith(".obj"):
         raise SceneError("materials = \"file\" reads Wavefront OBJ/MTL files", key="materials")
     library, _ = obj_materials(path)
-    explicit = _explicit_keys(o.material)
+    explicit = given_keys(o.material, Material())
     out = []
     for name in dict.fromkeys(n for n, _, _ in mesh.groups):
         if name not in library:
