@@ -1,6 +1,7 @@
 """Soak: N minutes of mixed work on one renderer from several threads, as a service would run it.
 
-    python tools/soak.py [--minutes 10] [--threads 4] [--every 30] [--json OUT]
+    python tools/soak.py [--minutes 10] [--threads 4] [--every 30] [--json OUT] [--plot PNG]
+    python tools/soak.py --replot OUT.json --plot PNG     # the plot of a run saved before
 
 Each thread loops over a mix: scenes of other values (a light moved, another colour), other
 sizes, other shapes and shading modes, 8-bit and lent (``copy=False``) frames, a short frame
@@ -125,13 +126,41 @@ class Soak:
                 "errors": self.errors, "mismatches": self.mismatches, "samples": samples}
 
 
+def plot(result: dict, path: str) -> None:
+    """Resident memory and renders per second over the run, one above the other."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = [s["seconds"] / 60 for s in result["samples"]]
+    fig, (mem, rate) = plt.subplots(2, 1, figsize=(7, 4.2), sharex=True)
+    mem.plot(t, [s["rss_mb"] for s in result["samples"]], marker=".")
+    mem.set_ylabel("resident MB")
+    mem.set_ylim(0, 1.2 * max(s["rss_mb"] for s in result["samples"]))
+    rate.plot(t, [s["renders_per_s"] for s in result["samples"]], marker=".", color="tab:green")
+    rate.set_ylabel("renders / s")
+    rate.set_ylim(0, None)
+    rate.set_xlabel("minutes")
+    fig.suptitle(f"{result['renders']} renders from {result['threads']} threads on one renderer: "
+                 f"{len(result['errors'])} errors, {len(result['mismatches'])} mismatches", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--threads", type=int, default=4)
     ap.add_argument("--every", type=float, default=30.0, help="seconds between the samples printed")
     ap.add_argument("--json", help="write the figures here")
+    ap.add_argument("--plot", help="and their plot here (PNG)")
+    ap.add_argument("--replot", metavar="JSON", help="only plot a run saved with --json")
     args = ap.parse_args()
+    if args.replot:
+        with open(args.replot) as f:
+            plot(json.load(f), args.plot)
+        return
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     with wgshade.Renderer() as renderer:
         result = Soak(renderer).run(60 * args.minutes, args.threads, args.every)
@@ -143,6 +172,8 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)
+    if args.plot:
+        plot(result, args.plot)
 
 
 if __name__ == "__main__":
