@@ -12,25 +12,14 @@ from pathlib import Path
 
 import pytest
 from helpers import run_cli
+from test_cli import SCENE as CLI_SCENE
 
 import wgshade
 import wgshade.testing
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
-SCENE = """
-[render]
-width = 64
-height = 48
-[[light]]
-type = "point"
-position = [1, 2, 3]
-[[object]]
-shape = "sphere"
-segments = 16
-[object.material]
-specular = [1, 1, 1]
-shininess = 20
+SCENE = CLI_SCENE + """
 [animation]
 frames = 3
 [[animation.path]]

@@ -940,7 +940,8 @@ def test_equal_values_however_written_find_the_plan(renderer):
     def written(kind: int):
         grey = (0.5, 0.5, 0.5)
         if kind == 0:
-            material, pos, scale, translate = M(diffuse=grey, specular=grey, shininess=8), (1.0, 2.0, 3.0), 1.5, (0.0, 0.1, 0.0)
+            material = M(diffuse=grey, specular=grey, shininess=8)
+            pos, scale, translate = (1.0, 2.0, 3.0), 1.5, (0.0, 0.1, 0.0)
         elif kind == 1:
             material, pos, scale, translate = M(diffuse=[0.5] * 3, specular=(0.5, 0.5, 0.5), shininess=8.0), [1, 2, 3], \
                 (1.5, 1.5, 1.5), [0, 0.1, 0]

@@ -13,6 +13,7 @@ import time
 
 import pytest
 from test_batch import write_scenes
+from test_watch import _parent
 
 SIGNALS = {"SIGINT": (signal.SIGINT, 130, "interrupted (SIGINT)"), "SIGTERM": (signal.SIGTERM, 143, "terminated (SIGTERM)")}
 LONG = """
@@ -112,10 +113,3 @@ def test_sigterm_stops_the_watcher_and_its_worker(tmp_path):
     assert not any(os.path.exists(f"/proc/{p}") and _parent(p) == proc.pid for p in children)
     assert sorted(os.listdir(tmp_path)) == ["out.png", "s.toml"]
 
-
-def _parent(pid) -> int:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return int(f.read().rsplit(")", 1)[1].split()[1])
-    except (OSError, IndexError, ValueError):
-        return -1

@@ -138,14 +138,16 @@ class PipelineCache:
 
     # --- the built-in passes ----------------------------------------------------------------
 
+    def _built_in(self, name: str, code: str) -> wgpu.GPUShaderModule:
+        return self._cached(self._modules, name, lambda: self.device.create_shader_module(label=name, code=code))
+
     def background(self, depth: bool) -> tuple[wgpu.GPURenderPipeline, wgpu.GPUBindGroupLayout]:
         """The pipeline that draws the background over a scissored box, for a pass with or
         without a depth attachment (it neither tests nor writes depth), and its group's layout."""
         layout = self.bind_layout(BACKGROUND_SLOTS, wgpu.ShaderStage.FRAGMENT)
 
         def make():
-            module = self._cached(self._modules, "background", lambda: self.device.create_shader_module(
-                label="background.wgsl", code=BACKGROUND_WGSL))
+            module = self._built_in("background.wgsl", BACKGROUND_WGSL)
             return self.device.create_render_pipeline(
                 layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
                 primitive={"topology": wgpu.PrimitiveTopology.triangle_list},
@@ -161,8 +163,7 @@ class PipelineCache:
         layout = self.bind_layout(SRGB8_SLOTS, wgpu.ShaderStage.COMPUTE)
 
         def make():
-            module = self._cached(self._modules, "srgb8", lambda: self.device.create_shader_module(
-                label="srgb8.wgsl", code=SRGB8_WGSL))
+            module = self._built_in("srgb8.wgsl", SRGB8_WGSL)
             return self.device.create_compute_pipeline(
                 layout=self.device.create_pipeline_layout(bind_group_layouts=[layout]),
                 compute={"module": module, "entry_point": "encode_srgb8",
