@@ -960,3 +960,25 @@ def test_equal_values_however_written_find_the_plan(renderer):
     moved.lights[0].position = [1, 2, 3.5]
     renderer.render(moved)
     assert renderer._last_frame is not plan
+
+
+def test_scenes_taken_up_again_write_their_values_not_a_new_plan(renderer):
+    """Two scenes that differ in a light's values, in turn: after the first of each, no plan is
+    made again (their uniforms are written again instead) and every image is the one each
+    renders alone. A scene whose camera moved in between sets its planes up again."""
+    import dataclasses
+
+    def lit(position, diffuse, eye=(0.0, 0.0, 5.0)):
+        return wgshade.validate_scene(scene([O(shape="sphere", segments=16, material=shiny(12))],
+                                            [L(position=position, diffuse=diffuse), L(position=(-2, 1, 3))],
+                                            camera=wgshade.Camera(eye=eye), size=64))
+
+    a, b = lit((1, 2, 3), (0.9, 0.8, 0.7)), lit((-1, 2, 3), (0.2, 0.9, 0.3))
+    alone = {"a": renderer.render(a), "b": renderer.render(b)}
+    plans = renderer.stats["plans"]
+    for name in "abababba":
+        assert np.array_equal(renderer.render(a if name == "a" else b), alone[name]), name
+    assert renderer.stats["plans"] == plans
+    moved = dataclasses.replace(b, camera=wgshade.Camera(eye=(0.5, 0.2, 5.0)))
+    renderer.render(moved)  # the sphere's planes set up for another camera: a's plan is stale
+    assert np.array_equal(renderer.render(a), alone["a"]) and renderer.stats["plans"] > plans

@@ -177,3 +177,9 @@ def test_the_soak_counts_renders_and_finds_no_error_in_a_short_run(renderer):
     result = _tool("soak").Soak(renderer).run(3.0, threads=2, every=1.0)
     assert result["renders"] > 10 and result["errors"] == [] and result["mismatches"] == []
     assert result["samples"] and all(s["rss_mb"] > 0 for s in result["samples"])
+
+
+def test_the_values_case_times_the_images_it_checks():
+    bench_api = _tool("bench_api")
+    t = bench_api.values_case(size=64, repeat=2, rounds=1)  # asserts each image against its scene's alone
+    assert sorted(t) == ["one scene, again", "two scenes of other light values, in turn"]

@@ -337,3 +337,26 @@ def test_a_validated_scene_is_its_own_type_and_not_validated_again():
     again.objects[0].segments = "many"  # in place, and invalid: validation sees it
     with pytest.raises(wgshade.SceneError, match=r"object\[0\]\.segments"):
         wgshade.validate_scene(again)
+
+
+def test_with_values_sets_key_paths_and_validates():
+    """The key paths error messages use; a new validated scene, the old one untouched; a bad
+    path or value is a SceneError naming it."""
+    s = wgshade.Scene(objects=[wgshade.Object(), wgshade.Object(shape="torus")],
+                      lights=[wgshade.Light(position=(1, 2, 3))])
+    v = s.with_values({"light[0].position": [1, 2, 4], "object[1].material.shininess": 20, "camera.fov_y": 30,
+                       "render.width": 64})
+    assert type(v) is wgshade.ValidScene and v.lights[0].position == (1.0, 2.0, 4.0)
+    assert v.objects[1].material.shininess == 20.0 and v.camera.fov_y == 30.0 and v.render.width == 64
+    assert s.lights[0].position == (1, 2, 3) and s.objects[1].material.shininess == 0.0
+    assert wgshade.validate_scene(v) is v and v.with_values({"light[0].position": [0, 0, 1]}).lights[0].position == \
+        (0.0, 0.0, 1.0)
+    for values, fault in (({"light[3].position": [0, 0, 1]}, "light[3].position: the scene has 1 light"),
+                          ({"light[0].colour": 1}, "light[0].colour: no such key (known here: ambient, attenuation"),
+                          ({"light.position": 1}, "light.position: light takes an index: light[i]"),
+                          ({"eye": 1}, "eye: not a key path"),
+                          ({"object[0].material.shininess": -1}, "object[0].material.shininess: must be ≥ 0"),
+                          ({"camera.eye": [0, 0, 0], "camera.target": [0, 0, 0]}, "camera.target: eye equals target")):
+        with pytest.raises(wgshade.SceneError) as e:
+            s.with_values(values)
+        assert str(e.value).startswith(f"<scene>: {fault}"), str(e.value)

@@ -33,6 +33,8 @@ per-pixel work, checked to give the same image, alternating in blocks in one pro
    purpose), and with the sphere out of view: what those parts of the frame cost.
 11. `--only threads`: renders from 1, 2 and 4 threads sharing one renderer, and from 2
    threads with a renderer each (tools/bench_threads.py).
+12. `--only values`: two scenes that differ in a light's values, in turn, against one scene
+   again, at 512² (tools/bench_api.py, which also times Python-built scenes).
 """
 
 from __future__ import annotations
@@ -828,7 +830,7 @@ def main() -> None:
     ap.add_argument("--cold-repeat", type=int, default=5)
     ap.add_argument("--sizes", default="256,512,1024,2048")
     ap.add_argument("--only", choices=("batch", "gl", "throughput", "pygfx", "reference", "culling", "gouraud",
-                                       "threads"),
+                                       "threads", "values"),
                     help="run one case alone")
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
@@ -855,6 +857,11 @@ def main() -> None:
         from bench_threads import print_threads
 
         print_threads(rounds=max(3, args.rounds // 2))
+        return
+    if args.only == "values":
+        from bench_api import print_values
+
+        print_values(rounds=args.rounds)
         return
     if args.only == "culling":
         print_culling([s for s in sizes if s <= 1024], args.repeat, args.rounds)
@@ -917,6 +924,9 @@ def main() -> None:
     from bench_threads import print_threads
 
     print_threads(rounds=max(3, args.rounds // 2))
+    from bench_api import print_values
+
+    print_values(rounds=args.rounds)
 
 
 if __name__ == "__main__":

@@ -66,6 +66,40 @@ def times(objects: int, size: int, repeat: int, rounds: int) -> dict[str, list[f
     return out
 
 
+def values_case(size: int = 512, repeat: int = 10, rounds: int = 7) -> dict[str, list[float]]:
+    """A 64-segment sphere under two lights at ``size``²: one scene rendered again and again,
+    against two scenes that differ in a light's position and colour (``Scene.with_values``)
+    in turn; per frame, lent (``copy=False``), each image checked against its scene's alone."""
+    r = wgshade.Renderer()
+    a = wgshade.validate_scene(wgshade.Scene(
+        render=wgshade.RenderSettings(width=size, height=size),
+        objects=[wgshade.Object(shape="sphere", segments=64,
+                                material=wgshade.Material(specular=(1, 1, 1), shininess=20))],
+        lights=[wgshade.Light(position=(1, 2, 3), diffuse=(0.9, 0.8, 0.7)), wgshade.Light(position=(-2, 1, 3))]))
+    b = a.with_values({"light[0].position": [-1, 2, 3], "light[0].diffuse": [0.2, 0.9, 0.3]})
+    alone = {id(a): np.array(r.render(a)), id(b): np.array(r.render(b))}
+    ways = {"one scene, again": lambda i: a, "two scenes of other light values, in turn": lambda i: a if i % 2 else b}
+    out: dict[str, list[float]] = {name: [] for name in ways}
+    for _ in range(rounds):
+        for name, which in ways.items():
+            t0 = time.perf_counter()
+            for i in range(repeat):
+                r.render(which(i), copy=False)
+            out[name].append((time.perf_counter() - t0) / repeat)
+            assert all(np.array_equal(r.render(s), alone[id(s)]) for s in (a, b))
+    r.close()
+    return out
+
+
+def print_values(size: int = 512, rounds: int = 7) -> None:
+    t = values_case(size, rounds=rounds)
+    base = statistics.median(t["one scene, again"])
+    print(f"\n| a 64-segment sphere, 2 lights, {size}², per frame | median (min–max) | against one scene |\n|---|---|---|")
+    for name, ts in t.items():
+        m = statistics.median(ts)
+        print(f"| {name} | {1e3 * m:.2f} ms ({1e3 * min(ts):.2f}–{1e3 * max(ts):.2f}) | {m / base:.2f}× |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--objects", type=int, default=200)
@@ -74,6 +108,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5)
     args = ap.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    print_values(args.size, args.rounds)
     t = times(args.objects, args.size, args.repeat, args.rounds)
     base = statistics.median(next(iter(t.values())))
     print(f"| {args.objects} spheres at {args.size}², per frame | median (min–max) | against the twin |\n|---|---|---|")

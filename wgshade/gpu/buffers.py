@@ -33,10 +33,12 @@ class BufferSlots:
         self.device = device
         self._buffers = BoundedCache(SLOTS)  # name -> (buffer, bytes it holds)
         self._groups = BoundedCache(GROUPS)  # (key, *buffers) -> bind group
+        self.recording: list | None = None  # (name, bytes, usage, buffer) of each upload, while a plan is made
 
-    def upload(self, name: Hashable, data: np.ndarray, usage) -> wgpu.GPUBuffer:
+    def upload(self, name: Hashable, data: np.ndarray | bytes, usage) -> wgpu.GPUBuffer:
         """The slot ``name`` holding ``data``: made, or grown, where it does not fit."""
-        nbytes = max(data.nbytes, 16)
+        content = data if isinstance(data, bytes) else data.tobytes()
+        nbytes = max(len(content), 16)
         held = self._buffers.get(name)
         if held is None or held[0].size < nbytes:
             if held is not None:  # the groups over the buffer it replaces are stale
@@ -44,10 +46,11 @@ class BufferSlots:
             buf = self.device.create_buffer(size=1 << (nbytes - 1).bit_length(), usage=usage | wgpu.BufferUsage.COPY_DST)
             held = [buf, None]
             self._buffers.put(name, held)
-        content = data.tobytes()
         if held[1] != content:
             self.device.queue.write_buffer(held[0], 0, content)
             held[1] = content
+        if self.recording is not None:
+            self.recording.append((name, content, usage, held[0]))
         return held[0]
 
     def structs(self, name: Hashable, binding: Binding, rows: list[dict]) -> wgpu.GPUBuffer:

@@ -66,6 +66,7 @@ class Draw:
     geometry: GeometryBuffers
     planes: wgpu.GPUBuffer | None  # the camera's interpolation planes (not for flat shading)
     culls: bool
+    planes_for: tuple | None = None  # the set-up those planes hold (GeometryBuffers.planes_for)
 
     def encode(self, rp: wgpu.GPURenderPassEncoder) -> None:
         """Set its pipeline, group and buffers and draw (group 0, the frame's, is already set)."""
@@ -110,6 +111,26 @@ class FramePlan:
     clear: bool = True  # False: the draws cover every pixel (a lone plane over the view)
     screen_box: tuple | None = None  # (x0, y0, x1, y1) holding every pixel drawn (screen_box); None: not known
     fingerprints: tuple | None = None  # the pickles it was made for (:meth:`remember`)
+    uploads: list = dataclasses.field(default_factory=list)  # (slot, bytes, usage, buffer) it wrote
+
+    def rebind(self, slots: BufferSlots) -> bool:
+        """Write this plan's uniforms and storage into their slots again, after other plans
+        wrote theirs (a cached plan taken up again): True where every slot is still the buffer
+        its groups bind and every draw's planes are still its camera's; else the plan is stale."""
+        for name, content, usage, buffer in self.uploads:
+            if slots.upload(name, content, usage) is not buffer:
+                return False
+        try:
+            if mesh_mtimes(self.scene) != self.mtimes:
+                return False
+        except OSError:
+            return False
+        return all(d.planes is None or (d.geometry.planes is d.planes and d.geometry.planes_for == d.planes_for)
+                   for d in self.draws)
+
+    def nbytes(self) -> int:
+        """The memory it keeps alive: its objects' triangles."""
+        return sum(gb.nbytes() for gb in {id(d.geometry): d.geometry for d in self.draws}.values())
 
     def remember(self, asked) -> None:
         """Take note of a scene this plan was asked for, as given, besides the validated one
@@ -121,19 +142,6 @@ class FramePlan:
         given = pickled(asked) if asked is not None else None
         if given is not None and self.fingerprints:
             self.fingerprints = (self.fingerprints[0], given + _here(), *self.fingerprints[1:REMEMBERED])
-
-    def made_from(self, v: Scene) -> bool:
-        """Whether the validated scene ``v`` is this plan's: the same values, however the scene
-        it came from wrote them (lists or tuples, shared or not, ints for floats, NumPy scalars,
-        a number for a uniform scale), and no mesh file changed since."""
-        if self.fingerprints is None:
-            self.remember(None)
-        if not self.fingerprints or pickled(v) != self.fingerprints[0]:
-            return False
-        try:
-            return mesh_mtimes(self.scene) == self.mtimes
-        except OSError:
-            return False
 
     def still_valid(self, scene: Scene) -> bool:
         """Whether ``scene`` would make this plan again: its pickle is one this plan was made
@@ -314,7 +322,17 @@ class Planner:
 
     def plan(self, v: Scene, *, check_memory: bool = True) -> FramePlan:
         """For a validated scene: compile what is missing, upload what changed, list the
-        draws. A sequence's later frames, of the first one's size, skip the memory check."""
+        draws (and what was uploaded, to write again: :meth:`FramePlan.rebind`). A sequence's
+        later frames, of the first one's size, skip the memory check."""
+        self.slots.recording = []
+        try:
+            plan = self._plan(v, check_memory)
+            plan.uploads = self.slots.recording
+        finally:
+            self.slots.recording = None
+        return plan
+
+    def _plan(self, v: Scene, check_memory: bool) -> FramePlan:
         s = render_space(v)
         w, h = s.render.width, s.render.height
         if check_memory:
@@ -338,7 +356,8 @@ class Planner:
             if d.obj.shading != "flat":
                 planes = self.geometry.planes(d.geometry, d.key, vp, w, h, linear=d.obj.interpolation == "screen",
                                               culled=culled[id(d.geometry)], leave_out=self.shares_viewport(w, h))
-            draws.append(Draw(pipeline, self.material_group(d.index, d.obj, s, f), d.geometry, planes, d.culls))
+            draws.append(Draw(pipeline, self.material_group(d.index, d.obj, s, f), d.geometry, planes, d.culls,
+                              d.geometry.planes_for if planes is not None else None))
         tw, th = (w, h) if tiles is None else (max(t[2] for t in tiles), max(t[3] for t in tiles))
         listed = [d for d, _ in objects]
         clear = depth or not covers(listed, vp, w, h)

@@ -20,6 +20,7 @@ import numpy as np
 import wgpu
 
 from ..errors import DeviceError, ShaderError, UsageError
+from ..limits import BoundedCache
 from ..scene.animation import frame_scenes
 from ..scene.model import Scene
 from ..scene.validate import validate_scene
@@ -30,8 +31,10 @@ from .device import describe_adapter, device_lost, open_device, spare_device, wg
 from .frames import FrameDrawer
 from .geometry import GEOMETRY_CACHE_BYTES, GeometryStore
 from .pipelines import PipelineCache
-from .plan import FramePlan, Planner
+from .plan import FramePlan, Planner, pickled
 from .tiles import MAX_TILE
+
+PLANS = 8  # frame plans kept for scenes taken up again
 
 
 class Renderer:
@@ -87,7 +90,7 @@ class Renderer:
         self.shader_dir = os.fspath(shader_dir) if shader_dir is not None else str(builtin_shader_dir())
         self.stats = {"shader_modules": 0, "pipelines": 0, "frames": 0, "set_ups": 0, "culled_draws": 0,
                       "clears_left_out": 0, "clears_narrowed": 0, "depth_tests_left_out": 0, "triangles_left_out": 0,
-                      "devices_lost": 0}
+                      "devices_lost": 0, "plans": 0}
         self._lock = threading.RLock()
         self._closed = self._lost = False
         self._open(read_sources(self.shader_dir))
@@ -109,6 +112,9 @@ class Renderer:
                                specialize=self.specialize, cull=self.cull, tile=self.tile,
                                shares_viewport=self.frames.shares_viewport)
         self._last_frame: FramePlan | None = None  # the last scene's draws: an equal scene reuses them
+        # the last few plans, by their validated scene's pickle: scenes taken up again (two that
+        # differ in a light, in turn) write their uniforms again instead of being planned anew
+        self._plans = BoundedCache(PLANS, self.cache_bytes, FramePlan.nbytes)
 
     @contextlib.contextmanager
     def _device(self):
@@ -143,6 +149,7 @@ class Renderer:
             for part in (self.geometry, self.slots, self.frames, self.pipelines):
                 part.clear()
             self._last_frame = None
+            self._plans.clear()
             if self._lost:
                 self.device.destroy()
             else:  # released: the next renderer may take it (device.open_device)
@@ -221,6 +228,7 @@ class Renderer:
                 return False
             saved = self.pipelines.use_sources(sources, folder), self.shader_dir
             self.shader_dir, self._last_frame = folder, None
+            self._plans.clear()
             if scene is not None:
                 try:
                     self.prepare(scene)
@@ -283,15 +291,30 @@ class Renderer:
             plan = self._last_frame
             if plan is None or not plan.still_valid(scene):
                 v = validate_scene(scene)
-                if plan is None or not plan.made_from(v):  # else: the same values, written otherwise
-                    plan = self._new_plan(v)
+                plan = self._known_plan(v) or self._new_plan(v)
                 plan.remember(scene)
             return self.frames.draw8(plan, copy) if srgb8 else self.frames.draw(plan, copy)
 
     def _new_plan(self, v: Scene, *, check_memory: bool = True) -> FramePlan:
         self._last_frame = None  # a failing scene leaves no plan behind
-        self._last_frame = self.planner.plan(v, check_memory=check_memory)
-        return self._last_frame
+        plan = self.planner.plan(v, check_memory=check_memory)
+        self.stats["plans"] += 1
+        plan.remember(None)
+        if plan.fingerprints:
+            self._plans.put(plan.fingerprints[0], plan)
+        self._last_frame = plan
+        return plan
+
+    def _known_plan(self, v: Scene) -> FramePlan | None:
+        """The plan made before from the same validated values (however the scene asked for
+        wrote them: lists or tuples, ints for floats, NumPy scalars), its uniforms written
+        again; None where there is none, or it went stale."""
+        fingerprint = pickled(v)
+        plan = self._plans.get(fingerprint) if fingerprint is not None else None
+        if plan is None or not plan.rebind(self.slots):
+            return None
+        self._last_frame = plan
+        return plan
 
     def render_frames(self, scene: Scene, frames: int | None = None, *, srgb8: bool = False, copy: bool = True):
         """Render the frames of ``scene``'s ``[animation]``, one after another.

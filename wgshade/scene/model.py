@@ -14,13 +14,18 @@ import io
 import pickle
 import sys
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Optional, Sequence, Union
 
 import numpy as np
 
 from ..errors import SceneError
+from .keys import set_values
 
 Vec3 = Sequence[float]
+# validation, which imports this model, sets its function here (scene/validate.py), so that
+# Scene.with_values returns a validated scene with no import of it from here
+VALIDATION = SimpleNamespace(validate=None)
 
 
 @dataclass
@@ -334,6 +339,26 @@ class Scene:
     animation: Optional[Animation] = None  # a frame sequence (render --frames)
     source: str = "<scene>"  # the file it came from, for error messages
     base_dir: Optional[str] = None  # folder that relative mesh paths start from
+
+    def with_values(self, values: dict) -> ValidScene:
+        """A new validated scene with the values at the given key paths, the paths error
+        messages name; this scene does not change.
+
+        Parameters
+        ----------
+        values : dict of str to value
+            ``{"light[0].position": [1, 2, 3], "object[1].material.shininess": 20}``.
+
+        Returns
+        -------
+        ValidScene
+
+        Raises
+        ------
+        SceneError
+            A path that names no key of the scene, or a value validation refuses, at its path.
+        """
+        return VALIDATION.validate(set_values(self, values))
 
 
 def _by_digest(m: MeshArrays):

@@ -14,6 +14,7 @@ from ..errors import SceneError
 from ..geometry.estimate import BYTES_PER_TRIANGLE, estimate_triangles
 from ..geometry.meshes import LoadedMesh, load_mesh, memory_mesh, mesh_arrays, mesh_file_triangles
 from ..geometry.mtl import obj_materials
+from . import model
 from .cameras import camera as _camera
 from .fields import MAX_COLOUR, boolean, choice, colour, expression, given_keys, integer, number, value_range, vec3
 from .model import Light, Lighting, Material, MeshArrays, Object, RenderSettings, Scene, ValidScene
@@ -363,3 +364,6 @@ def _file_materials(o: Object, path: str, mesh) -> list[tuple[str, Material]]:
         m = library[name].material(Material())
         out.append((name, dataclasses.replace(m, **{k: getattr(o.material, k) for k in explicit})))
     return out
+
+
+model.VALIDATION.validate = validate_scene  # Scene.with_values validates through it
