@@ -10,6 +10,7 @@ from .scene.loading import load_scene, scene_from_dict
 from .scene.model import Animation, Camera, Light, Lighting, Material, Object, Path, RenderSettings, Scene, ValidScene
 from .scene.validate import validate_scene
 from .verify.compare import Comparison, check
+from .verify.inspect import Inspection, inspect
 from .watch.watcher import Watcher
 from .writer import OutputError
 
@@ -22,5 +23,5 @@ __all__ = [
     "Animation", "Camera", "Path", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene", "ValidScene",
     "load_scene", "scene_from_dict", "validate_scene", "frame_scenes",
     "DeviceError", "OutputError", "SceneError", "ShaderError", "UsageError", "WgshadeError",
-    "Renderer", "reference", "Comparison", "check", "Watcher",
+    "Renderer", "reference", "Comparison", "check", "Inspection", "inspect", "Watcher",
 ]

@@ -38,6 +38,7 @@ from .shading.compose import export_sources
 from .verify import stability, sweep
 from .verify.batch import check_batch, exit_code, run_batch
 from .verify.compare import check
+from .verify.inspect import inspect
 from .watch.watcher import Watcher, check_args
 
 LATER: dict[str, str] = {}  # commands of the contract not in this version
@@ -232,6 +233,19 @@ def cmd_check(args) -> int:
     return 0 if result.ok else 1
 
 
+def cmd_inspect(args) -> int:
+    found = inspect(_scene(args.scene), args.row, args.col, renderer=Renderer(shader_dir=args.shaders))
+    if args.json:
+        print(json.dumps({"row": found.row, "col": found.col, "gpu": found.gpu.tolist(),
+                          "reference": found.reference.tolist(), "budget": found.budget.tolist(), "ratio": found.ratio,
+                          "dont_care": found.dont_care, "covered": found.covered, "object": found.obj,
+                          "triangle": found.tri, "terms": {k: np.asarray(v).tolist() for k, v in found.terms.items()},
+                          "vectors": found.vectors}, indent=2))
+    else:
+        print("\n".join(found.lines()))
+    return 0
+
+
 DOCTOR_FIX = "sudo apt-get install -y mesa-vulkan-drivers libvulkan1"
 ICD_FOLDERS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d")
 
@@ -315,6 +329,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
     c.add_argument("--json", action="store_true", help="print the comparison and the fingerprint as JSON")
     c.set_defaults(fn=cmd_check)
+    i = sub.add_parser("inspect", help="one pixel: GPU, reference, budget, and the terms and vectors that make it up")
+    i.add_argument("scene", nargs="?", help="TOML scene file (default: the built-in demo)")
+    i.add_argument("row", type=int, help="the pixel's row, 0 at the top")
+    i.add_argument("col", type=int, help="its column")
+    i.add_argument("--shaders", metavar="DIR", help="WGSL files to use instead of the built-in ones")
+    i.add_argument("--json", action="store_true", help="print it as JSON")
+    i.set_defaults(fn=cmd_inspect)
     d = sub.add_parser("doctor", help="what decides whether renders can be trusted here, and a verdict")
     d.set_defaults(fn=cmd_doctor)
     w = sub.add_parser("sweep", help="error against run time: each mode over a ladder of tessellations")

@@ -3,7 +3,6 @@ derived budget, with a message that points at the pixel, the term and the artifa
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import re
@@ -17,10 +16,10 @@ from ..gpu.renderer import Renderer
 from ..output import png8, write_image
 from ..reference import reference as analytic_or_raster
 from ..reference.budget import raster_budget
-from ..reference.modes import shade_pixels
 from ..reference.raster import raster_reference
+from ..reference.terms import pixel_terms
 from ..scene.loading import load_scene
-from ..scene.model import Material, Scene
+from ..scene.model import Scene
 from ..scene.validate import validate_scene
 from ..verify.compare import compare_images, heatmap, pixel_verdicts
 from ..writer import atomic_open
@@ -52,51 +51,6 @@ def artifact_folder() -> Path:
 
 def _scene(scene) -> Scene:
     return validate_scene(load_scene(scene) if isinstance(scene, (str, os.PathLike)) else scene)
-
-
-def _only(material: Material, **keep) -> Material:
-    zero = (0.0, 0.0, 0.0)
-    return dataclasses.replace(material, emission=keep.get("emission", zero), ambient=keep.get("ambient", zero),
-                               diffuse=keep.get("diffuse", zero), specular=keep.get("specular", zero))
-
-
-def pixel_terms(scene: Scene, res, row: int, col: int) -> list[tuple[str, np.ndarray]]:
-    """The reference's terms at a covered pixel: emission plus global ambient, then each light's
-    ambient, diffuse and specular (3 floats each), in the scene's light order. They add up to
-    the reference's colour there: each shading mode's colour is linear in the lighting, so a
-    term is that mode's colour with only that term's material colour and that one light.
-
-    Parameters
-    ----------
-    scene : ValidScene
-    res : wgshade.reference.raster.RasterResult
-        Its raster reference.
-    row, col : int
-        A covered pixel.
-
-    Returns
-    -------
-    list of (str, (3,) float64)
-        Each term's name and linear RGB.
-    """
-    s = scene
-    k, tri, b = res.fragments.obj[row, col], res.fragments.tri[row, col:col + 1], res.fragments.bary[row, col][None]
-    back = np.array([[s.lighting.two_sided and not res.fragments.front[row, col]]])
-    obj, mesh = s.objects[k], res.meshes[k]
-    m = obj.material
-
-    def shade(material, scene):
-        return shade_pixels(obj.shading, mesh, tri, b, back, material, scene)[0]
-
-    dark = dataclasses.replace(s.lighting, global_ambient=(0.0, 0.0, 0.0))
-    terms = [("emission + global ambient", shade(_only(m, emission=m.emission, ambient=m.ambient),
-                                                 dataclasses.replace(s, lights=[])))]
-    for i, light in enumerate(s.lights):
-        alone = dataclasses.replace(s, lights=[light], lighting=dark)
-        for name in ("ambient", "diffuse", "specular"):
-            value = shade(_only(m, **{name: getattr(m, name)}), alone)
-            terms.append((f"light[{i}] ({light.type}) {name}", value))
-    return terms
 
 
 def _fmt(v) -> str:
