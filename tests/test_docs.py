@@ -70,7 +70,7 @@ def test_every_python_example_runs(page, workspace, renderer):
                 del ns[name]
 
 
-FAST = ("render", "reference", "check", "shaders", "--version")  # the subcommands run here: the rest is slower
+FAST = ("render", "reference", "check", "inspect", "shaders", "--version")  # the subcommands run here: the rest is slower
 
 
 def _readme_commands() -> list[list[str]]:

@@ -82,3 +82,17 @@ def test_the_command_line_prints_it_and_refuses_a_pixel_outside(shared_device, t
     assert data["covered"] and set(data["vectors"]) == {"position", "normal", "to_viewer", "lights"}
     bad = run_cli("inspect", path, 20, 48)
     assert bad.returncode == 2 and bad.stderr == f"wgshade: {path}: col: must be an integer in [0, 48), got 48\n"
+
+
+def test_a_scene_shows_itself_in_jupyter_as_a_small_png(renderer):
+    """Scene._repr_png_: the preview keeps the aspect, at most 256 px on the longer side, and
+    is the scene's own image at that size."""
+    import imageio.v3 as iio
+
+    s = scene([O(shape="sphere", material=M(specular=(1, 1, 1), shininess=16))], [L(position=(1, 2, 3))])
+    wide = s.with_values({"render.width": 1024, "render.height": 512})
+    picture = iio.imread(wide._repr_png_(), extension=".png")
+    assert picture.shape == (128, 256, 3)
+    small = wide.with_values({"render.width": 256, "render.height": 128})
+    np.testing.assert_array_equal(picture, renderer.render(small, srgb8=True))
+    assert iio.imread(s._repr_png_(), extension=".png").shape == (96, 96, 3)  # small scenes as they are

@@ -11,6 +11,7 @@ from .scene.model import Animation, Camera, Light, Lighting, Material, Object, P
 from .scene.validate import validate_scene
 from .verify.compare import Comparison, check
 from .verify.inspect import Inspection, inspect
+from .verify.preview import preview_png
 from .watch.watcher import Watcher
 from .writer import OutputError
 
@@ -23,5 +24,5 @@ __all__ = [
     "Animation", "Camera", "Path", "Light", "Lighting", "Material", "Object", "RenderSettings", "Scene", "ValidScene",
     "load_scene", "scene_from_dict", "validate_scene", "frame_scenes",
     "DeviceError", "OutputError", "SceneError", "ShaderError", "UsageError", "WgshadeError",
-    "Renderer", "reference", "Comparison", "check", "Inspection", "inspect", "Watcher",
+    "Renderer", "reference", "Comparison", "check", "Inspection", "inspect", "preview_png", "Watcher",
 ]

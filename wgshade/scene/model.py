@@ -23,9 +23,10 @@ from ..errors import SceneError
 from .keys import set_values
 
 Vec3 = Sequence[float]
-# validation, which imports this model, sets its function here (scene/validate.py), so that
-# Scene.with_values returns a validated scene with no import of it from here
-VALIDATION = SimpleNamespace(validate=None)
+# What modules above the model lend its methods, set by them when they are imported (the model
+# imports none of them): validation (scene/validate.py) for Scene.with_values, and a renderer
+# (verify/preview.py) for Scene._repr_png_.
+HOOKS = SimpleNamespace(validate=None, preview=None)
 
 
 @dataclass
@@ -358,7 +359,12 @@ class Scene:
         SceneError
             A path that names no key of the scene, or a value validation refuses, at its path.
         """
-        return VALIDATION.validate(set_values(self, values))
+        return HOOKS.validate(set_values(self, values))
+
+    def _repr_png_(self) -> bytes:
+        """A preview for Jupyter: the scene rendered at most 256 pixels on its longer side, as
+        8-bit sRGB PNG bytes, on a renderer kept for previews."""
+        return HOOKS.preview(self)
 
 
 def _by_digest(m: MeshArrays):

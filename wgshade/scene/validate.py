@@ -366,4 +366,4 @@ def _file_materials(o: Object, path: str, mesh) -> list[tuple[str, Material]]:
     return out
 
 
-model.VALIDATION.validate = validate_scene  # Scene.with_values validates through it
+model.HOOKS.validate = validate_scene  # Scene.with_values validates through it
