@@ -4,6 +4,7 @@ docstring, and the README stays the short front door."""
 
 from __future__ import annotations
 
+import importlib.util
 import inspect
 import re
 import shlex
@@ -70,25 +71,41 @@ def test_every_python_example_runs(page, workspace, renderer):
                 del ns[name]
 
 
-FAST = ("render", "reference", "check", "inspect", "shaders", "--version")  # the subcommands run here: the rest is slower
+FAST = ("render", "reference", "check", "inspect", "shaders", "doctor", "--version")  # run here: the rest is slower
 
 
-def _readme_commands() -> list[list[str]]:
+def _commands(page: Path) -> list[list[str]]:
+    """The command lines of a page's shell examples that FAST names, as words; a line that
+    shows a choice (``[--mode raster|analytic]``) or needs an extra not installed is left out."""
     out = []
-    for block in _blocks(ROOT / "README.md", "sh"):
+    for block in _blocks(page, "sh"):
         for line in block.splitlines():
             words = shlex.split(line, comments=True)
-            if words[:1] == ["wgshade"] and words[1] in FAST:
-                out.append(words[1:])
+            if words[:1] != ["wgshade"] or len(words) < 2 or words[1] not in FAST or "[" in line:
+                continue
+            if ".mp4" in line and importlib.util.find_spec("imageio_ffmpeg") is None:
+                continue
+            out.append(words[1:])
     return out
 
 
-def test_the_readmes_command_lines_run(workspace):
-    commands = _readme_commands()
-    assert len(commands) >= 2
-    for words in commands:
+COMMAND_PAGES = [p for p in PAGES if _commands(p)]
+
+
+@pytest.mark.parametrize("page", COMMAND_PAGES, ids=[p.name for p in COMMAND_PAGES])
+def test_every_documented_command_line_runs(workspace, page):
+    """In the examples' folder, with the scene files they name (docs/orbit.toml too)."""
+    (workspace / "docs").mkdir(exist_ok=True)
+    shutil.copy(ROOT / "docs" / "orbit.toml", workspace / "docs" / "orbit.toml")
+    for words in _commands(page):
+        if words[:2] == ["shaders", "--export"]:
+            shutil.rmtree(workspace / words[2], ignore_errors=True)  # the page exports into a new folder
         r = run_cli(*words)
         assert r.returncode == 0, (words, r.stderr)
+
+
+def test_the_readme_shows_command_lines_that_run():
+    assert len(_commands(ROOT / "README.md")) >= 3
 
 
 def _api_names() -> set[str]:
