@@ -140,10 +140,11 @@ class DaskRunner:
                                  command=command) from None
         else:
             # imap hands each worker its tasks as it finishes the last: the scheduler's own work
-            # stealing would only move a task off the worker that has its pipelines
+            # stealing would only move a task off the worker that has its pipelines. Its HTTP
+            # routes go to a free port (None still takes 8787, and a second cluster warns).
             with dask.config.set({"distributed.scheduler.work-stealing": False}):
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=None)
+                                            dashboard_address=":0")
             self.client = Client(self.cluster, set_as_default=False)
         try:
             self.client.register_plugin(RendererPlugin(shader_dir), name=PLUGIN)
