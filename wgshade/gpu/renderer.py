@@ -291,25 +291,27 @@ class Renderer:
             plan = self._last_frame
             if plan is None or not plan.still_valid(scene):
                 v = validate_scene(scene)
-                plan = self._known_plan(v) or self._new_plan(v)
+                fingerprint = pickled(v)  # once: it finds a kept plan, or keys the new one
+                plan = self._known_plan(fingerprint) or self._new_plan(v, fingerprint=fingerprint)
                 plan.remember(scene)
             return self.frames.draw8(plan, copy) if srgb8 else self.frames.draw(plan, copy)
 
-    def _new_plan(self, v: Scene, *, check_memory: bool = True) -> FramePlan:
+    def _new_plan(self, v: Scene, *, check_memory: bool = True, fingerprint: bytes | None = None) -> FramePlan:
         self._last_frame = None  # a failing scene leaves no plan behind
         plan = self.planner.plan(v, check_memory=check_memory)
         self.stats["plans"] += 1
+        if fingerprint is not None:  # the validated scene's pickle, already made
+            plan.fingerprints = (fingerprint,)
         plan.remember(None)
         if plan.fingerprints:
             self._plans.put(plan.fingerprints[0], plan)
         self._last_frame = plan
         return plan
 
-    def _known_plan(self, v: Scene) -> FramePlan | None:
-        """The plan made before from the same validated values (however the scene asked for
-        wrote them: lists or tuples, ints for floats, NumPy scalars), its uniforms written
-        again; None where there is none, or it went stale."""
-        fingerprint = pickled(v)
+    def _known_plan(self, fingerprint: bytes | None) -> FramePlan | None:
+        """The plan made before from the validated values of this ``fingerprint`` (however the
+        scene asked for wrote them: lists or tuples, ints for floats, NumPy scalars), its
+        uniforms written again; None where there is none, or it went stale."""
         plan = self._plans.get(fingerprint) if fingerprint is not None else None
         if plan is None or not plan.rebind(self.slots):
             return None
